@@ -1,0 +1,85 @@
+"""``mibe-lab`` command line: evaluate a method, reproduce the shipped tables and figures, bench."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mibe_lab import settings
+from mibe_lab.config import PRESETS, scenario_config
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from mibe_lab.evaluate import compute_metrics, format_table, run_episodes, save_metrics
+    from mibe_lab.policies import make_policy
+
+    config = scenario_config(args.scenario)
+    policy = make_policy(args.method, config)
+    records = run_episodes(policy, config, args.episodes, phase=args.phase, seed=args.seed)
+    metrics = compute_metrics(records)
+    metrics.update(method=args.method, scenario=args.scenario, phase=args.phase, seed=args.seed)
+    print(f"{args.method} on {args.scenario}, {args.episodes} {args.phase} episodes (seed {args.seed})")
+    print(format_table({args.method: metrics}))
+    if args.json:
+        save_metrics(metrics, args.json)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from mibe_lab.reproduce import reproduce
+
+    episodes = args.episodes or settings.fast_or(500, 50)
+    reproduce(Path(args.out), episodes=episodes)
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    import runpy
+
+    script = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_sim.py"
+    if not script.exists():
+        print(f"benchmark script not found at {script}", file=sys.stderr)
+        return 2
+    runpy.run_path(str(script), run_name="__main__")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``mibe-lab``."""
+    parser = argparse.ArgumentParser(prog="mibe-lab", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    ev = sub.add_parser("evaluate", help="run fixed-seed test episodes and print the metrics")
+    ev.add_argument("--method", default="orca")
+    ev.add_argument("--scenario", default="general_dense", choices=sorted(PRESETS))
+    ev.add_argument("--episodes", type=int, default=500)
+    ev.add_argument("--phase", default="test", choices=("train", "val", "test"))
+    ev.add_argument("--seed", type=int, default=0, help="offsets the fixed episode seeds (0..9)")
+    ev.add_argument("--json", type=Path, help="also write the metrics to this JSON file")
+    ev.set_defaults(func=_evaluate)
+
+    rp = sub.add_parser("reproduce", help="regenerate the result tables and figures")
+    rp.add_argument("--out", default="out/reproduce", help="output folder")
+    rp.add_argument("--episodes", type=int, default=None,
+                    help="test episodes per scene (default 500; 50 in fast mode)")
+    rp.set_defaults(func=_reproduce)
+
+    bn = sub.add_parser("bench", help="simulator throughput benchmark")
+    bn.set_defaults(func=_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``mibe-lab`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as error:
+        print(f"mibe-lab: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

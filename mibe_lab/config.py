@@ -1,0 +1,286 @@
+"""Frozen, documented configuration dataclasses and the paper's scene presets.
+
+Every default is the paper's "Implementation details" value where the paper gives one, otherwise the
+CrowdNav family's (``shared/reference_facts.md``) and marked as such. Configs round-trip through JSON so
+that every run folder and checkpoint carries the exact settings that produced it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+SCENARIOS = ("general_dense", "dense", "crowdnav_classic")
+REWARD_KINDS = ("mibe", "mibe_position", "crowdnav", "sg_dqn")
+KINEMATICS = ("holonomic", "unicycle")
+
+
+def _check(condition: bool, message: str) -> None:
+    if not condition:
+        raise ValueError(message)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The simulated scene (CrowdNav-compatible; see design.md "Simulator semantics")."""
+
+    scenario: str = "general_dense"
+    """Scene name, one of ``SCENARIOS``; only used for naming and for the human-placement rules."""
+    num_circle_humans: int = 5
+    """Humans starting on the circle and heading for the antipode (circle crossing)."""
+    num_square_humans: int = 0
+    """Humans with start and goal in opposite halves of the square (square crossing)."""
+    humans_stop_at_goal: bool = False
+    """CrowdNav's rule (True: humans stay at their goal) or the paper's (False: a new goal in the square)."""
+    time_step: float = 0.25
+    """Simulation step dt in s (CrowdNav)."""
+    time_limit: float = 25.0
+    """Episode length in s; the episode times out once the elapsed time reaches it."""
+    robot_radius: float = 0.3
+    """Robot radius r_0 in m (paper)."""
+    human_radius: float = 0.3
+    """Human radius r_i in m (paper)."""
+    v_pref: float = 1.0
+    """Preferred (= maximum) speed of robot and humans in m/s (paper)."""
+    square_width: float = 10.0
+    """Side of the square navigation area in m (paper)."""
+    circle_radius: float = 4.0
+    """Radius of the crossing circle in m (paper)."""
+    circle_noise: float = 0.5
+    """Half-width of the uniform noise added to each coordinate of circle starts, in m (CrowdNav)."""
+    placement_gap: float = 0.2
+    """Extra clearance beyond 2r required between starts/goals at placement, in m (CrowdNav)."""
+    placement_max_tries: int = 1000
+    """Rejection-sampling attempts per human before placement gives up with an error."""
+    kinematics: str = "holonomic"
+    """``holonomic`` (the paper's 81 actions) or ``unicycle`` (heading changes, documented option)."""
+    orca_neighbor_dist: float = 10.0
+    """ORCA neighbour radius in m (CrowdNav)."""
+    orca_max_neighbors: int = 10
+    """ORCA neighbour count (CrowdNav)."""
+    orca_time_horizon: float = 5.0
+    """ORCA time horizon in s (CrowdNav)."""
+    orca_radius_padding: float = 0.01
+    """Radius padding ORCA agents use, in m (CrowdNav pads by 0.01)."""
+    discomfort_dist: float = 0.2
+    """d_safe in m: closer than this (surface to surface) is a discomfort event (paper, CrowdNav)."""
+    robot_start: tuple[float, float] = (0.0, -4.0)
+    """Robot start position in m (8 m from the goal, paper)."""
+    robot_goal: tuple[float, float] = (0.0, 4.0)
+    """Robot goal position in m."""
+
+    def __post_init__(self) -> None:
+        _check(self.scenario in SCENARIOS, f"scenario={self.scenario!r}; allowed: {SCENARIOS}")
+        _check(self.kinematics in KINEMATICS, f"kinematics={self.kinematics!r}; allowed: {KINEMATICS}")
+        for name in ("num_circle_humans", "num_square_humans"):
+            value = getattr(self, name)
+            _check(isinstance(value, int) and value >= 0, f"{name}={value!r}; must be an int >= 0")
+        _check(self.num_humans >= 1, f"num_humans={self.num_humans}; need at least 1 human")
+        for name in ("time_step", "time_limit", "robot_radius", "human_radius", "v_pref",
+                     "square_width", "circle_radius", "orca_time_horizon"):
+            value = getattr(self, name)
+            _check(value > 0, f"{name}={value!r}; must be > 0")
+        for name in ("circle_noise", "placement_gap", "orca_neighbor_dist", "orca_radius_padding",
+                     "discomfort_dist"):
+            value = getattr(self, name)
+            _check(value >= 0, f"{name}={value!r}; must be >= 0")
+        _check(self.placement_max_tries >= 1,
+               f"placement_max_tries={self.placement_max_tries}; must be >= 1")
+        _check(self.orca_max_neighbors >= 0,
+               f"orca_max_neighbors={self.orca_max_neighbors}; must be >= 0")
+        _check(self.time_limit >= self.time_step,
+               f"time_limit={self.time_limit}; must be >= time_step={self.time_step}")
+
+    @property
+    def num_humans(self) -> int:
+        """Total number of humans N."""
+        return self.num_circle_humans + self.num_square_humans
+
+    @property
+    def max_steps(self) -> int:
+        """Steps until timeout."""
+        return int(round(self.time_limit / self.time_step))
+
+
+GENERAL_DENSE = EnvConfig(scenario="general_dense", num_circle_humans=5, time_limit=25.0)
+"""Paper's general dense scene: 5 circle-crossing humans who re-sample goals (25 s limit)."""
+DENSE = EnvConfig(scenario="dense", num_circle_humans=5, num_square_humans=5, time_limit=30.0)
+"""Paper's dense scene: 5 circle + 5 square-crossing humans (30 s limit, as RGL/SG-D3QN)."""
+CROWDNAV_CLASSIC = EnvConfig(scenario="crowdnav_classic", num_circle_humans=5,
+                             humans_stop_at_goal=True, time_limit=25.0)
+"""CrowdNav/SARL papers' setting: 5 circle-crossing humans who stop at their goals."""
+PRESETS: dict[str, EnvConfig] = {
+    "general_dense": GENERAL_DENSE, "dense": DENSE, "crowdnav_classic": CROWDNAV_CLASSIC}
+
+
+def scenario_config(name: str, **overrides: Any) -> EnvConfig:
+    """Return the preset ``EnvConfig`` for a scene name, optionally with fields replaced."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown scenario {name!r}; allowed: {tuple(PRESETS)}")
+    return dataclasses.replace(PRESETS[name], **overrides) if overrides else PRESETS[name]
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward constants (eq. 12-24) and the baselines' own rewards, selected by ``kind``."""
+
+    kind: str = "mibe"
+    """``mibe`` (eq. 24: direction + position), ``mibe_position`` (eq. 23 only), ``crowdnav``, ``sg_dqn``."""
+    delta: float = 1.0
+    """Attractive potential constant delta (eq. 12, paper)."""
+    phi: float = 1.0
+    """Repulsive potential constant phi (eq. 13, paper)."""
+    d_huma: float = 3.0
+    """Influence radius of a human d_huma in m (eq. 13, paper)."""
+    zeta: float = 0.1
+    """Direction reward weight zeta (eq. 17, paper)."""
+    varsigma: float = 1.0
+    """Reward on reaching the goal (eq. 18, paper)."""
+    vartheta: float = 0.1
+    """Scale of the progress reward (eq. 18, paper)."""
+    tau: float = -0.25
+    """Collision penalty (eq. 20, paper)."""
+    d_safe: float = 0.2
+    """Social safety distance in m (eq. 22, paper)."""
+    crowdnav_success: float = 1.0
+    """CrowdNav: success reward."""
+    crowdnav_collision: float = -0.25
+    """CrowdNav: collision penalty."""
+    crowdnav_discomfort_factor: float = 0.5
+    """CrowdNav: discomfort penalty (d_min - 0.2) * factor * dt."""
+    sg_success: float = 0.25
+    """SG-D3QN: success reward."""
+    sg_collision: float = -0.25
+    """SG-D3QN: collision penalty."""
+    sg_progress: float = 0.2
+    """SG-D3QN: progress factor on (d_prev - d_next)."""
+    sg_discomfort_factor: float = 1.0
+    """SG-D3QN: factor on the sum over close humans of (d - 0.2)."""
+
+    def __post_init__(self) -> None:
+        _check(self.kind in REWARD_KINDS, f"reward kind={self.kind!r}; allowed: {REWARD_KINDS}")
+        for name in ("d_huma", "d_safe"):
+            _check(getattr(self, name) > 0, f"{name}={getattr(self, name)!r}; must be > 0")
+        for name in ("delta", "phi", "zeta", "vartheta"):
+            _check(getattr(self, name) >= 0, f"{name}={getattr(self, name)!r}; must be >= 0")
+
+
+@dataclass(frozen=True)
+class NetConfig:
+    """Network sizes shared by the learned methods (MIBE: APG -> GRU -> GAT -> dueling Q)."""
+
+    apg_sectors: int = 12
+    """U, sectors of the angular pedestrian grid (eq. 5-6, paper)."""
+    apg_radius: float = 3.0
+    """Radius of the angular pedestrian grid in m (d_huma, paper)."""
+    embed_dim: int = 64
+    """Width of the embedding F (eq. 7-8)."""
+    hidden_dim: int = 64
+    """GRU hidden size / node feature width M."""
+    gat_layers: int = 2
+    """Stacked graph-attention layers (eq. 9-11), with residuals."""
+    multi_interaction: bool = True
+    """Ablation switch: True = APG + GRU + GAT; False = plain GAT over robot/human states."""
+
+    def __post_init__(self) -> None:
+        for name in ("apg_sectors", "embed_dim", "hidden_dim", "gat_layers"):
+            _check(getattr(self, name) >= 1, f"{name}={getattr(self, name)!r}; must be >= 1")
+        _check(self.apg_radius > 0, f"apg_radius={self.apg_radius!r}; must be > 0")
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """Tree-search planning (eq. 25)."""
+
+    width: int = 2
+    """w, actions expanded per node (paper)."""
+    depth: int = 5
+    """d, planning depth; d = 1 is plain argmax Q (paper)."""
+    enabled: bool = True
+    """Ablation switch "Action": False acts greedily on Q."""
+
+    def __post_init__(self) -> None:
+        _check(self.width >= 1, f"planning width={self.width!r}; must be >= 1")
+        _check(self.depth >= 1, f"planning depth={self.depth!r}; must be >= 1")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """DQN training (paper: Adam lr 1e-3, gamma 0.9; the rest from the CrowdNav family)."""
+
+    gamma: float = 0.9
+    """Discount; per step it is gamma ** (dt * v_pref) (eq. 4)."""
+    lr: float = 1e-3
+    """Adam learning rate (paper)."""
+    episodes: int = 10000
+    """RL episodes (CrowdNav family)."""
+    batch_size: int = 100
+    """Minibatch size (CrowdNav family)."""
+    replay_size: int = 100_000
+    """Replay capacity (CrowdNav family)."""
+    epsilon_start: float = 0.5
+    """Initial exploration rate (CrowdNav family)."""
+    epsilon_end: float = 0.1
+    """Final exploration rate (CrowdNav family)."""
+    epsilon_decay_episodes: int = 4000
+    """Episodes of linear epsilon decay (CrowdNav family)."""
+
+    def __post_init__(self) -> None:
+        _check(0 < self.gamma <= 1, f"gamma={self.gamma!r}; allowed: 0 < gamma <= 1")
+        _check(self.lr > 0, f"lr={self.lr!r}; must be > 0")
+        for name in ("episodes", "batch_size", "replay_size"):
+            _check(getattr(self, name) >= 1, f"{name}={getattr(self, name)!r}; must be >= 1")
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """Everything a run needs: method, seed and the component configs."""
+
+    method: str = "mibe"
+    """Policy name in the registry (``orca``, ``cadrl``, ``lstm_rl``, ``sarl``, ``rgl``, ``sg_dqn``, ``mibe``)."""
+    seed: int = 0
+    """Root seed; every generator derives from it."""
+    env: EnvConfig = field(default_factory=EnvConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    net: NetConfig = field(default_factory=NetConfig)
+    plan: PlanConfig = field(default_factory=PlanConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (tuples become lists)."""
+        return dataclasses.asdict(self)
+
+    def to_json(self, **kwargs: Any) -> str:
+        """JSON text of ``to_dict``."""
+        return json.dumps(self.to_dict(), indent=kwargs.pop("indent", 2), **kwargs)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ExperimentConfig:
+        """Rebuild from ``to_dict`` output; unknown keys raise ``ValueError``."""
+        parts = {"env": EnvConfig, "reward": RewardConfig, "net": NetConfig, "plan": PlanConfig,
+                 "train": TrainConfig}
+        kwargs: dict[str, Any] = {}
+        for key, value in data.items():
+            if key in parts:
+                kwargs[key] = _build(parts[key], value)
+            elif key in ("method", "seed"):
+                kwargs[key] = value
+            else:
+                raise ValueError(f"unknown config key {key!r}; allowed: method, seed, {list(parts)}")
+        return cls(**kwargs)
+
+    @classmethod
+    def from_json(cls, text: str) -> ExperimentConfig:
+        """Rebuild from ``to_json`` output."""
+        return cls.from_dict(json.loads(text))
+
+
+def _build(kind: type, values: dict[str, Any]) -> Any:
+    names = {f.name for f in dataclasses.fields(kind)}
+    unknown = set(values) - names
+    if unknown:
+        raise ValueError(f"unknown {kind.__name__} fields {sorted(unknown)}; allowed: {sorted(names)}")
+    converted = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    return kind(**converted)

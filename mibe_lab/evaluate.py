@@ -1,0 +1,169 @@
+"""Run N test episodes of a policy, batched, and compute the paper's metrics with intervals.
+
+Episodes are seeded per phase (``PHASE_SEEDS``) so every method meets the same crowds: episode ``i``
+of phase ``p`` with seed offset ``S`` uses seed ``PHASE_SEEDS[p] + S * SEED_STRIDE + i``.
+
+Metrics (design.md): success / collision / timeout rates with 95% Wilson intervals; navigation time =
+mean over successes, its std (the paper's "Stan. devi."); safety rate = steps where every human is
+farther than ``d_safe`` (closest approach during the step) over all steps; the mean over episodes of
+the minimum separation; discomfort frequency = steps closer than ``d_safe`` over all steps (CrowdNav's
+"frequency of being in danger", the complement of the safety rate).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mibe_lab.config import EnvConfig
+from mibe_lab.policies.base import Policy
+from mibe_lab.sim.crowd import CrowdSim
+
+PHASE_SEEDS = {"train": 0, "val": 1_000_000, "test": 2_000_000}
+SEED_STRIDE = 100_000
+METRIC_KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std",
+               "safe_rate")
+
+
+def episode_seeds(phase: str, episodes: int, seed: int = 0) -> np.ndarray:
+    """The fixed seeds of the first ``episodes`` episodes of ``phase`` (offset by ``seed``)."""
+    if phase not in PHASE_SEEDS:
+        raise ValueError(f"phase={phase!r}; allowed: {tuple(PHASE_SEEDS)}")
+    if episodes < 1:
+        raise ValueError(f"episodes={episodes!r}; must be >= 1")
+    if not 0 <= seed < 10:
+        raise ValueError(f"seed={seed!r}; allowed 0..9 (each offsets the seeds by {SEED_STRIDE})")
+    return PHASE_SEEDS[phase] + seed * SEED_STRIDE + np.arange(episodes)
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
+    """95% Wilson score interval of a binomial proportion."""
+    if trials <= 0:
+        return (float("nan"), float("nan"))
+    p = successes / trials
+    denom = 1 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass
+class EpisodeRecords:
+    """Per-episode outcomes of an evaluation, plus optional trajectories."""
+
+    seeds: np.ndarray
+    outcome: np.ndarray
+    """``(E,)`` strings: ``success``, ``collision`` or ``timeout``."""
+    time: np.ndarray
+    """``(E,)`` episode duration, s."""
+    steps: np.ndarray
+    unsafe_steps: np.ndarray
+    """``(E,)`` steps with some human within ``d_safe``."""
+    min_separation: np.ndarray
+    """``(E,)`` smallest surface distance to any human over the episode, m."""
+    robot_path: list[np.ndarray] = field(default_factory=list)
+    """Per episode ``(T + 1, 9)`` robot states (when recorded)."""
+    human_path: list[np.ndarray] = field(default_factory=list)
+    """Per episode ``(T + 1, N, 5)`` human states (when recorded)."""
+    turning_points: list[list[tuple[int, int, float, float]]] = field(default_factory=list)
+
+
+def run_episodes(policy: Policy, config: EnvConfig, episodes: int, *, phase: str = "test",
+                 seed: int = 0, batch_size: int = 500, record: bool = False) -> EpisodeRecords:
+    """Simulate ``episodes`` fixed-seed episodes of ``policy`` in batches of ``batch_size``."""
+    if batch_size < 1:
+        raise ValueError(f"batch_size={batch_size!r}; must be >= 1")
+    seeds = episode_seeds(phase, episodes, seed)
+    parts: list[EpisodeRecords] = []
+    for start in range(0, episodes, batch_size):
+        parts.append(_run_batch(policy, config, seeds[start:start + batch_size], record))
+    cat = {k: np.concatenate([getattr(p, k) for p in parts])
+           for k in ("seeds", "outcome", "time", "steps", "unsafe_steps", "min_separation")}
+    return EpisodeRecords(**cat, robot_path=sum((p.robot_path for p in parts), []),
+                          human_path=sum((p.human_path for p in parts), []),
+                          turning_points=sum((p.turning_points for p in parts), []))
+
+
+def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: bool) -> EpisodeRecords:
+    b = len(seeds)
+    sim = CrowdSim(config, b)
+    sim.reset(seeds)
+    policy.reset(b)
+    outcome = np.full(b, "", dtype=object)
+    unsafe = np.zeros(b, dtype=np.int64)
+    min_sep = np.full(b, np.inf)
+    robots, humans = [sim.robot.copy()], [sim.humans.copy()]
+    while not sim.done.all():
+        live = ~sim.done
+        events = sim.step(policy.act(sim.robot, sim.humans))
+        unsafe += (live & (events.min_separation < config.discomfort_dist)).astype(np.int64)
+        min_sep = np.where(live, np.minimum(min_sep, events.min_separation), min_sep)
+        for name in ("collision", "success", "timeout"):
+            outcome[getattr(events, name)] = name
+        if record:
+            robots.append(sim.robot.copy())
+            humans.append(sim.humans.copy())
+    rec = EpisodeRecords(seeds=np.asarray(seeds), outcome=outcome.astype(str),
+                         time=sim.time.copy(), steps=sim.steps.copy(), unsafe_steps=unsafe,
+                         min_separation=min_sep)
+    if record:
+        r, h = np.stack(robots, 1), np.stack(humans, 1)
+        rec.robot_path = [r[i, : sim.steps[i] + 1] for i in range(b)]
+        rec.human_path = [h[i, : sim.steps[i] + 1] for i in range(b)]
+        rec.turning_points = [list(tp) for tp in sim.turning_points]
+    return rec
+
+
+def compute_metrics(records: EpisodeRecords) -> dict[str, Any]:
+    """The paper's metrics (plus intervals and CrowdNav's extras) from episode records."""
+    n = len(records.outcome)
+    counts = {k: int((records.outcome == k).sum()) for k in ("success", "collision", "timeout")}
+    times = records.time[records.outcome == "success"]
+    total_steps = int(records.steps.sum())
+    unsafe = int(records.unsafe_steps.sum())
+    metrics: dict[str, Any] = {"episodes": n}
+    for k, c in counts.items():
+        metrics[f"{k}_rate"] = c / n
+        metrics[f"{k}_rate_ci"] = wilson_interval(c, n)
+    metrics["nav_time"] = float(times.mean()) if len(times) else float("nan")
+    metrics["nav_time_std"] = float(times.std()) if len(times) else float("nan")
+    if len(times) > 1:
+        half = 1.959964 * times.std(ddof=1) / math.sqrt(len(times))
+        metrics["nav_time_ci"] = (metrics["nav_time"] - half, metrics["nav_time"] + half)
+    else:
+        metrics["nav_time_ci"] = (float("nan"), float("nan"))
+    metrics["safe_rate"] = 1 - unsafe / total_steps if total_steps else float("nan")
+    metrics["safe_rate_ci"] = wilson_interval(total_steps - unsafe, total_steps)
+    metrics["discomfort_frequency"] = unsafe / total_steps if total_steps else float("nan")
+    metrics["min_separation"] = float(np.mean(records.min_separation))
+    metrics["total_steps"] = total_steps
+    return metrics
+
+
+def format_table(rows: dict[str, dict[str, Any]]) -> str:
+    """A Markdown table of metrics, one row per method."""
+    head = ("| method | success | collision | timeout | nav. time (s) | safety rate | time std |\n"
+            "|---|---|---|---|---|---|---|")
+    lines = [head]
+    for name, m in rows.items():
+        def rate(key: str, m: dict[str, Any] = m) -> str:
+            lo, hi = m[f"{key}_ci"]
+            return f"{m[key]:.3f} [{lo:.3f}, {hi:.3f}]"
+        lines.append(f"| {name} | {rate('success_rate')} | {rate('collision_rate')} | "
+                     f"{rate('timeout_rate')} | {m['nav_time']:.2f} | {rate('safe_rate')} | "
+                     f"{m['nav_time_std']:.3f} |")
+    return "\n".join(lines)
+
+
+def save_metrics(metrics: dict[str, Any], path: str | Path) -> None:
+    """Write metrics as JSON atomically (temp file + rename), never leaving a half file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(metrics, indent=2, default=float))
+    tmp.replace(path)

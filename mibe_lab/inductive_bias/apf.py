@@ -1,0 +1,244 @@
+"""Artificial potential field (APF) and the direction reward (eq. 12-17).
+
+The goal attracts the robot and every pedestrian within ``d_huma`` repels it; the direction of the
+resultant force is the direction the APF "expects" the robot to move in, and eq. 17 penalises the angle
+between it and the direction the robot actually moved:
+
+    r_dire = -zeta * |theta_resu - theta_0| / pi,   |.| wrapped to [0, pi], so r_dire in [-zeta, 0].
+
+How the paper's equations are read here (each choice is tested in ``tests/inductive_bias/test_apf.py``):
+
+* **d_i is the surface-to-surface distance** ``|p_0 - p_i| - r_0 - r_i`` (m). The paper uses the same
+  symbol ``d_i^t`` in eq. 20 (collision when ``d_i <= 0``) and eq. 22 (``d_i <= d_safe``), which only make
+  sense for surface distances, so eq. 13/15 are read the same way. The cut-off ``d_huma`` = 3 m is then
+  a surface distance too (3.6 m between centres for two 0.3 m agents). The gradient ``nabla d_i`` with
+  respect to the robot position is the unit vector from the human's centre to the robot's, whichever
+  distance is used, so the force points straight away from the human.
+* **Contact.** ``d_i`` is clamped at ``CONTACT_EPS`` = 1 cm inside the potential and force, so overlap
+  (``d_i <= 0``) gives the 1 cm value (a huge but finite push, about 1e6) instead of a division by zero or
+  a sign flip. Contact is a collision anyway, penalised by eq. 20; the APF only has to stay finite.
+  Coincident centres have no direction away from each other: that human contributes no force.
+* **Notation slips.** Eq. 14 writes the attractive force as the magnitude ``-delta d_g``; the gradient of
+  eq. 12 is the vector ``-delta (p_0 - g) = delta (g - p_0)``, which is what ``attractive_force`` returns.
+  Eq. 13/15 write ``d_huma^t``; the influence radius is the constant ``d_huma``.
+* **Which state.** The force is evaluated at the state *before* the step: the robot picks a direction
+  given where the crowd is. ``theta_0`` is the heading of the executed velocity, ``next_robot[:, 2:4]``
+  (for a holonomic robot this is also the direction of the position change over the step).
+* **Standing still.** With zero velocity there is no motion direction; ``theta_0`` falls back on the
+  robot's heading ``theta`` (``next_robot[:, 8]``), which is the state's "motion direction" of eq. 1.
+  A zero reward for stopping was rejected: it would make "stop" the only action that never pays the
+  direction penalty, a bias towards freezing in crowds.
+* **No preferred direction.** When the resultant force vanishes (robot on its goal with no human in
+  range, or exactly balanced forces) ``theta_resu`` is undefined and the reward is 0.
+
+All functions take NumPy arrays or torch tensors (float32 or float64) and return the same kind; state
+layouts are those of ``mibe_lab.frames``. Padded humans (``mask`` False) exert no force.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from mibe_lab.config import RewardConfig
+from mibe_lab.frames import _ops, check_state
+
+CONTACT_EPS = 1e-2
+"""Smallest surface distance (m) used inside the repulsive field; overlap is clamped to it."""
+MIN_SPEED = 1e-6
+"""Speeds (m/s) at or below this count as standing still: ``theta_0`` is then the heading ``theta``."""
+FORCE_EPS = 1e-9
+"""Resultant forces at or below this norm have no direction: the direction reward is then 0."""
+_TINY = 1e-12
+_DEFAULT = RewardConfig()
+
+
+def validate_state(robot: Any, humans: Any, mask: Any = None) -> None:
+    """Raise ``ValueError`` for wrong shapes, negative radii or a mask of the wrong shape.
+
+    Args:
+        robot: ``(B, 9)`` robot state.
+        humans: ``(B, N, 5)`` human states.
+        mask: optional ``(B, N)`` bool, True for present humans.
+    """
+    check_state(robot, humans)
+    if robot.shape[0] and float(robot[:, 4].min()) < 0:
+        raise ValueError(f"robot radius {float(robot[:, 4].min())!r} < 0; radii must be >= 0")
+    if humans.shape[0] * humans.shape[1] and float(humans[..., 4].min()) < 0:
+        raise ValueError(f"human radius {float(humans[..., 4].min())!r} < 0; radii must be >= 0")
+    if mask is not None and tuple(mask.shape) != tuple(humans.shape[:2]):
+        raise ValueError(f"mask has shape {tuple(mask.shape)}; expected {tuple(humans.shape[:2])}")
+
+
+def surface_distance(robot: Any, humans: Any) -> Any:
+    """Robot-to-human surface distance ``d_i = |p_0 - p_i| - r_0 - r_i``, ``(B, N)`` in m."""
+    validate_state(robot, humans)
+    return _geometry(robot, humans)[1]
+
+
+def attractive_potential(robot: Any, *, delta: float = _DEFAULT.delta) -> Any:
+    """Eq. 12: ``U_attr = delta * d_g^2 / 2`` with ``d_g`` the robot-goal centre distance.
+
+    Args:
+        robot: ``(B, 9)`` robot state.
+        delta: attractive constant.
+
+    Returns:
+        ``(B,)`` potential.
+    """
+    goal_vector = robot[:, 5:7] - robot[:, 0:2]
+    return 0.5 * delta * (goal_vector**2).sum(-1)
+
+
+def attractive_force(robot: Any, *, delta: float = _DEFAULT.delta) -> Any:
+    """Eq. 14 read as a vector: ``F_attr = -grad U_attr = delta * (g - p_0)``, ``(B, 2)``."""
+    return delta * (robot[:, 5:7] - robot[:, 0:2])
+
+
+def repulsive_potential(
+    robot: Any,
+    humans: Any,
+    *,
+    phi: float = _DEFAULT.phi,
+    d_huma: float = _DEFAULT.d_huma,
+    mask: Any = None,
+) -> Any:
+    """Eq. 13: ``U_rep,i = phi/2 * (1/d_i - 1/d_huma)^2`` for ``d_i <= d_huma``, else 0.
+
+    Args:
+        robot: ``(B, 9)`` robot state.
+        humans: ``(B, N, 5)`` human states.
+        phi: repulsive constant.
+        d_huma: influence radius of a human, m (surface distance).
+        mask: optional ``(B, N)`` bool, True for present humans.
+
+    Returns:
+        ``(B, N)`` potential of each human; ``d_i`` is clamped at ``CONTACT_EPS``.
+    """
+    validate_state(robot, humans, mask)
+    xp = _ops(robot)
+    _, distance = _geometry(robot, humans)
+    clamped = distance.clip(CONTACT_EPS, None)
+    potential = 0.5 * phi * (1.0 / clamped - 1.0 / d_huma) ** 2
+    return xp.where(_in_range(distance, d_huma, mask), potential, 0.0)
+
+
+def repulsive_force(
+    robot: Any,
+    humans: Any,
+    *,
+    phi: float = _DEFAULT.phi,
+    d_huma: float = _DEFAULT.d_huma,
+    mask: Any = None,
+) -> Any:
+    """Eq. 15: ``F_rep,i = phi (1/d_i - 1/d_huma) / d_i^2 * grad d_i`` for ``d_i <= d_huma``, else 0.
+
+    ``grad d_i`` is the unit vector from human ``i`` to the robot, so the force pushes the robot away.
+
+    Args:
+        robot: ``(B, 9)`` robot state.
+        humans: ``(B, N, 5)`` human states.
+        phi: repulsive constant.
+        d_huma: influence radius of a human, m (surface distance).
+        mask: optional ``(B, N)`` bool, True for present humans.
+
+    Returns:
+        ``(B, N, 2)`` force of each human on the robot (world axes).
+    """
+    validate_state(robot, humans, mask)
+    return _repulsive_force(robot, humans, phi, d_huma, mask)
+
+
+def resultant_force(
+    robot: Any,
+    humans: Any,
+    *,
+    delta: float = _DEFAULT.delta,
+    phi: float = _DEFAULT.phi,
+    d_huma: float = _DEFAULT.d_huma,
+    mask: Any = None,
+) -> Any:
+    """Eq. 16: ``F_resu = F_attr + sum_i F_rep,i``, ``(B, 2)`` (world axes)."""
+    validate_state(robot, humans, mask)
+    repulsion = _repulsive_force(robot, humans, phi, d_huma, mask).sum(-2)
+    return attractive_force(robot, delta=delta) + repulsion
+
+
+def motion_direction(next_robot: Any) -> Any:
+    """Direction ``theta_0`` the robot moved in, ``(B,)`` rad.
+
+    Args:
+        next_robot: ``(B, 9)`` robot state after the step; its velocity is the executed action.
+
+    Returns:
+        ``atan2(vy, vx)`` of the velocity, or the heading ``theta`` when the speed is at most
+        ``MIN_SPEED`` (standing still; see the module docstring).
+    """
+    xp = _ops(next_robot)
+    vx, vy = next_robot[:, 2], next_robot[:, 3]
+    moving = vx**2 + vy**2 > MIN_SPEED**2
+    return xp.where(moving, xp.arctan2(vy, vx), next_robot[:, 8])
+
+
+def angle_difference(a: Any, b: Any) -> Any:
+    """Absolute difference of two angles wrapped to ``[0, pi]`` rad (same shape as the inputs)."""
+    xp = _ops(a)
+    gap = a - b
+    return xp.abs(xp.arctan2(xp.sin(gap), xp.cos(gap)))
+
+
+def direction_reward(
+    config: RewardConfig, robot: Any, humans: Any, next_robot: Any, *, mask: Any = None
+) -> Any:
+    """Eq. 17: ``r_dire = -zeta * |theta_resu - theta_0| / pi``, in ``[-zeta, 0]``.
+
+    Args:
+        config: reward constants (``delta``, ``phi``, ``d_huma``, ``zeta``).
+        robot: ``(B, 9)`` robot state before the step (where the force is evaluated).
+        humans: ``(B, N, 5)`` human states before the step.
+        next_robot: ``(B, 9)`` robot state after the step (its velocity gives ``theta_0``).
+        mask: optional ``(B, N)`` bool, True for present humans.
+
+    Returns:
+        ``(B,)`` direction reward; 0 where the resultant force vanishes.
+    """
+    validate_state(robot, humans, mask)
+    if tuple(next_robot.shape) != tuple(robot.shape):
+        raise ValueError(f"next_robot has shape {tuple(next_robot.shape)}; "
+                         f"expected {tuple(robot.shape)} like robot")
+    xp = _ops(robot)
+    force = resultant_force(robot, humans, delta=config.delta, phi=config.phi,
+                            d_huma=config.d_huma, mask=mask)
+    theta_resu = xp.arctan2(force[:, 1], force[:, 0])
+    gap = angle_difference(theta_resu, motion_direction(next_robot))
+    # clip: a float32 atan2 can return float32(pi), a hair above math.pi
+    penalty = -config.zeta * (gap / math.pi).clip(0.0, 1.0)
+    defined = (force**2).sum(-1) > FORCE_EPS**2
+    return xp.where(defined, penalty, 0.0)
+
+
+def _geometry(robot: Any, humans: Any) -> tuple[Any, Any, Any]:
+    """Unit vectors human->robot ``(B, N, 2)``, surface distances ``(B, N)``, centre distances."""
+    xp = _ops(robot)
+    offset = robot[:, None, 0:2] - humans[..., 0:2]
+    centre = xp.sqrt((offset**2).sum(-1))
+    # coincident centres have no direction: a zero "unit" vector makes that human exert no force
+    safe = xp.where(centre > _TINY, centre, 1.0)
+    unit = xp.where((centre > _TINY)[..., None], offset / safe[..., None], 0.0)
+    distance = centre - robot[:, None, 4] - humans[..., 4]
+    return unit, distance, centre
+
+
+def _in_range(distance: Any, d_huma: float, mask: Any) -> Any:
+    """Humans that exert a force: within ``d_huma`` and present, ``(B, N)`` bool."""
+    active = distance <= d_huma
+    return active if mask is None else active & mask
+
+
+def _repulsive_force(robot: Any, humans: Any, phi: float, d_huma: float, mask: Any) -> Any:
+    xp = _ops(robot)
+    unit, distance, _ = _geometry(robot, humans)
+    clamped = distance.clip(CONTACT_EPS, None)
+    magnitude = phi * (1.0 / clamped - 1.0 / d_huma) / clamped**2
+    magnitude = xp.where(_in_range(distance, d_huma, mask), magnitude, 0.0)
+    return magnitude[..., None] * unit

@@ -1,0 +1,186 @@
+"""The reward system (eq. 18-24) and the baselines' rewards, behind one pure function.
+
+``reward(config, robot, humans, next_robot, next_humans, events, dt)`` is the only reward the
+simulator and the planners call; ``config.kind`` selects
+
+* ``mibe``: eq. 24, ``r = r_dire + r_loca`` (direction reward of ``apf`` plus position reward);
+* ``mibe_position``: eq. 23 alone (the ablation without the direction term);
+* ``crowdnav``: CrowdNav/SARL/RGL: success 1, collision -0.25, else ``(d_min - 0.2) * 0.5 * dt`` when
+  ``d_min < 0.2``, else 0 (an if/elif chain: one case per step; timeout steps get 0);
+* ``sg_dqn``: SG-D3QN, whose terms add up on every step: success 0.25, collision -0.25, progress
+  ``0.2 * (d_prev - d_next)`` and ``1.0 * sum_i (d_i - 0.2)`` over humans closer than 0.2 m (no dt).
+
+The action is represented by the robot's motion from ``robot`` to ``next_robot``. ``reward_terms``
+returns the same numbers split into named ``(B,)`` terms, with ``total = direction + position`` and
+``position = goal + collision + safety`` for every kind (unused terms are 0), for plotting.
+
+How eq. 18-23 are read (each choice is tested in ``tests/inductive_bias/test_rewards.py``):
+
+* **d_i is ``events.separation``**: the closest surface-to-surface distance during the step, the
+  quantity the simulator judges collisions by, so reward and collision detection always agree; padded
+  humans have infinite separation there and so contribute nothing. Collision (eq. 20, ``d_i <= 0``) is
+  ``events.collision`` and arrival (eq. 18, ``d_g <= 0``) is ``events.success`` (within the robot radius
+  of the goal): the simulator decides events once and the reward reads them.
+* **Progress** (eq. 18): ``d_g^{t-1}`` is the robot-goal centre distance before the step and ``d_g^t``
+  is ``events.goal_distance`` after it. On success ``varsigma`` replaces the progress term.
+* **Collision steps score exactly ``tau``** in the position reward: the goal (progress) and safety terms
+  are 0 there. Eq. 19 literally sums ``r_coll + r_safe``, but on a collision step ``d_i <= 0`` is a
+  penetration depth of the straight-line interpolation, not a social distance, and the CrowdNav family
+  whose settings the paper follows penalises a collision with the constant alone; so the paper's
+  "penalty when a collision occurs" stays the reported -0.25. The direction term (eq. 17) still applies:
+  it judges the chosen direction, which every step has.
+* **Safety** (eq. 21-22) sums ``d_i - d_safe`` over all humans with ``d_i <= d_safe`` (it applies on
+  success steps too); the threshold is ``RewardConfig.d_safe`` for every kind.
+* **Timeout** has no reward of its own in any kind.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from mibe_lab.config import REWARD_KINDS, RewardConfig
+from mibe_lab.frames import _ops
+from mibe_lab.inductive_bias.apf import direction_reward, validate_state
+from mibe_lab.sim.events import StepEvents
+
+TERMS = ("direction", "goal", "collision", "safety", "position", "total")
+"""Keys of ``reward_terms``, in plotting order."""
+
+
+def goal_reward(config: RewardConfig, robot: Any, events: StepEvents) -> Any:
+    """Eq. 18: ``varsigma`` on arrival, else ``vartheta * (d_g^{t-1} - d_g^t)``; 0 on collision.
+
+    Args:
+        config: reward constants.
+        robot: ``(B, 9)`` robot state before the step.
+        events: the step's events.
+
+    Returns:
+        ``(B,)`` goal-guidance term.
+    """
+    xp = _ops(robot)
+    progress = config.vartheta * (_goal_distance(robot) - events.goal_distance)
+    value = xp.where(events.success, config.varsigma, progress)
+    return xp.where(events.collision, 0.0, value)
+
+
+def collision_reward(config: RewardConfig, events: StepEvents) -> Any:
+    """Eq. 20: ``tau`` on collision, else 0, ``(B,)``."""
+    xp = _ops(events.goal_distance)
+    return xp.where(events.collision, config.tau, xp.zeros_like(events.goal_distance))
+
+
+def safety_reward(config: RewardConfig, events: StepEvents) -> Any:
+    """Eq. 21-22: ``sum_i (d_i - d_safe)`` over humans with ``d_i <= d_safe``; 0 on collision, ``(B,)``."""
+    xp = _ops(events.goal_distance)
+    total = _close_sum(events.separation, config.d_safe, inclusive=True)
+    return xp.where(events.collision, 0.0, total)
+
+
+def position_reward(config: RewardConfig, robot: Any, events: StepEvents) -> Any:
+    """Eq. 23 with eq. 19: ``r_loca = r_goal + r_coll + r_safe``, ``(B,)``."""
+    return (goal_reward(config, robot, events) + collision_reward(config, events)
+            + safety_reward(config, events))
+
+
+def reward_terms(
+    config: RewardConfig,
+    robot: Any,
+    humans: Any,
+    next_robot: Any,
+    next_humans: Any,
+    events: StepEvents,
+    dt: float,
+    *,
+    mask: Any = None,
+) -> dict[str, Any]:
+    """Every term of the selected reward, ``(B,)`` each, keyed by ``TERMS``.
+
+    Args:
+        config: reward constants; ``config.kind`` selects the reward.
+        robot, next_robot: ``(B, 9)`` robot states before/after the step.
+        humans, next_humans: ``(B, N, 5)`` human states before/after the step.
+        events: ``step_events`` of this step (same batch and humans).
+        dt: step length, s (only CrowdNav's discomfort term uses it).
+        mask: optional ``(B, N)`` bool, True for present humans (direction term only); by default the
+            humans with finite ``events.separation`` (``step_events`` marks padded humans ``inf``).
+
+    Returns:
+        ``{"direction", "goal", "collision", "safety", "position", "total"}``; terms a kind does not
+        use are 0, and ``total = direction + position``, ``position = goal + collision + safety``.
+    """
+    _validate(config, robot, humans, next_robot, next_humans, events, dt, mask)
+    xp = _ops(robot)
+    zero = xp.zeros_like(events.goal_distance)
+    if config.kind in ("mibe", "mibe_position"):
+        goal = goal_reward(config, robot, events)
+        collision = collision_reward(config, events)
+        safety = safety_reward(config, events)
+    elif config.kind == "crowdnav":
+        goal = xp.where(events.success, config.crowdnav_success, zero)
+        collision = xp.where(events.collision, config.crowdnav_collision, zero)
+        # elif chain: discomfort only on steps that are not collision, success or timeout
+        plain = ~(events.collision | events.success | events.timeout)
+        close = plain & (events.min_separation < config.d_safe)
+        discomfort = (events.min_separation - config.d_safe) * config.crowdnav_discomfort_factor * dt
+        safety = xp.where(close, discomfort, zero)
+    else:  # sg_dqn (kind validated in _validate)
+        progress = config.sg_progress * (_goal_distance(robot) - events.goal_distance)
+        goal = xp.where(events.success, config.sg_success, zero) + progress
+        collision = xp.where(events.collision, config.sg_collision, zero)
+        safety = config.sg_discomfort_factor * _close_sum(events.separation, config.d_safe,
+                                                          inclusive=False)
+    if config.kind == "mibe":
+        if mask is None:
+            mask = xp.isfinite(events.separation)
+        direction = direction_reward(config, robot, humans, next_robot, mask=mask)
+    else:
+        direction = zero
+    position = goal + collision + safety
+    return {"direction": direction, "goal": goal, "collision": collision, "safety": safety,
+            "position": position, "total": direction + position}
+
+
+def reward(
+    config: RewardConfig,
+    robot: Any,
+    humans: Any,
+    next_robot: Any,
+    next_humans: Any,
+    events: StepEvents,
+    dt: float,
+    *,
+    mask: Any = None,
+) -> Any:
+    """The reward of one step, ``(B,)``; ``reward_terms(...)["total"]`` (see there for the arguments)."""
+    return reward_terms(config, robot, humans, next_robot, next_humans, events, dt, mask=mask)["total"]
+
+
+def _goal_distance(robot: Any) -> Any:
+    """Robot-goal centre distance, ``(B,)`` m."""
+    xp = _ops(robot)
+    return xp.sqrt(((robot[:, 5:7] - robot[:, 0:2]) ** 2).sum(-1))
+
+
+def _close_sum(separation: Any, threshold: float, *, inclusive: bool) -> Any:
+    """``sum_i (d_i - threshold)`` over humans closer than ``threshold``, ``(B,)``."""
+    xp = _ops(separation)
+    close = separation <= threshold if inclusive else separation < threshold
+    # where, not multiply: padded humans have separation inf and inf * 0 would be nan
+    return xp.where(close, separation - threshold, 0.0).sum(-1)
+
+
+def _validate(config: RewardConfig, robot: Any, humans: Any, next_robot: Any, next_humans: Any,
+              events: StepEvents, dt: float, mask: Any) -> None:
+    if config.kind not in REWARD_KINDS:
+        raise ValueError(f"reward kind={config.kind!r}; allowed: {REWARD_KINDS}")
+    if not dt > 0:
+        raise ValueError(f"dt={dt!r}; must be > 0")
+    validate_state(robot, humans, mask)
+    validate_state(next_robot, next_humans)
+    if tuple(next_humans.shape) != tuple(humans.shape):
+        raise ValueError(f"next_humans has shape {tuple(next_humans.shape)}; "
+                         f"expected {tuple(humans.shape)} like humans")
+    if tuple(events.separation.shape) != tuple(humans.shape[:2]):
+        raise ValueError(f"events.separation has shape {tuple(events.separation.shape)}; "
+                         f"expected {tuple(humans.shape[:2])}")
