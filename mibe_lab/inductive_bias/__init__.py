@@ -6,6 +6,6 @@
 * ``temporal``: GRU temporal interaction module (eq. 7-8).
 * ``graph_attention``: graph-attention spatial interaction module (eq. 9-11).
 
-Array functions accept NumPy arrays or torch tensors and return the same kind, so the simulator and the
-planners (which roll predicted states forward as tensors) share one definition.
+Array functions accept NumPy arrays or torch tensors and return the same kind, so the simulator and
+the planners (which roll predicted states forward as tensors) share one definition.
 """

@@ -1,38 +1,43 @@
 """Artificial potential field (APF) and the direction reward (eq. 12-17).
 
 The goal attracts the robot and every pedestrian within ``d_huma`` repels it; the direction of the
-resultant force is the direction the APF "expects" the robot to move in, and eq. 17 penalises the angle
-between it and the direction the robot actually moved:
+resultant force is the direction the APF "expects" the robot to move in, and eq. 17 penalises the
+angle between it and the direction the robot actually moved:
 
     r_dire = -zeta * |theta_resu - theta_0| / pi,   |.| wrapped to [0, pi], so r_dire in [-zeta, 0].
 
-How the paper's equations are read here (each choice is tested in ``tests/inductive_bias/test_apf.py``):
+How the paper's equations are read here (each choice is tested in
+``tests/inductive_bias/test_apf.py``):
 
-* **d_i is the surface-to-surface distance** ``|p_0 - p_i| - r_0 - r_i`` (m). The paper uses the same
-  symbol ``d_i^t`` in eq. 20 (collision when ``d_i <= 0``) and eq. 22 (``d_i <= d_safe``), which only make
-  sense for surface distances, so eq. 13/15 are read the same way. The cut-off ``d_huma`` = 3 m is then
-  a surface distance too (3.6 m between centres for two 0.3 m agents). The gradient ``nabla d_i`` with
-  respect to the robot position is the unit vector from the human's centre to the robot's, whichever
-  distance is used, so the force points straight away from the human.
-* **Contact.** ``d_i`` is clamped at ``CONTACT_EPS`` = 1 cm inside the potential and force, so overlap
-  (``d_i <= 0``) gives the 1 cm value (a huge but finite push, about 1e6) instead of a division by zero or
-  a sign flip. Contact is a collision anyway, penalised by eq. 20; the APF only has to stay finite.
-  Coincident centres have no direction away from each other: that human contributes no force.
-* **Notation slips.** Eq. 14 writes the attractive force as the magnitude ``-delta d_g``; the gradient of
-  eq. 12 is the vector ``-delta (p_0 - g) = delta (g - p_0)``, which is what ``attractive_force`` returns.
-  Eq. 13/15 write ``d_huma^t``; the influence radius is the constant ``d_huma``.
-* **Which state.** The force is evaluated at the state *before* the step: the robot picks a direction
-  given where the crowd is. ``theta_0`` is the heading of the executed velocity, ``next_robot[:, 2:4]``
-  (for a holonomic robot this is also the direction of the position change over the step).
-* **Standing still.** With zero velocity there is no motion direction; ``theta_0`` falls back on the
-  robot's heading ``theta`` (``next_robot[:, 8]``), which is the state's "motion direction" of eq. 1.
-  A zero reward for stopping was rejected: it would make "stop" the only action that never pays the
-  direction penalty, a bias towards freezing in crowds.
+* **d_i is the surface-to-surface distance** ``|p_0 - p_i| - r_0 - r_i`` (m). The paper uses the
+  same symbol ``d_i^t`` in eq. 20 (collision when ``d_i <= 0``) and eq. 22 (``d_i <= d_safe``),
+  which only make sense for surface distances, so eq. 13/15 are read the same way. The cut-off
+  ``d_huma`` = 3 m is then a surface distance too (3.6 m between centres for two 0.3 m agents). The
+  gradient ``nabla d_i`` with respect to the robot position is the unit vector from the human's
+  centre to the robot's, whichever distance is used, so the force points straight away from the
+  human.
+* **Contact.** ``d_i`` is clamped at ``CONTACT_EPS`` = 1 cm inside the potential and force, so
+  overlap (``d_i <= 0``) gives the 1 cm value (a huge but finite push, about 1e6) instead of a
+  division by zero or a sign flip. Contact is a collision anyway, penalised by eq. 20; the APF only
+  has to stay finite. Coincident centres have no direction away from each other: that human
+  contributes no force.
+* **Notation slips.** Eq. 14 writes the attractive force as the magnitude ``-delta d_g``; the
+  gradient of eq. 12 is the vector ``-delta (p_0 - g) = delta (g - p_0)``, which is what
+  ``attractive_force`` returns. Eq. 13/15 write ``d_huma^t``; the influence radius is the constant
+  ``d_huma``.
+* **Which state.** The force is evaluated at the state *before* the step: the robot picks a
+  direction given where the crowd is. ``theta_0`` is the heading of the executed velocity,
+  ``next_robot[:, 2:4]`` (for a holonomic robot this is also the direction of the position change
+  over the step).
+* **Standing still.** With zero velocity there is no motion direction; ``theta_0`` falls back on
+  the robot's heading ``theta`` (``next_robot[:, 8]``), which is the state's "motion direction" of
+  eq. 1. A zero reward for stopping was rejected: it would make "stop" the only action that never
+  pays the direction penalty, a bias towards freezing in crowds.
 * **No preferred direction.** When the resultant force vanishes (robot on its goal with no human in
   range, or exactly balanced forces) ``theta_resu`` is undefined and the reward is 0.
 
-All functions take NumPy arrays or torch tensors (float32 or float64) and return the same kind; state
-layouts are those of ``mibe_lab.frames``. Padded humans (``mask`` False) exert no force.
+All functions take NumPy arrays or torch tensors (float32 or float64) and return the same kind;
+state layouts are those of ``mibe_lab.frames``. Padded humans (``mask`` False) exert no force.
 """
 
 from __future__ import annotations

@@ -5,10 +5,11 @@ simulator and the planners call; ``config.kind`` selects
 
 * ``mibe``: eq. 24, ``r = r_dire + r_loca`` (direction reward of ``apf`` plus position reward);
 * ``mibe_position``: eq. 23 alone (the ablation without the direction term);
-* ``crowdnav``: CrowdNav/SARL/RGL: success 1, collision -0.25, else ``(d_min - 0.2) * 0.5 * dt`` when
-  ``d_min < 0.2``, else 0 (an if/elif chain: one case per step; timeout steps get 0);
+* ``crowdnav``: CrowdNav/SARL/RGL: success 1, collision -0.25, else ``(d_min - 0.2) * 0.5 * dt``
+  when ``d_min < 0.2``, else 0 (an if/elif chain: one case per step; timeout steps get 0);
 * ``sg_dqn``: SG-D3QN, whose terms add up on every step: success 0.25, collision -0.25, progress
-  ``0.2 * (d_prev - d_next)`` and ``1.0 * sum_i (d_i - 0.2)`` over humans closer than 0.2 m (no dt).
+  ``0.2 * (d_prev - d_next)`` and ``1.0 * sum_i (d_i - 0.2)`` over humans closer than 0.2 m (no
+  dt).
 
 The action is represented by the robot's motion from ``robot`` to ``next_robot``. ``reward_terms``
 returns the same numbers split into named ``(B,)`` terms, with ``total = direction + position`` and
@@ -17,20 +18,21 @@ returns the same numbers split into named ``(B,)`` terms, with ``total = directi
 How eq. 18-23 are read (each choice is tested in ``tests/inductive_bias/test_rewards.py``):
 
 * **d_i is ``events.separation``**: the closest surface-to-surface distance during the step, the
-  quantity the simulator judges collisions by, so reward and collision detection always agree; padded
-  humans have infinite separation there and so contribute nothing. Collision (eq. 20, ``d_i <= 0``) is
-  ``events.collision`` and arrival (eq. 18, ``d_g <= 0``) is ``events.success`` (within the robot radius
-  of the goal): the simulator decides events once and the reward reads them.
-* **Progress** (eq. 18): ``d_g^{t-1}`` is the robot-goal centre distance before the step and ``d_g^t``
-  is ``events.goal_distance`` after it. On success ``varsigma`` replaces the progress term.
-* **Collision steps score exactly ``tau``** in the position reward: the goal (progress) and safety terms
-  are 0 there. Eq. 19 literally sums ``r_coll + r_safe``, but on a collision step ``d_i <= 0`` is a
-  penetration depth of the straight-line interpolation, not a social distance, and the CrowdNav family
-  whose settings the paper follows penalises a collision with the constant alone; so the paper's
-  "penalty when a collision occurs" stays the reported -0.25. The direction term (eq. 17) still applies:
-  it judges the chosen direction, which every step has.
-* **Safety** (eq. 21-22) sums ``d_i - d_safe`` over all humans with ``d_i <= d_safe`` (it applies on
-  success steps too); the threshold is ``RewardConfig.d_safe`` for every kind.
+  quantity the simulator judges collisions by, so reward and collision detection always agree;
+  padded humans have infinite separation there and so contribute nothing. Collision (eq. 20, ``d_i
+  <= 0``) is ``events.collision`` and arrival (eq. 18, ``d_g <= 0``) is ``events.success`` (within
+  the robot radius of the goal): the simulator decides events once and the reward reads them.
+* **Progress** (eq. 18): ``d_g^{t-1}`` is the robot-goal centre distance before the step and
+  ``d_g^t`` is ``events.goal_distance`` after it. On success ``varsigma`` replaces the progress
+  term.
+* **Collision steps score exactly ``tau``** in the position reward: the goal (progress) and safety
+  terms are 0 there. Eq. 19 literally sums ``r_coll + r_safe``, but on a collision step ``d_i <=
+  0`` is a penetration depth of the straight-line interpolation, not a social distance, and the
+  CrowdNav family whose settings the paper follows penalises a collision with the constant alone;
+  so the paper's "penalty when a collision occurs" stays the reported -0.25. The direction term
+  (eq. 17) still applies: it judges the chosen direction, which every step has.
+* **Safety** (eq. 21-22) sums ``d_i - d_safe`` over all humans with ``d_i <= d_safe`` (it applies
+  on success steps too); the threshold is ``RewardConfig.d_safe`` for every kind.
 * **Timeout** has no reward of its own in any kind.
 """
 
@@ -71,7 +73,7 @@ def collision_reward(config: RewardConfig, events: StepEvents) -> Any:
 
 
 def safety_reward(config: RewardConfig, events: StepEvents) -> Any:
-    """Eq. 21-22: ``sum_i (d_i - d_safe)`` over humans with ``d_i <= d_safe``; 0 on collision, ``(B,)``."""
+    """Eq. 21-22: ``sum_i (d_i - d_safe)`` over humans with ``d_i <= d_safe``, ``(B,)``; 0 on collision."""
     xp = _ops(events.goal_distance)
     total = _close_sum(events.separation, config.d_safe, inclusive=True)
     return xp.where(events.collision, 0.0, total)
@@ -98,12 +100,14 @@ def reward_terms(
 
     Args:
         config: reward constants; ``config.kind`` selects the reward.
-        robot, next_robot: ``(B, 9)`` robot states before/after the step.
-        humans, next_humans: ``(B, N, 5)`` human states before/after the step.
+        robot: ``(B, 9)`` robot state before the step.
+        humans: ``(B, N, 5)`` human states before the step.
+        next_robot: ``(B, 9)`` robot state after it (its velocity is the action).
+        next_humans: ``(B, N, 5)`` human states after it.
         events: ``step_events`` of this step (same batch and humans).
         dt: step length, s (only CrowdNav's discomfort term uses it).
-        mask: optional ``(B, N)`` bool, True for present humans (direction term only); by default the
-            humans with finite ``events.separation`` (``step_events`` marks padded humans ``inf``).
+        mask: optional ``(B, N)`` bool, True for present humans (direction term only); by default
+            the humans with finite ``events.separation`` (``step_events`` marks padded ones ``inf``).
 
     Returns:
         ``{"direction", "goal", "collision", "safety", "position", "total"}``; terms a kind does not
@@ -122,7 +126,8 @@ def reward_terms(
         # elif chain: discomfort only on steps that are not collision, success or timeout
         plain = ~(events.collision | events.success | events.timeout)
         close = plain & (events.min_separation < config.d_safe)
-        discomfort = (events.min_separation - config.d_safe) * config.crowdnav_discomfort_factor * dt
+        factor = config.crowdnav_discomfort_factor * dt
+        discomfort = (events.min_separation - config.d_safe) * factor
         safety = xp.where(close, discomfort, zero)
     else:  # sg_dqn (kind validated in _validate)
         progress = config.sg_progress * (_goal_distance(robot) - events.goal_distance)
@@ -152,8 +157,9 @@ def reward(
     *,
     mask: Any = None,
 ) -> Any:
-    """The reward of one step, ``(B,)``; ``reward_terms(...)["total"]`` (see there for the arguments)."""
-    return reward_terms(config, robot, humans, next_robot, next_humans, events, dt, mask=mask)["total"]
+    """The reward of one step, ``(B,)``: ``reward_terms(...)["total"]`` (arguments as there)."""
+    terms = reward_terms(config, robot, humans, next_robot, next_humans, events, dt, mask=mask)
+    return terms["total"]
 
 
 def _goal_distance(robot: Any) -> Any:

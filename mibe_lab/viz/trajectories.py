@@ -22,6 +22,7 @@ import numpy as np
 from matplotlib import patheffects
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.axes import Axes
+from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
@@ -149,11 +150,11 @@ def plot_trajectory(robot_path: np.ndarray, human_path: np.ndarray,
     _setup_axes(ax, robot, humans, extent)
     circles, labels = circle_steps(len(robot), dt), label_steps(len(robot), dt, label_every)
     # Humans first so the robot, the subject of the figure, is drawn on top.
-    for z, (name, color, xy, radius) in reversed(list(enumerate(_agents(robot, humans)))):
-        z = 3 - 0.01 * z
+    for order, (name, color, xy, radius) in reversed(list(enumerate(_agents(robot, humans)))):
+        z = 3 - 0.01 * order
         ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1.2, zorder=z)
         for k in circles:
-            ax.add_patch(Circle(tuple(xy[k]), radius, facecolor=(*_rgb(color), 0.12),
+            ax.add_patch(Circle(tuple(xy[k]), radius, facecolor=(*to_rgb(color), 0.12),
                                 edgecolor=color, lw=1.0, zorder=z, gid=name))
         for k in labels:
             ax.annotate(f"{k * dt:g}", tuple(xy[k]), xytext=(5, 5), textcoords="offset points",
@@ -170,12 +171,6 @@ def plot_trajectory(robot_path: np.ndarray, human_path: np.ndarray,
     if title:
         ax.set_title(title)
     return ax
-
-
-def _rgb(color: Any) -> tuple[float, float, float]:
-    from matplotlib.colors import to_rgb
-
-    return to_rgb(color)
 
 
 def _atomic_path(path: str | Path) -> tuple[Path, Path]:
@@ -224,7 +219,7 @@ def plot_comparison(cases: dict[str, Sequence], ncols: int | None = None, *, dt:
     ncols = ncols or min(len(cases), 4)
     nrows = math.ceil(len(cases) / ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(panel_size * ncols, panel_size * nrows),
-                             squeeze=False, constrained_layout=True)
+                             squeeze=False, layout="compressed")
     for i, (ax, (name, case)) in enumerate(zip(axes.flat, cases.items(), strict=False)):
         robot_path, human_path, *rest = case
         t_end = (len(robot_path) - 1) * dt
@@ -262,7 +257,7 @@ def animate_episode(robot_path: np.ndarray, human_path: np.ndarray,
     trails, bodies = [], []
     for z, (_, color, xy, radius) in enumerate(agents):
         trails.append(ax.plot([], [], color=color, lw=1.2, zorder=3 - 0.01 * z)[0])
-        bodies.append(ax.add_patch(Circle(tuple(xy[0]), radius, facecolor=(*_rgb(color), 0.35),
+        bodies.append(ax.add_patch(Circle(tuple(xy[0]), radius, facecolor=(*to_rgb(color), 0.35),
                                           edgecolor=color, zorder=3 - 0.01 * z)))
         ax.plot(*xy[0], ls="", marker="p", ms=9, color=color, mec="white", mew=0.6, zorder=4)
     ax.plot(*robot[0, 5:7], ls="", marker="*", ms=14, color=GOAL_COLOR, mec="black", zorder=4)
