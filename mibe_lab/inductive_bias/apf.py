@@ -51,7 +51,7 @@ from mibe_lab.frames import _ops, check_state
 CONTACT_EPS = 1e-2
 """Smallest surface distance (m) used inside the repulsive field; overlap is clamped to it."""
 MIN_SPEED = 1e-6
-"""Speeds (m/s) at or below this count as standing still: ``theta_0`` is then the heading ``theta``."""
+"""Speeds (m/s) at or below this count as standing still (``theta_0`` is then ``theta``)."""
 FORCE_EPS = 1e-9
 """Resultant forces at or below this norm have no direction: the direction reward is then 0."""
 _TINY = 1e-12
@@ -136,9 +136,9 @@ def repulsive_force(
     d_huma: float = _DEFAULT.d_huma,
     mask: Any = None,
 ) -> Any:
-    """Eq. 15: ``F_rep,i = phi (1/d_i - 1/d_huma) / d_i^2 * grad d_i`` for ``d_i <= d_huma``, else 0.
+    """Eq. 15: ``F_rep,i = phi (1/d_i - 1/d_huma) / d_i^2 * grad d_i`` if ``d_i <= d_huma``, else 0.
 
-    ``grad d_i`` is the unit vector from human ``i`` to the robot, so the force pushes the robot away.
+    ``grad d_i`` is the unit vector from human ``i`` to the robot: the force pushes the robot away.
 
     Args:
         robot: ``(B, 9)`` robot state.

@@ -73,7 +73,10 @@ def collision_reward(config: RewardConfig, events: StepEvents) -> Any:
 
 
 def safety_reward(config: RewardConfig, events: StepEvents) -> Any:
-    """Eq. 21-22: ``sum_i (d_i - d_safe)`` over humans with ``d_i <= d_safe``, ``(B,)``; 0 on collision."""
+    """Eq. 21-22: ``sum_i (d_i - d_safe)`` over humans with ``d_i <= d_safe``; 0 on collision.
+
+    Returns ``(B,)``; ``d_i`` is ``events.separation``.
+    """
     xp = _ops(events.goal_distance)
     total = _close_sum(events.separation, config.d_safe, inclusive=True)
     return xp.where(events.collision, 0.0, total)
@@ -107,7 +110,7 @@ def reward_terms(
         events: ``step_events`` of this step (same batch and humans).
         dt: step length, s (only CrowdNav's discomfort term uses it).
         mask: optional ``(B, N)`` bool, True for present humans (direction term only); by default
-            the humans with finite ``events.separation`` (``step_events`` marks padded ones ``inf``).
+            those with finite ``events.separation`` (``step_events`` marks padded ones ``inf``).
 
     Returns:
         ``{"direction", "goal", "collision", "safety", "position", "total"}``; terms a kind does not

@@ -1,30 +1,26 @@
 """ORCA velocities for many crowds at once: a float32 numba port of RVO2's agent step.
 
-Each human picks the velocity closest to its preferred one that lies inside its max-speed disc and
-on the permitted side of one ORCA half-plane per neighbour (van den Berg et al., 2011). This module
-reproduces ``Agent::computeNeighbors`` + ``Agent::computeNewVelocity`` of the C++ RVO2 library
-(agent-agent constraints only, no obstacles) for a batch of scenes, so a simulator can step 256
-crowds in one call instead of driving 256 ``RVOSimulator`` objects.
+Each human takes the velocity closest to its preferred one inside its max-speed disc and on the
+permitted side of one ORCA half-plane per neighbour (van den Berg et al., 2011). We reproduce
+``Agent::computeNeighbors`` + ``Agent::computeNewVelocity`` of the C++ RVO2 library (agent-agent
+lines only, no obstacles) for a batch of scenes instead of driving one ``RVOSimulator`` per scene.
 
-Why float32 and odd-looking arithmetic: RVO2 computes in ``float`` and its ``Vector2 / s`` multiplies
-by ``1.0f / s``. ORCA's infeasible branch (linearProgram3) is ill-conditioned, so a float64 port
-drifts from the C++ by up to 2 m/s there; mirroring every operation in float32, in RVO2's order,
-matches it bit for bit (checked against the ``pyrvo`` bindings in ``tests/sim/test_orca.py``).
+Why float32 and odd-looking arithmetic: RVO2 computes in ``float``, and its ``Vector2 / s``
+multiplies by ``1.0f / s``. The infeasible branch (linearProgram3) is ill-conditioned, so a float64
+port drifts from the C++ by up to metres per second there; repeating every operation in float32,
+in RVO2's order, matches it bit for bit (``tests/sim/test_orca.py`` checks against ``pyrvo``).
 
-Neighbour ties: RVO2 keeps the ``max_neighbors`` closest agents with ``distSq < neighborDist**2``
-sorted by ``distSq``; equal distances keep the order in which its kd-tree visits agents. We visit
-agents in index order, which *is* RVO2's order for up to 10 agents (its kd-tree is then one leaf).
-For larger crowds only exactly equal float32 distances can order differently.
+Neighbour ties: RVO2 keeps the ``max_neighbors`` closest agents with ``distSq < neighborDist**2``,
+sorted by ``distSq``, equal distances in the order its kd-tree visits agents. We visit agents in
+index order, which *is* RVO2's order for up to 10 agents (its kd-tree is then a single leaf); in
+larger crowds exactly equal float32 distances may be ordered (or cut) differently.
 
-Two deliberate deviations. (1) In nearly parallel, ill-conditioned infeasible cases float32
-round-off in RVO2's LP can return a speed above ``max_speed`` (in dense random crowds ~1 % of
-agents by > 1e-5 relative, a few by several times ``max_speed``); we then rescale the result onto
-the max-speed circle, so RVO2's output is reproduced wherever it stays within its own speed limit
-(to 5e-6 relative). (2) RVO2 returns NaN for two overlapping agents whose cutoff vector ``w`` is
-exactly zero (e.g. coincident agents with equal velocities). We push them apart along +-x, the lower
-index going +x, so that the pair separates instead of poisoning the simulation; any other line
-RVO2 would build from non-finite numbers (subnormal distances between zero-radius agents) is
-dropped.
+Deviations, only where RVO2 misbehaves: (1) float32 round-off in linearProgram3 can return a speed
+above ``max_speed`` (in dense random crowds ~1 % of agents by > 1e-5 relative, a few by several
+times); we rescale such results onto the max-speed circle. (2) For overlapping agents whose cutoff
+vector ``w`` is exactly zero (e.g. coincident, equal velocities) RVO2 divides 0 by 0 and returns
+NaN; we push the pair apart along x (lower index to +x). Any other line that would hold non-finite
+numbers (subnormal distances between zero-radius agents) is dropped.
 """
 
 from __future__ import annotations
@@ -212,8 +208,7 @@ def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt
                     s = cr * inv_dt - w_len
                     ux, uy = s * ux, s * uy
                 lpx, lpy = vix + _HALF * ux, viy + _HALF * uy  # each agent takes half the effort
-                if not (np.isfinite(ldx) and np.isfinite(ldy) and np.isfinite(lpx)
-                        and np.isfinite(lpy)):
+                if not np.isfinite(ldx + ldy + lpx + lpy):  # see module docstring
                     continue
                 dx[n_lines], dy[n_lines], px[n_lines], py[n_lines] = ldx, ldy, lpx, lpy
                 n_lines += 1
@@ -230,24 +225,8 @@ def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt
             out[b, i, 1] = ry
 
 
-def _as_f32(name, value, shape, mask):
-    """Cast to float32 and check shape and finiteness of the entries of present agents."""
-    arr = np.asarray(value)
-    if arr.shape != shape:
-        raise ValueError(f"{name} must have shape {shape} (B, N{', 2' * (len(shape) == 3)}); "
-                         f"got {arr.shape}")
-    with np.errstate(over="ignore"):  # float32 overflow becomes inf and is reported below
-        arr = np.ascontiguousarray(arr, dtype=np.float32)
-    sel = arr[mask]
-    if not np.all(np.isfinite(sel)):
-        bad = np.asarray(value)[mask][~np.isfinite(sel)][0]
-        raise ValueError(f"{name} must be finite and within float32 range for present agents; "
-                         f"got {bad}")
-    return arr, sel
-
-
 def _as_scalar(name, value, allow_zero):
-    with np.errstate(over="ignore"):
+    with np.errstate(over="ignore"):  # float32 overflow becomes inf, reported below
         x = _F(value)
     if not np.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
         allowed = ">= 0" if allow_zero else "> 0"
@@ -256,22 +235,27 @@ def _as_scalar(name, value, allow_zero):
 
 
 def _validate(positions, velocities, pref_velocities, radii, max_speeds, mask):
+    """Float32 C-contiguous copies; only present agents' entries are checked (padding is free)."""
     pos = np.asarray(positions)
     if pos.ndim != 3 or pos.shape[2] != 2:
         raise ValueError(f"positions must have shape (B, N, 2); got {pos.shape}")
     bn = pos.shape[:2]
-    if mask is None:
-        m = np.ones(bn, dtype=np.bool_)
-    else:
-        m = np.asarray(mask)
-        if m.shape != bn or m.dtype != np.bool_:
-            raise ValueError(f"mask must be a bool array of shape {bn}; got {m.dtype} {m.shape}")
-        m = np.ascontiguousarray(m)
+    m = np.ones(bn, np.bool_) if mask is None else np.ascontiguousarray(mask)
+    if m.shape != bn or m.dtype != np.bool_:
+        raise ValueError(f"mask must be a bool array of shape {bn}; got {m.dtype} {m.shape}")
     arrays = []
     for name, val, shape in (("positions", pos, bn + (2,)), ("velocities", velocities, bn + (2,)),
                              ("pref_velocities", pref_velocities, bn + (2,)),
                              ("radii", radii, bn), ("max_speeds", max_speeds, bn)):
-        arr, sel = _as_f32(name, val, shape, m)
+        val = np.asarray(val)
+        if val.shape != shape:
+            raise ValueError(f"{name} must have shape {shape}; got {val.shape}")
+        with np.errstate(over="ignore"):
+            arr = np.ascontiguousarray(val, dtype=np.float32)
+        sel = arr[m]
+        if not np.all(np.isfinite(sel)):
+            raise ValueError(f"{name} must be finite and within float32 range for present "
+                             f"agents; got {val[m][~np.isfinite(sel)][0]}")
         if len(shape) == 2 and np.any(sel < 0):
             raise ValueError(f"{name} must be >= 0 for present agents; got {sel[sel < 0][0]}")
         arrays.append(arr)

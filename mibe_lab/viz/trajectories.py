@@ -112,14 +112,15 @@ def _agents(robot: np.ndarray, humans: np.ndarray) -> list[tuple[str, Any, np.nd
     return agents
 
 
-def _legend(ax: Axes, turning: bool) -> None:
+def legend_handles(turning: bool = True) -> list[Line2D]:
+    """Proxy artists explaining the markers (for ``ax.legend`` or ``fig.legend``)."""
     handles = [Line2D([], [], color=ROBOT_COLOR, label="robot"),
                Line2D([], [], color=human_color(0), label="humans"),
                Line2D([], [], ls="", marker="p", color="0.4", label="start"),
                Line2D([], [], ls="", marker="*", color=GOAL_COLOR, ms=10, label="robot goal")]
     if turning:
         handles.append(Line2D([], [], ls="", marker="s", color="0.4", label="turning point"))
-    ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85, handlelength=1.5)
+    return handles
 
 
 def plot_trajectory(robot_path: np.ndarray, human_path: np.ndarray,
@@ -166,8 +167,9 @@ def plot_trajectory(robot_path: np.ndarray, human_path: np.ndarray,
     if show_goal:
         ax.plot(*robot[0, 5:7], ls="", marker="*", ms=14, color=GOAL_COLOR, mec="black", mew=0.6,
                 zorder=4)
-    if legend:
-        _legend(ax, bool(points))
+    if legend:  # below the axes, where it never hides a path
+        ax.legend(handles=legend_handles(bool(points)), loc="upper center", fontsize=7,
+                  bbox_to_anchor=(0.5, -0.11), ncol=5, frameon=False, handlelength=1.5)
     if title:
         ax.set_title(title)
     return ax
@@ -220,13 +222,17 @@ def plot_comparison(cases: dict[str, Sequence], ncols: int | None = None, *, dt:
     nrows = math.ceil(len(cases) / ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(panel_size * ncols, panel_size * nrows),
                              squeeze=False, layout="compressed")
-    for i, (ax, (name, case)) in enumerate(zip(axes.flat, cases.items(), strict=False)):
+    turning = False
+    for ax, (name, case) in zip(axes.flat, cases.items(), strict=False):
         robot_path, human_path, *rest = case
+        turning |= bool(rest and len(rest[0]))
         t_end = (len(robot_path) - 1) * dt
-        plot_trajectory(robot_path, human_path, *rest, dt=dt, ax=ax, legend=i == 0,
+        plot_trajectory(robot_path, human_path, *rest, dt=dt, ax=ax, legend=False,
                         title=f"{name}: {t_end:g} s", **kw)
     for ax in axes.flat[len(cases):]:
         fig.delaxes(ax)
+    fig.legend(handles=legend_handles(turning), loc="outside lower center", ncol=5, fontsize=8,
+               frameon=False)
     return fig
 
 
