@@ -45,6 +45,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from mibe_lab.config import RewardConfig
 from mibe_lab.frames import _ops, check_state
 
@@ -67,10 +69,10 @@ def validate_state(robot: Any, humans: Any, mask: Any = None) -> None:
         mask: optional ``(B, N)`` bool, True for present humans.
     """
     check_state(robot, humans)
-    if robot.shape[0] and float(robot[:, 4].min()) < 0:
-        raise ValueError(f"robot radius {float(robot[:, 4].min())!r} < 0; radii must be >= 0")
-    if humans.shape[0] * humans.shape[1] and float(humans[..., 4].min()) < 0:
-        raise ValueError(f"human radius {float(humans[..., 4].min())!r} < 0; radii must be >= 0")
+    for name, radii in (("robot", robot[:, 4]), ("human", humans[..., 4])):
+        smallest = _smallest(radii)
+        if smallest < 0:
+            raise ValueError(f"{name} radius {smallest!r} < 0; radii must be >= 0")
     if mask is not None and tuple(mask.shape) != tuple(humans.shape[:2]):
         raise ValueError(f"mask has shape {tuple(mask.shape)}; expected {tuple(humans.shape[:2])}")
 
@@ -122,7 +124,7 @@ def repulsive_potential(
     """
     validate_state(robot, humans, mask)
     xp = _ops(robot)
-    _, distance = _geometry(robot, humans)
+    distance = _geometry(robot, humans)[1]
     clamped = distance.clip(CONTACT_EPS, None)
     potential = 0.5 * phi * (1.0 / clamped - 1.0 / d_huma) ** 2
     return xp.where(_in_range(distance, d_huma, mask), potential, 0.0)
@@ -220,6 +222,14 @@ def direction_reward(
     penalty = -config.zeta * (gap / math.pi).clip(0.0, 1.0)
     defined = (force**2).sum(-1) > FORCE_EPS**2
     return xp.where(defined, penalty, 0.0)
+
+
+def _smallest(values: Any) -> float:
+    """Smallest entry as a Python float (``inf`` when empty), detached from any autograd graph."""
+    if values.numel() if _ops(values) is not np else values.size:
+        smallest = values.min()
+        return float(smallest if _ops(values) is np else smallest.detach())
+    return math.inf
 
 
 def _geometry(robot: Any, humans: Any) -> tuple[Any, Any, Any]:

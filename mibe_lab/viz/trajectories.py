@@ -2,7 +2,7 @@
 
 The style is CrowdNav's ``traj`` render: the robot in black, each human in its own colour, paths as
 lines, an agent-sized circle every whole second, time labels beside some circles, a pentagon at each
-start, a square where a human reached its goal and turned to a new one, and the robot's goal as a star.
+start, a square where a human reached its goal and turned to a new one, the robot's goal as a star.
 
 Inputs are what ``mibe_lab.evaluate.run_episodes(..., record=True)`` stores per episode:
 ``robot_path`` ``(T + 1, 9)`` robot states ``[px, py, vx, vy, radius, gx, gy, v_pref, theta]``,
@@ -186,9 +186,9 @@ def _atomic_path(path: str | Path) -> tuple[Path, Path]:
 def save_trajectory_png(path: str | Path, robot_path: np.ndarray, human_path: np.ndarray,
                         turning_points: TurningPoints = (), *, dpi: int = 150, **kw: Any) -> Path:
     """Plot an episode (``plot_trajectory`` keywords in ``kw``) and write it as a PNG atomically."""
-    path, tmp = _atomic_path(path)
     fig = Figure(figsize=(5, 5))  # not pyplot: nothing stays open or pops up in a notebook
     plot_trajectory(robot_path, human_path, turning_points, ax=fig.add_subplot(), **kw)
+    path, tmp = _atomic_path(path)  # after plotting, so bad input leaves no empty folder
     try:
         fig.savefig(tmp, format="png", dpi=dpi, bbox_inches="tight")
         tmp.replace(path)
@@ -256,7 +256,7 @@ def animate_episode(robot_path: np.ndarray, human_path: np.ndarray,
     """
     robot, humans = check_paths(robot_path, human_path)
     points = _check_turning_points(turning_points, humans.shape[1])
-    fig = Figure(figsize=(5, 5), dpi=80)  # not pyplot: no stray static copy in notebooks
+    fig = Figure(figsize=(5, 5), dpi=80, layout="compressed")  # not pyplot: no stray copy shown
     ax = fig.add_subplot()
     _setup_axes(ax, robot, humans, extent)
     agents = _agents(robot, humans)
@@ -294,7 +294,14 @@ def animation_html(anim: FuncAnimation) -> str:
 
 
 def save_gif(anim: FuncAnimation, path: str | Path, *, fps: float = 8, dpi: int = 80) -> Path:
-    """Write the animation as a GIF with Pillow (no ffmpeg needed), atomically."""
+    """Write the animation as a GIF with Pillow (no ffmpeg needed), atomically.
+
+    Args:
+        anim: an animation from ``animate_episode``.
+        path: where to write, parent folders created.
+        fps: GIF frame rate (the default matches ``animate_episode``'s).
+        dpi: resolution; 80 dpi keeps a 25 s episode at a few MB.
+    """
     path, tmp = _atomic_path(path)
     try:
         anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi)

@@ -176,7 +176,9 @@ def test_speed_limit_finite_and_masking(kw):
     out = orca_velocities(**kw)
     assert out.shape == kw["positions"].shape and np.all(np.isfinite(out))
     speed = np.linalg.norm(out, axis=-1)
-    assert np.all(speed <= kw["max_speeds"].astype(F32) * (1 + 1e-5))
+    # Relative tolerance for float32 round-off. The absolute 1e-18 m/s covers speeds whose float32
+    # square underflows (|v| < ~1e-19), which RVO2's own ``absSq(v) > r * r`` test cannot see.
+    assert np.all(speed <= kw["max_speeds"].astype(F32) * (1 + 1e-5) + 1e-18)
     mask = kw["mask"]
     assert np.all(out[~mask] == 0)
     # Absent agents must not influence anybody: same answer with them removed.
