@@ -5,12 +5,15 @@ robot's velocity comes from outside (a policy). One ``step`` moves every live ep
 
 1. humans' new velocities from ORCA on the *current* state (RVO2's update order), positions += v dt;
 2. the robot moves with the given velocity;
-3. events from the states before and after (``mibe_lab.sim.events.step_events``: collision by
-   closest approach during the step, success within the robot radius of the goal, timeout, discomfort);
+3. events from the states before and after, as ``mibe_lab.sim.events.step_events`` defines them
+   (collision by closest approach during the step, success within the robot radius of the goal,
+   timeout, discomfort);
 4. humans that reached their goal either stay (``humans_stop_at_goal``) or get a new goal in the
    square; the old goal is recorded as a turning point.
 
 Finished episodes are frozen until ``reset`` is called for them; their events stay False.
+Steps 1-3 run as one compiled call (``mibe_lab.sim.fused_step``), checked against the NumPy
+reference functions named above.
 """
 
 from __future__ import annotations
@@ -21,7 +24,8 @@ import numpy as np
 
 from mibe_lab.config import EnvConfig
 from mibe_lab.frames import HUMAN_DIM, ROBOT_DIM
-from mibe_lab.sim.events import StepEvents, step_events
+from mibe_lab.sim.events import StepEvents
+from mibe_lab.sim.fused_step import advance
 from mibe_lab.sim.orca import orca_velocities
 from mibe_lab.sim.scenarios import sample_humans, sample_new_goal
 
@@ -64,6 +68,11 @@ class CrowdSim:
         c = config
         self._radii = np.full((batch_size, n), c.human_radius + c.orca_radius_padding)
         self._max_speeds = np.full((batch_size, n), c.v_pref)
+        # float32 ORCA constants computed as orca_velocities does (bit-identical results)
+        f32 = np.float32
+        self._orca_constants = (f32(c.orca_neighbor_dist) * f32(c.orca_neighbor_dist),
+                                int(min(c.orca_max_neighbors, max(n - 1, 0))),
+                                f32(1.0) / f32(c.orca_time_horizon), f32(1.0) / f32(c.time_step))
 
     @property
     def num_humans(self) -> int:
@@ -124,7 +133,8 @@ class CrowdSim:
                 unchanged when standing still).
 
         Returns:
-            The step's ``StepEvents``; rows of already finished episodes are all False.
+            The step's ``StepEvents`` (as ``step_events`` defines them); rows of already finished
+            episodes are all False.
         """
         velocity = np.asarray(robot_velocity, dtype=float)
         if velocity.shape != (self.batch_size, 2) or not np.isfinite(velocity).all():
@@ -132,37 +142,37 @@ class CrowdSim:
                              f"got shape {velocity.shape}")
         c = self.config
         live = ~self.done
-        robot, humans = self.robot.copy(), self.humans.copy()
-        next_humans = humans.copy()
-        next_humans[..., 2:4] = self.human_velocities()
-        next_humans[..., :2] += next_humans[..., 2:4] * c.time_step
-        next_robot = robot.copy()
-        next_robot[:, 2:4] = velocity
-        next_robot[:, :2] += velocity * c.time_step
+        b, n = self.batch_size, self.num_humans
+        next_robot, next_humans = np.empty_like(self.robot), np.empty_like(self.humans)
+        separation, human_goal_dist = np.empty((b, n)), np.empty((b, n))
+        min_sep, goal_dist = np.empty(b), np.empty(b)
+        advance(self.robot, self.humans, self.human_goals, velocity, live,
+                c.human_radius + c.orca_radius_padding, c.v_pref, *self._orca_constants,
+                c.time_step, next_robot, next_humans, separation, min_sep, goal_dist,
+                human_goal_dist)
         if robot_theta is None:
             moving = (velocity**2).sum(-1) > 0
             heading = np.arctan2(velocity[:, 1], velocity[:, 0])
-            next_robot[:, 8] = np.where(moving, heading, robot[:, 8])
+            next_robot[:, 8] = np.where(moving & live, heading, self.robot[:, 8])
         else:
-            next_robot[:, 8] = robot_theta
-        timed_out = self.steps + 1 >= c.max_steps
-        events = step_events(robot, humans, next_robot, next_humans, d_safe=c.discomfort_dist,
-                             timed_out=timed_out)
-        events = StepEvents(*(np.where(live if f.ndim == 1 else live[:, None], f, False)
-                              if f.dtype == bool else f for f in events))
-        self.robot[live] = next_robot[live]
-        self.humans[live] = next_humans[live]
-        self.steps[live] += 1
-        self._update_goals(live)
+            next_robot[:, 8] = np.where(live, robot_theta, self.robot[:, 8])
+        collision = live & (min_sep < 0)
+        success = live & (goal_dist < self.robot[:, 4]) & ~collision
+        timeout = live & (self.steps + 1 >= c.max_steps) & ~collision & ~success
+        discomfort = live & (min_sep < c.discomfort_dist) & ~collision
+        self.robot, self.humans = next_robot, next_humans
+        self.steps += live
+        reached = (human_goal_dist < self.humans[..., 4]) & live[:, None]
+        if reached.any():
+            self._update_goals(reached)
+        events = StepEvents(collision, success, timeout, discomfort, separation, min_sep, goal_dist)
         self.done |= events.done
         return events
 
-    def _update_goals(self, live: np.ndarray) -> None:
+    def _update_goals(self, reached: np.ndarray) -> None:
         """Re-sample goals of humans that reached theirs (unless they stop there)."""
         if self.config.humans_stop_at_goal:
             return
-        dist = np.sqrt(((self.humans[..., :2] - self.human_goals) ** 2).sum(-1))
-        reached = (dist < self.humans[..., 4]) & live[:, None]
         for b, i in zip(*np.nonzero(reached), strict=True):
             old = self.human_goals[b, i].copy()
             self.turning_points[b].append((int(self.steps[b]), int(i), float(old[0]), float(old[1])))

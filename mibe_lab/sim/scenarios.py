@@ -23,12 +23,10 @@ class PlacementError(ValueError):
     """The crowd cannot be placed without overlap within the allowed number of tries."""
 
 
-def _clear(point: np.ndarray, others: list[np.ndarray], radius: float, gap: float,
-           radii: list[float]) -> bool:
-    for other, other_radius in zip(others, radii, strict=True):
-        if np.hypot(*(point - other)) < radius + other_radius + gap:
-            return False
-    return True
+def _clear(point: np.ndarray, others: np.ndarray, min_dist: np.ndarray) -> bool:
+    """True when ``point`` keeps at least ``min_dist[k]`` from every ``others[k]``."""
+    delta = others - point
+    return bool(((delta * delta).sum(1) >= min_dist * min_dist).all())
 
 
 def sample_humans(config: EnvConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -46,11 +44,17 @@ def sample_humans(config: EnvConfig, rng: np.random.Generator) -> tuple[np.ndarr
         PlacementError: if some human cannot be placed within ``placement_max_tries`` samples.
     """
     r, gap, width = config.human_radius, config.placement_gap, config.square_width
-    starts = [np.asarray(config.robot_start, float)]
-    goals = [np.asarray(config.robot_goal, float)]
-    radii = [config.robot_radius]
-    for index in range(config.num_humans):
+    n = config.num_humans
+    # rows 0..n: starts (robot first), rows n+1..2n+1: goals; filled as humans are placed
+    points = np.empty((2 * (n + 1), 2))
+    min_dist = np.empty(2 * (n + 1))
+    points[0], points[n + 1] = config.robot_start, config.robot_goal
+    min_dist[[0, n + 1]] = r + config.robot_radius + gap
+    min_dist[1:n + 1] = min_dist[n + 2:] = 2 * r + gap
+    for index in range(n):
         circle = index < config.num_circle_humans
+        placed = np.concatenate([np.arange(index + 1), np.arange(n + 1, n + 2 + index)])
+        others, limits = points[placed], min_dist[placed]
         for _ in range(config.placement_max_tries):
             if circle:
                 angle = rng.uniform(0.0, 2.0 * np.pi)
@@ -61,18 +65,15 @@ def sample_humans(config: EnvConfig, rng: np.random.Generator) -> tuple[np.ndarr
                 side = 1.0 if rng.random() < 0.5 else -1.0
                 start = np.array([rng.random() * width / 2 * side, (rng.random() - 0.5) * width])
                 goal = np.array([-rng.random() * width / 2 * side, (rng.random() - 0.5) * width])
-            points = starts + goals
-            if _clear(start, points, r, gap, radii * 2) and _clear(goal, points, r, gap, radii * 2):
+            if _clear(start, others, limits) and _clear(goal, others, limits):
                 break
         else:
             raise PlacementError(
                 f"could not place human {index} of {config.num_humans} in scenario "
                 f"{config.scenario!r} after placement_max_tries={config.placement_max_tries}; "
                 "use fewer humans, a smaller radius or a larger circle/square")
-        starts.append(start)
-        goals.append(goal)
-        radii.append(r)
-    return np.array(starts[1:]).reshape(-1, 2), np.array(goals[1:]).reshape(-1, 2)
+        points[index + 1], points[n + 2 + index] = start, goal
+    return points[1:n + 1].copy(), points[n + 2:].copy()
 
 
 def sample_new_goal(config: EnvConfig, position: np.ndarray, rng: np.random.Generator) -> np.ndarray:

@@ -1,0 +1,93 @@
+"""The simulator's hot path in one compiled call: ORCA, integration and separations.
+
+``CrowdSim.step`` could chain NumPy calls (``preferred_velocity`` -> ``orca_velocities`` ->
+``step_events``), but at small batches the ~60 small array operations cost far more than the
+arithmetic (measured: ~3,000 steps/s at batch 1 with 5 humans). This kernel does the same
+computation in one numba call. It mirrors, operation for operation:
+
+* ``mibe_lab.sim.crowd.preferred_velocity`` (float64), then the float32 ORCA kernel of
+  ``mibe_lab.sim.orca`` exactly as ``orca_velocities`` calls it;
+* ``mibe_lab.sim.events.closest_approach`` for the robot-human separations.
+
+``tests/sim/test_fused_step.py`` checks it against those reference functions on random states, so
+the readable NumPy versions stay the definition and this file is only the fast route.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from mibe_lab.sim.orca import _orca_kernel
+
+
+@njit(cache=True)
+def advance(robot, humans, goals, velocity, live, orca_radius, v_pref, range_sq, cap, inv_th,
+            inv_dt, dt, next_robot, next_humans, separation, min_separation, goal_distance,
+            human_goal_distance):
+    """Advance every live episode one step (robot heading is left to the caller).
+
+    Args:
+        robot: ``(B, 9)`` robot states; humans: ``(B, N, 5)``; goals: ``(B, N, 2)`` human goals.
+        velocity: ``(B, 2)`` robot velocity for the step, m/s.
+        live: ``(B,)`` bool, episodes to advance (others are copied unchanged).
+        orca_radius, v_pref: ORCA radius (padded) and max speed of the humans.
+        range_sq, cap, inv_th, inv_dt: float32 ORCA constants as ``orca_velocities`` computes them.
+        dt: time step, s.
+        next_robot, next_humans: outputs, same shapes as the inputs.
+        separation: output ``(B, N)`` closest surface distance during the step, m.
+        min_separation, goal_distance: outputs ``(B,)``; human_goal_distance: output ``(B, N)``.
+    """
+    n_b, n_h = humans.shape[0], humans.shape[1]
+    f32 = np.float32
+    pos = np.empty((n_b, n_h, 2), f32)
+    vel = np.empty((n_b, n_h, 2), f32)
+    pref = np.empty((n_b, n_h, 2), f32)
+    rad = np.full((n_b, n_h), f32(orca_radius))
+    vmax = np.full((n_b, n_h), f32(v_pref))
+    mask = np.empty((n_b, n_h), np.bool_)
+    for b in range(n_b):
+        for i in range(n_h):
+            mask[b, i] = live[b]
+            dx, dy = goals[b, i, 0] - humans[b, i, 0], goals[b, i, 1] - humans[b, i, 1]
+            dist = math.sqrt(dx * dx + dy * dy)
+            scale = v_pref / max(dist, 1e-12) if dist > v_pref else 1.0
+            pos[b, i, 0], pos[b, i, 1] = f32(humans[b, i, 0]), f32(humans[b, i, 1])
+            vel[b, i, 0], vel[b, i, 1] = f32(humans[b, i, 2]), f32(humans[b, i, 3])
+            pref[b, i, 0], pref[b, i, 1] = f32(dx * scale), f32(dy * scale)
+    out = np.empty((n_b, n_h, 2), f32)
+    used = np.empty((n_b, n_h), np.bool_)
+    _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq, cap, inv_th, inv_dt, out, used)
+    for b in range(n_b):
+        next_robot[b, :] = robot[b, :]
+        next_humans[b, :, :] = humans[b, :, :]
+        if not live[b]:
+            min_separation[b] = np.inf
+            continue
+        rx0, ry0 = robot[b, 0], robot[b, 1]
+        rx1, ry1 = rx0 + velocity[b, 0] * dt, ry0 + velocity[b, 1] * dt
+        next_robot[b, 0], next_robot[b, 1] = rx1, ry1
+        next_robot[b, 2], next_robot[b, 3] = velocity[b, 0], velocity[b, 1]
+        gdx, gdy = robot[b, 5] - rx1, robot[b, 6] - ry1
+        goal_distance[b] = math.sqrt(gdx * gdx + gdy * gdy)
+        smallest = np.inf
+        for i in range(n_h):
+            hvx, hvy = float(out[b, i, 0]), float(out[b, i, 1])
+            hx0, hy0 = humans[b, i, 0], humans[b, i, 1]
+            hx1, hy1 = hx0 + hvx * dt, hy0 + hvy * dt
+            next_humans[b, i, 0], next_humans[b, i, 1] = hx1, hy1
+            next_humans[b, i, 2], next_humans[b, i, 3] = hvx, hvy
+            # closest approach of the relative motion p(s) = p0 + s (p1 - p0), s in [0, 1]
+            p0x, p0y = hx0 - rx0, hy0 - ry0
+            ex, ey = (hx1 - rx1) - p0x, (hy1 - ry1) - p0y
+            ee = ex * ex + ey * ey
+            s = min(max(-(p0x * ex + p0y * ey) / ee, 0.0), 1.0) if ee > 1e-12 else 0.0
+            cx, cy = p0x + s * ex, p0y + s * ey
+            sep = math.sqrt(cx * cx + cy * cy) - humans[b, i, 4] - robot[b, 4]
+            separation[b, i] = sep
+            smallest = min(smallest, sep)
+            qx, qy = hx1 - goals[b, i, 0], hy1 - goals[b, i, 1]
+            human_goal_distance[b, i] = math.sqrt(qx * qx + qy * qy)
+        min_separation[b] = smallest
