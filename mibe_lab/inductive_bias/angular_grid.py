@@ -83,7 +83,7 @@ def angular_grid(
         return np.zeros(shape, positions.dtype) if xp is np else positions.new_zeros(shape)
     # offset[b, i, j] = position of j seen from i
     offset = positions[:, None, :, :] - positions[:, :, None, :]
-    distance = xp.sqrt((offset**2).sum(-1))
+    distance = xp.hypot(offset[..., 0], offset[..., 1])  # hypot: no underflow to 0 for tiny gaps
     sector = sector_index(offset[..., 0], offset[..., 1], sectors)
     if xp is np:
         not_self = ~np.eye(n, dtype=bool)

@@ -214,26 +214,25 @@ def direction_reward(
         raise ValueError(f"next_robot has shape {tuple(next_robot.shape)}; "
                          f"expected {tuple(robot.shape)} like robot")
     xp = _ops(robot)
-    force = resultant_force(robot, humans, delta=config.delta, phi=config.phi,
-                            d_huma=config.d_huma, mask=mask)
+    repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask).sum(-2)
+    force = attractive_force(robot, delta=config.delta) + repulsion  # eq. 16
     theta_resu = xp.arctan2(force[:, 1], force[:, 0])
     gap = angle_difference(theta_resu, motion_direction(next_robot))
     # clip: a float32 atan2 can return float32(pi), a hair above math.pi
-    penalty = -config.zeta * (gap / math.pi).clip(0.0, 1.0)
+    penalty = 0.0 - config.zeta * (gap / math.pi).clip(0.0, 1.0)  # 0.0 - x: no -0.0 for x = 0
     defined = (force**2).sum(-1) > FORCE_EPS**2
     return xp.where(defined, penalty, 0.0)
 
 
 def _smallest(values: Any) -> float:
     """Smallest entry as a Python float (``inf`` when empty), detached from any autograd graph."""
-    if values.numel() if _ops(values) is not np else values.size:
-        smallest = values.min()
-        return float(smallest if _ops(values) is np else smallest.detach())
-    return math.inf
+    if _ops(values) is np:
+        return float(values.min()) if values.size else math.inf
+    return float(values.min().detach()) if values.numel() else math.inf
 
 
-def _geometry(robot: Any, humans: Any) -> tuple[Any, Any, Any]:
-    """Unit vectors human->robot ``(B, N, 2)``, surface distances ``(B, N)``, centre distances."""
+def _geometry(robot: Any, humans: Any) -> tuple[Any, Any]:
+    """Unit vectors human -> robot ``(B, N, 2)`` and surface distances ``(B, N)``, m."""
     xp = _ops(robot)
     offset = robot[:, None, 0:2] - humans[..., 0:2]
     centre = xp.sqrt((offset**2).sum(-1))
@@ -241,7 +240,7 @@ def _geometry(robot: Any, humans: Any) -> tuple[Any, Any, Any]:
     safe = xp.where(centre > _TINY, centre, 1.0)
     unit = xp.where((centre > _TINY)[..., None], offset / safe[..., None], 0.0)
     distance = centre - robot[:, None, 4] - humans[..., 4]
-    return unit, distance, centre
+    return unit, distance
 
 
 def _in_range(distance: Any, d_huma: float, mask: Any) -> Any:
@@ -252,7 +251,7 @@ def _in_range(distance: Any, d_huma: float, mask: Any) -> Any:
 
 def _repulsive_force(robot: Any, humans: Any, phi: float, d_huma: float, mask: Any) -> Any:
     xp = _ops(robot)
-    unit, distance, _ = _geometry(robot, humans)
+    unit, distance = _geometry(robot, humans)
     clamped = distance.clip(CONTACT_EPS, None)
     magnitude = phi * (1.0 / clamped - 1.0 / d_huma) / clamped**2
     magnitude = xp.where(_in_range(distance, d_huma, mask), magnitude, 0.0)

@@ -17,8 +17,8 @@ Choices:
   pedestrians", and the robot node and the self-loop are GAT's convention (a node alone in the
   scene still attends to something, itself).
 * **Value projection W.** Eq. 11 as printed sums ``M_n`` directly, which restricts every layer to
-  convex combinations of its input features; the GAT the paper cites (and RGL/SG-D3QN) weigh ``W
-  M_n``, so a bias-free linear ``W`` is used. ``sigma`` is ReLU (SG-D3QN's choice).
+  convex combinations of its input features; the GAT the paper cites (and RGL/SG-D3QN) weigh
+  ``W M_n``, so a bias-free linear ``W`` is used. ``sigma`` is ReLU (SG-D3QN's choice).
 * **Stacking.** ``GraphAttention`` stacks ``gat_layers`` layers with a residual connection,
   ``X_{l+1} = X_l + h(X_l)``, so the robot node keeps its own memory however little it attends to
   it.

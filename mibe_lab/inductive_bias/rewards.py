@@ -19,18 +19,19 @@ How eq. 18-23 are read (each choice is tested in ``tests/inductive_bias/test_rew
 
 * **d_i is ``events.separation``**: the closest surface-to-surface distance during the step, the
   quantity the simulator judges collisions by, so reward and collision detection always agree;
-  padded humans have infinite separation there and so contribute nothing. Collision (eq. 20, ``d_i
-  <= 0``) is ``events.collision`` and arrival (eq. 18, ``d_g <= 0``) is ``events.success`` (within
-  the robot radius of the goal): the simulator decides events once and the reward reads them.
+  padded humans (``step_events(..., mask=)``) have infinite separation and contribute nothing.
+  Collision (eq. 20, ``d_i <= 0``) is ``events.collision`` and arrival (eq. 18, ``d_g <= 0``) is
+  ``events.success`` (within the robot radius of the goal): the simulator decides events once and
+  the reward reads them.
 * **Progress** (eq. 18): ``d_g^{t-1}`` is the robot-goal centre distance before the step and
   ``d_g^t`` is ``events.goal_distance`` after it. On success ``varsigma`` replaces the progress
   term.
 * **Collision steps score exactly ``tau``** in the position reward: the goal (progress) and safety
-  terms are 0 there. Eq. 19 literally sums ``r_coll + r_safe``, but on a collision step ``d_i <=
-  0`` is a penetration depth of the straight-line interpolation, not a social distance, and the
-  CrowdNav family whose settings the paper follows penalises a collision with the constant alone;
-  so the paper's "penalty when a collision occurs" stays the reported -0.25. The direction term
-  (eq. 17) still applies: it judges the chosen direction, which every step has.
+  terms are 0 there. Eq. 19 literally sums ``r_coll + r_safe``, but on a collision step
+  ``d_i <= 0`` is a penetration depth of the straight-line interpolation, not a social distance,
+  and the CrowdNav family whose settings the paper follows penalises a collision with the constant
+  alone; so the paper's "penalty when a collision occurs" stays the reported -0.25. The direction
+  term (eq. 17) still applies: it judges the chosen direction, which every step has.
 * **Safety** (eq. 21-22) sums ``d_i - d_safe`` over all humans with ``d_i <= d_safe`` (it applies
   on success steps too); the threshold is ``RewardConfig.d_safe`` for every kind.
 * **Timeout** has no reward of its own in any kind.

@@ -23,7 +23,7 @@ def robot_state(px, py, vx=0.0, vy=0.0, *, radius=0.3, goal=(0.0, 4.0), v_pref=1
 
 
 def human_states(*humans):
-    """Humans given as ``(px, py)``, ``(px, py, vx, vy)`` or ``(px, py, vx, vy, r)``; ``(1, N, 5)``."""
+    """Humans as ``(px, py)``, ``(px, py, vx, vy)`` or ``(px, py, vx, vy, r)``; ``(1, N, 5)``."""
     rows = []
     for h in humans:
         h = tuple(h) + (0.0, 0.0, 0.3)[len(h) - 2:] if len(h) < 5 else tuple(h)

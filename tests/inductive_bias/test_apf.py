@@ -173,7 +173,8 @@ speed = st.floats(-1, 1, allow_nan=False)
        velocity=st.tuples(speed, speed), theta=st.floats(-7, 7),
        humans=st.lists(st.tuples(coordinate, coordinate, st.floats(0, 0.5)), max_size=4),
        coincide=st.booleans(), float32=st.booleans())
-def test_property_finite_and_bounded(scenes, robot_xy, goal, velocity, theta, humans, coincide, float32):
+def test_property_finite_and_bounded(scenes, robot_xy, goal, velocity, theta, humans, coincide,
+                                     float32):
     # coincident positions and overlap included: a human exactly on the robot or the goal
     rows = [(x, y, 0.0, 0.0, r) for x, y, r in humans]
     if coincide:
