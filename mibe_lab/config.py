@@ -239,7 +239,7 @@ class ExperimentConfig:
     """Everything a run needs: method, seed and the component configs."""
 
     method: str = "mibe"
-    """Policy name in the registry (``orca``, ``cadrl``, ``lstm_rl``, ``sarl``, ``rgl``, ``sg_dqn``, ``mibe``)."""
+    """Policy name in the registry: ``orca``, ``cadrl``, ``lstm_rl``, ``sarl``, ``rgl``, ``sg_dqn``, ``mibe``."""
     seed: int = 0
     """Root seed; every generator derives from it."""
     env: EnvConfig = field(default_factory=EnvConfig)

@@ -1,0 +1,1 @@
+"""Batched crowd simulator (CrowdNav-compatible) with exact ORCA pedestrians."""

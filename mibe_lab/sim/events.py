@@ -43,8 +43,10 @@ def closest_approach(robot_start: Any, robot_end: Any, human_start: Any, human_e
     """Minimum centre distance between robot and each human while both move linearly.
 
     Args:
-        robot_start, robot_end: ``(B, 2)`` robot positions at the start and end of the step.
-        human_start, human_end: ``(B, N, 2)`` human positions at the start and end of the step.
+        robot_start: ``(B, 2)`` robot positions at the start of the step.
+        robot_end: ``(B, 2)`` robot positions at the end of the step.
+        human_start: ``(B, N, 2)`` human positions at the start of the step.
+        human_end: ``(B, N, 2)`` human positions at the end of the step.
 
     Returns:
         ``(B, N)`` smallest centre-to-centre distance over the step, m.
@@ -76,8 +78,10 @@ def step_events(
     """Detect the events of one step from the states before and after it.
 
     Args:
-        robot, next_robot: ``(B, 9)`` robot states before/after the step.
-        humans, next_humans: ``(B, N, 5)`` human states before/after the step.
+        robot: ``(B, 9)`` robot states before the step.
+        humans: ``(B, N, 5)`` human states before the step.
+        next_robot: ``(B, 9)`` robot states after the step.
+        next_humans: ``(B, N, 5)`` human states after the step.
         d_safe: discomfort distance, m (paper: 0.2).
         timed_out: ``(B,)`` bool, time limit reached after this step (None = never).
         mask: ``(B, N)`` bool, True for present humans (None = all present).

@@ -30,15 +30,24 @@ def advance(robot, humans, goals, velocity, live, orca_radius, v_pref, range_sq,
     """Advance every live episode one step (robot heading is left to the caller).
 
     Args:
-        robot: ``(B, 9)`` robot states; humans: ``(B, N, 5)``; goals: ``(B, N, 2)`` human goals.
+        robot: ``(B, 9)`` robot states.
+        humans: ``(B, N, 5)`` human states.
+        goals: ``(B, N, 2)`` human goals.
         velocity: ``(B, 2)`` robot velocity for the step, m/s.
         live: ``(B,)`` bool, episodes to advance (others are copied unchanged).
-        orca_radius, v_pref: ORCA radius (padded) and max speed of the humans.
-        range_sq, cap, inv_th, inv_dt: float32 ORCA constants as ``orca_velocities`` computes them.
+        orca_radius: ORCA radius of the humans (padded), m.
+        v_pref: max speed of the humans, m/s.
+        range_sq: float32 squared neighbour distance (as ``orca_velocities`` computes it).
+        cap: neighbours kept, ``min(max_neighbors, N - 1)``.
+        inv_th: float32 ``1 / time_horizon``.
+        inv_dt: float32 ``1 / dt``.
         dt: time step, s.
-        next_robot, next_humans: outputs, same shapes as the inputs.
+        next_robot: output ``(B, 9)``.
+        next_humans: output ``(B, N, 5)``.
         separation: output ``(B, N)`` closest surface distance during the step, m.
-        min_separation, goal_distance: outputs ``(B,)``; human_goal_distance: output ``(B, N)``.
+        min_separation: output ``(B,)`` minimum of ``separation``.
+        goal_distance: output ``(B,)`` robot-goal distance after the step, m.
+        human_goal_distance: output ``(B, N)`` human-goal distances after the step, m.
     """
     n_b, n_h = humans.shape[0], humans.shape[1]
     f32 = np.float32

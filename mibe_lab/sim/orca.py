@@ -130,6 +130,104 @@ def _lp3(dx, dy, px, py, n, begin, radius, rx, ry, qdx, qdy, qpx, qpy):
 
 
 @njit(cache=True)
+def _neighbors(pos, mask, b, i, range_sq, cap, nb_d, nb_j):
+    """RVO2's ``insertAgentNeighbor`` over all agents of scene ``b``; returns the count kept.
+
+    Fills ``nb_j[:count]`` with the ``cap`` closest present agents (squared distance ``nb_d``,
+    ascending) closer than ``sqrt(range_sq)``; once the list is full the range shrinks to its last.
+    """
+    cnt = 0
+    pix, piy = pos[b, i, 0], pos[b, i, 1]
+    for j in range(pos.shape[1] if cap > 0 else 0):
+        if j == i or not mask[b, j]:
+            continue
+        ddx, ddy = pix - pos[b, j, 0], piy - pos[b, j, 1]
+        d2 = ddx * ddx + ddy * ddy
+        if d2 < range_sq:
+            if cnt < cap:
+                cnt += 1
+            k = cnt - 1
+            while k != 0 and d2 < nb_d[k - 1]:
+                nb_d[k], nb_j[k] = nb_d[k - 1], nb_j[k - 1]
+                k -= 1
+            nb_d[k], nb_j[k] = d2, j
+            if cnt == cap:
+                range_sq = nb_d[cnt - 1]
+    return cnt
+
+
+@njit(cache=True)
+def _orca_line(pos, vel, rad, b, i, j, inv_th, inv_dt):
+    """Agent ``i``'s ORCA half-plane for neighbour ``j``: (direction x, y, point x, y).
+
+    ``u`` is the smallest change of the relative velocity that leaves the velocity obstacle
+    (truncated at the time horizon, or at one time step if the two already overlap); the line
+    passes through ``v_i + u / 2`` and the permitted side is left of the unit direction.
+    """
+    pix, piy, vix, viy = pos[b, i, 0], pos[b, i, 1], vel[b, i, 0], vel[b, i, 1]
+    rpx, rpy = pos[b, j, 0] - pix, pos[b, j, 1] - piy
+    rvx, rvy = vix - vel[b, j, 0], viy - vel[b, j, 1]
+    dist_sq = rpx * rpx + rpy * rpy
+    cr = rad[b, i] + rad[b, j]
+    cr_sq = cr * cr
+    if dist_sq > cr_sq:  # apart: velocity obstacle truncated at time_horizon
+        wx, wy = rvx - inv_th * rpx, rvy - inv_th * rpy
+        w_len_sq = wx * wx + wy * wy
+        dot = wx * rpx + wy * rpy
+        if dot < _ZERO and dot * dot > cr_sq * w_len_sq:
+            # Closest boundary point is on the cutoff circle.
+            w_len = math.sqrt(w_len_sq)
+            inv = _ONE / w_len
+            ux, uy = wx * inv, wy * inv
+            ldx, ldy = uy, -ux
+            s = cr * inv_th - w_len
+            ux, uy = s * ux, s * uy
+        else:  # closest boundary point is on a leg of the cone
+            leg = math.sqrt(dist_sq - cr_sq)
+            inv = _ONE / dist_sq
+            if _det(rpx, rpy, wx, wy) > _ZERO:
+                ldx = (rpx * leg - rpy * cr) * inv
+                ldy = (rpx * cr + rpy * leg) * inv
+            else:
+                ldx = -(rpx * leg + rpy * cr) * inv
+                ldy = -(-rpx * cr + rpy * leg) * inv
+            dv = rvx * ldx + rvy * ldy
+            ux, uy = dv * ldx - rvx, dv * ldy - rvy
+    else:  # already overlapping: resolve within one time step
+        wx, wy = rvx - inv_dt * rpx, rvy - inv_dt * rpy
+        w_len = math.sqrt(wx * wx + wy * wy)
+        if w_len > _ZERO:
+            inv = _ONE / w_len
+            ux, uy = wx * inv, wy * inv
+        else:  # RVO2 would divide 0 by 0 here; see module docstring.
+            ux, uy = (_ONE if i < j else -_ONE), _ZERO
+        ldx, ldy = uy, -ux
+        s = cr * inv_dt - w_len
+        ux, uy = s * ux, s * uy
+    return ldx, ldy, vix + _HALF * ux, viy + _HALF * uy  # each agent takes half the effort
+
+
+@njit(cache=True)
+def _agent_lines(pos, vel, rad, mask, b, i, range_sq, cap, inv_th, inv_dt, nb_d, nb_j,
+                 dx, dy, px, py):
+    """All ORCA lines of agent ``i`` in scene ``b``; returns their count ``n``.
+
+    Writes directions ``dx, dy``, points ``px, py`` and the neighbour of each line ``nb_j`` into
+    ``[:n]`` (buffers of length ``cap``), closest neighbour first, as RVO2 orders them.
+    """
+    n_lines = 0
+    for k in range(_neighbors(pos, mask, b, i, range_sq, cap, nb_d, nb_j)):
+        j = nb_j[k]
+        ldx, ldy, lpx, lpy = _orca_line(pos, vel, rad, b, i, j, inv_th, inv_dt)
+        if not np.isfinite(ldx + ldy + lpx + lpy):  # see module docstring
+            continue
+        dx[n_lines], dy[n_lines], px[n_lines], py[n_lines] = ldx, ldy, lpx, lpy
+        nb_j[n_lines] = j  # n_lines <= k: entries not read again
+        n_lines += 1
+    return n_lines
+
+
+@njit(cache=True)
 def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt, out, used_lp3):
     n_b, n_a = mask.shape
     nb_d = np.empty(cap, np.float32)
@@ -145,73 +243,8 @@ def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt
             used_lp3[b, i] = False
             if not mask[b, i]:
                 continue
-            pix, piy, vix, viy = pos[b, i, 0], pos[b, i, 1], vel[b, i, 0], vel[b, i, 1]
-            # insertAgentNeighbor over all agents: sorted insertion, range shrinks once full.
-            cnt = 0
-            range_sq = range_sq0
-            for j in range(n_a if cap > 0 else 0):
-                if j == i or not mask[b, j]:
-                    continue
-                ddx, ddy = pix - pos[b, j, 0], piy - pos[b, j, 1]
-                d2 = ddx * ddx + ddy * ddy
-                if d2 < range_sq:
-                    if cnt < cap:
-                        cnt += 1
-                    k = cnt - 1
-                    while k != 0 and d2 < nb_d[k - 1]:
-                        nb_d[k], nb_j[k] = nb_d[k - 1], nb_j[k - 1]
-                        k -= 1
-                    nb_d[k], nb_j[k] = d2, j
-                    if cnt == cap:
-                        range_sq = nb_d[cnt - 1]
-            # One ORCA half-plane (point p, direction d; allowed side is left of d) per neighbour.
-            n_lines = 0
-            for k in range(cnt):
-                j = nb_j[k]
-                rpx, rpy = pos[b, j, 0] - pix, pos[b, j, 1] - piy
-                rvx, rvy = vix - vel[b, j, 0], viy - vel[b, j, 1]
-                dist_sq = rpx * rpx + rpy * rpy
-                cr = rad[b, i] + rad[b, j]
-                cr_sq = cr * cr
-                if dist_sq > cr_sq:  # apart: velocity obstacle truncated at time_horizon
-                    wx, wy = rvx - inv_th * rpx, rvy - inv_th * rpy
-                    w_len_sq = wx * wx + wy * wy
-                    dot = wx * rpx + wy * rpy
-                    if dot < _ZERO and dot * dot > cr_sq * w_len_sq:
-                        # Closest boundary point is on the cutoff circle.
-                        w_len = math.sqrt(w_len_sq)
-                        inv = _ONE / w_len
-                        ux, uy = wx * inv, wy * inv
-                        ldx, ldy = uy, -ux
-                        s = cr * inv_th - w_len
-                        ux, uy = s * ux, s * uy
-                    else:  # closest boundary point is on a leg of the cone
-                        leg = math.sqrt(dist_sq - cr_sq)
-                        inv = _ONE / dist_sq
-                        if _det(rpx, rpy, wx, wy) > _ZERO:
-                            ldx = (rpx * leg - rpy * cr) * inv
-                            ldy = (rpx * cr + rpy * leg) * inv
-                        else:
-                            ldx = -(rpx * leg + rpy * cr) * inv
-                            ldy = -(-rpx * cr + rpy * leg) * inv
-                        dv = rvx * ldx + rvy * ldy
-                        ux, uy = dv * ldx - rvx, dv * ldy - rvy
-                else:  # already overlapping: resolve within one time step
-                    wx, wy = rvx - inv_dt * rpx, rvy - inv_dt * rpy
-                    w_len = math.sqrt(wx * wx + wy * wy)
-                    if w_len > _ZERO:
-                        inv = _ONE / w_len
-                        ux, uy = wx * inv, wy * inv
-                    else:  # RVO2 would divide 0 by 0 here; see module docstring.
-                        ux, uy = (_ONE if i < j else -_ONE), _ZERO
-                    ldx, ldy = uy, -ux
-                    s = cr * inv_dt - w_len
-                    ux, uy = s * ux, s * uy
-                lpx, lpy = vix + _HALF * ux, viy + _HALF * uy  # each agent takes half the effort
-                if not np.isfinite(ldx + ldy + lpx + lpy):  # see module docstring
-                    continue
-                dx[n_lines], dy[n_lines], px[n_lines], py[n_lines] = ldx, ldy, lpx, lpy
-                n_lines += 1
+            n_lines = _agent_lines(pos, vel, rad, mask, b, i, range_sq0, cap, inv_th, inv_dt,
+                                   nb_d, nb_j, dx, dy, px, py)
             ms = vmax[b, i]
             fail, rx, ry = _lp2(dx, dy, px, py, n_lines, ms, pref[b, i, 0], pref[b, i, 1], False)
             if fail < n_lines:

@@ -44,6 +44,7 @@ def test_vector_env_next_step_autoreset():
     assert obs["robot"].shape == (4, 9) and obs["humans"].shape == (4, 5, 5)
     assert venv.observation_space.contains(obs)
     ended_once = False
+    prev_done = np.zeros(4, dtype=bool)
     for _ in range(200):
         obs, rew, term, trunc, info = venv.step(np.full(4, 1 + 4 * 16 + 4))
         if ended_once:
