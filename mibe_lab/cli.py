@@ -14,8 +14,22 @@ def _evaluate(args: argparse.Namespace) -> int:
     from mibe_lab.evaluate import compute_metrics, format_table, run_episodes, save_metrics
     from mibe_lab.policies import make_policy
 
+    from mibe_lab.policies import METHODS
+
+    if args.method not in METHODS:
+        raise ValueError(f"unknown method {args.method!r}; allowed: {list(METHODS)}")
     config = scenario_config(args.scenario)
-    policy = make_policy(args.method, config)
+    if args.checkpoint is not None:
+        from mibe_lab.policies.loading import policy_from_checkpoint
+
+        policy = policy_from_checkpoint(args.checkpoint, config, method=args.method,
+                                        planning_depth=args.planning_depth,
+                                        planning_width=args.planning_width)
+    elif args.method != "orca":
+        raise ValueError(f"method {args.method!r} is learned: pass --checkpoint PATH "
+                         "(e.g. data/checkpoints/<scene>/<method>.pt or runs/NAME/best.pt)")
+    else:
+        policy = make_policy(args.method, config)
     records = run_episodes(policy, config, args.episodes, phase=args.phase, seed=args.seed)
     metrics = compute_metrics(records)
     metrics.update(method=args.method, scenario=args.scenario, phase=args.phase, seed=args.seed)
@@ -24,6 +38,23 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.json:
         save_metrics(metrics, args.json)
         print(f"wrote {args.json}")
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    from mibe_lab.train.methods import default_config
+    from mibe_lab.train.trainer import Trainer
+
+    overrides = {k: v for k, v in (("episodes", args.episodes), ("max_minutes", args.max_minutes),
+                                   ("num_envs", args.num_envs)) if v is not None}
+    if settings.FAST:
+        overrides.setdefault("episodes", 40)
+        overrides.update(imitation_episodes=20, imitation_epochs=1, warmup_transitions=100,
+                         eval_interval=20, val_episodes=10, checkpoint_interval=10, batch_size=32)
+    config = default_config(args.method, args.scenario, args.seed, **overrides)
+    trainer = Trainer(config, args.out, resume=args.resume, progress=not args.no_progress)
+    summary = trainer.train()
+    print(f"finished: {summary}")
     return 0
 
 
@@ -58,7 +89,22 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--phase", default="test", choices=("train", "val", "test"))
     ev.add_argument("--seed", type=int, default=0, help="offsets the fixed episode seeds (0..9)")
     ev.add_argument("--json", type=Path, help="also write the metrics to this JSON file")
+    ev.add_argument("--checkpoint", type=Path, help="trained checkpoint of a learned method")
+    ev.add_argument("--planning-depth", type=int, default=None, help="tree-search depth d")
+    ev.add_argument("--planning-width", type=int, default=None, help="tree-search width w")
     ev.set_defaults(func=_evaluate)
+
+    tr = sub.add_parser("train", help="train a learned method (checkpoints; --resume continues)")
+    tr.add_argument("--method", required=True)
+    tr.add_argument("--scenario", default="general_dense", choices=sorted(PRESETS))
+    tr.add_argument("--out", required=True, type=Path, help="run folder")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--resume", action="store_true", help="continue the run in --out")
+    tr.add_argument("--episodes", type=int, default=None, help="training episodes (default 10000)")
+    tr.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time")
+    tr.add_argument("--num-envs", type=int, default=None, help="episodes collected side by side")
+    tr.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    tr.set_defaults(func=_train)
 
     rp = sub.add_parser("reproduce", help="regenerate the result tables and figures")
     rp.add_argument("--out", default="out/reproduce", help="output folder")

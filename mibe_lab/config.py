@@ -208,10 +208,10 @@ class PlanConfig:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """DQN training (paper: Adam lr 1e-3, gamma 0.9; the rest from the CrowdNav family)."""
+    """DQN training (paper: Adam lr 1e-3, gamma 0.9; the rest from the CrowdNav family or ours)."""
 
     gamma: float = 0.9
-    """Discount; per step it is gamma ** (dt * v_pref) (eq. 4)."""
+    """Discount; per step it is gamma ** (dt * v_pref) (eq. 4, paper)."""
     lr: float = 1e-3
     """Adam learning rate (paper)."""
     episodes: int = 10000
@@ -226,12 +226,43 @@ class TrainConfig:
     """Final exploration rate (CrowdNav family)."""
     epsilon_decay_episodes: int = 4000
     """Episodes of linear epsilon decay (CrowdNav family)."""
+    num_envs: int = 16
+    """Episodes collected side by side, stepped as one batch (ours: batched collection)."""
+    updates_per_step: float = 1.0
+    """Gradient updates per batched environment step (ours; CrowdNav does 100 per episode)."""
+    warmup_transitions: int = 1000
+    """Transitions collected before the first update."""
+    target_update: int = 500
+    """Gradient updates between target-network syncs."""
+    history: int = 4
+    """Steps of history per replay window (recurrent networks train on these sequences)."""
+    eval_interval: int = 500
+    """Training episodes between validation runs."""
+    val_episodes: int = 100
+    """Validation episodes (CrowdNav family)."""
+    checkpoint_interval: int = 200
+    """Training episodes between checkpoints (for resume)."""
+    imitation_episodes: int = 2000
+    """ORCA demonstration episodes for the imitation warm start (methods that use one)."""
+    imitation_epochs: int = 10
+    """Passes over the demonstrations."""
+    predictor_lr: float = 1e-3
+    """Adam learning rate of the state predictor (environment model)."""
+    plan_while_training: bool = False
+    """Act with tree search while collecting (slower); otherwise greedy on Q, planning at test."""
+    max_minutes: float = 0.0
+    """Stop after this much wall time (0 = no limit); the run stays resumable."""
 
     def __post_init__(self) -> None:
         _check(0 < self.gamma <= 1, f"gamma={self.gamma!r}; allowed: 0 < gamma <= 1")
         _check(self.lr > 0, f"lr={self.lr!r}; must be > 0")
-        for name in ("episodes", "batch_size", "replay_size"):
+        for name in ("episodes", "batch_size", "replay_size", "num_envs", "history",
+                     "eval_interval", "val_episodes", "checkpoint_interval", "target_update"):
             _check(getattr(self, name) >= 1, f"{name}={getattr(self, name)!r}; must be >= 1")
+        _check(0 <= self.epsilon_end <= 1 and 0 <= self.epsilon_start <= 1,
+               f"epsilon_start={self.epsilon_start!r}, epsilon_end={self.epsilon_end!r}; allowed 0..1")
+        _check(self.updates_per_step >= 0, f"updates_per_step={self.updates_per_step!r}; must be >= 0")
+        _check(self.max_minutes >= 0, f"max_minutes={self.max_minutes!r}; must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -239,7 +270,7 @@ class ExperimentConfig:
     """Everything a run needs: method, seed and the component configs."""
 
     method: str = "mibe"
-    """Policy name in the registry: ``orca``, ``cadrl``, ``lstm_rl``, ``sarl``, ``rgl``, ``sg_dqn``, ``mibe``."""
+    """Policy name in the registry (``orca``, ``cadrl``, ``sarl``, ``mibe``, ...)."""
     seed: int = 0
     """Root seed; every generator derives from it."""
     env: EnvConfig = field(default_factory=EnvConfig)

@@ -64,7 +64,9 @@ def test_cli_evaluate_writes_json(tmp_path, capsys):
 
 def test_cli_unknown_method_clear_error(capsys):
     assert main(["evaluate", "--method", "magic", "--episodes", "2"]) == 2
-    assert "unknown or not yet available policy 'magic'" in capsys.readouterr().err
+    assert "unknown method 'magic'" in capsys.readouterr().err
+    assert main(["evaluate", "--method", "sarl", "--episodes", "2"]) == 2
+    assert "pass --checkpoint" in capsys.readouterr().err
 
 
 def test_config_json_round_trip():

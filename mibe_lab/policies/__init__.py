@@ -20,10 +20,20 @@ def register(name: str, factory: Callable[..., Policy]) -> None:
 
 
 def make_policy(name: str, config: EnvConfig, **kwargs: Any) -> Policy:
-    """Build the policy registered as ``name`` for the scene ``config``."""
-    if name not in _REGISTRY:
-        raise ValueError(f"unknown or not yet available policy {name!r}; available: {sorted(_REGISTRY)}")
-    return _REGISTRY[name](config, **kwargs)
+    """Build the policy ``name`` for the scene ``config``.
+
+    Learned methods need ``checkpoint=PATH`` (plus optional ``planning_depth``, ``planning_width``,
+    ``planning``), see ``mibe_lab.policies.loading.policy_from_checkpoint``.
+    """
+    if name in _REGISTRY:
+        return _REGISTRY[name](config, **kwargs)
+    if name in METHODS:
+        if "checkpoint" not in kwargs:
+            raise ValueError(f"policy {name!r} is learned: pass checkpoint=PATH")
+        from mibe_lab.policies.loading import policy_from_checkpoint
+
+        return policy_from_checkpoint(kwargs.pop("checkpoint"), config, method=name, **kwargs)
+    raise ValueError(f"unknown policy {name!r}; available: {list(METHODS)}")
 
 
 __all__ = ["METHODS", "OrcaPolicy", "Policy", "make_policy", "register"]

@@ -12,7 +12,11 @@ Index 0 is the stop action; index ``1 + k * 16 + j`` is speed ``k`` and heading 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+
+from mibe_lab.frames import _ops
 
 NUM_SPEEDS = 5
 NUM_HEADINGS = 16
@@ -80,3 +84,33 @@ def action_velocities(
     else:
         new_theta = np.mod(heading + np.pi, 2 * np.pi) - np.pi
     return velocity, new_theta
+
+
+def robot_frame_velocities(actions: Any, robot: Any, v_pref: float = 1.0) -> Any:
+    """World velocities of holonomic actions indexed in the robot-centric frame.
+
+    Learned Q networks see the frame whose x-axis points at the goal (``mibe_lab.frames``), so their
+    heading ``j`` means ``2 pi j / 16`` *from the goal direction*; this turns it back into world
+    axes. NumPy or torch in, same out.
+
+    Args:
+        actions: ``(...,)`` integer indices in ``[0, 81)``, leading shape matching ``robot``'s.
+        robot: ``(..., 9)`` world robot states (their goal direction defines the frame).
+        v_pref: preferred speed, m/s.
+
+    Returns:
+        ``(..., 2)`` world-frame velocities, m/s.
+    """
+    xp = _ops(robot)
+    table = action_table(v_pref)
+    if xp is np:
+        actions = np.asarray(actions)
+        speed, angle = table[actions, 0], table[actions, 1]
+        rot = np.arctan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
+        heading = angle + rot
+        return np.stack([speed * np.cos(heading), speed * np.sin(heading)], -1)
+    t = xp.as_tensor(table, dtype=robot.dtype, device=robot.device)
+    speed, angle = t[actions, 0], t[actions, 1]
+    rot = xp.atan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
+    heading = angle + rot
+    return xp.stack([speed * xp.cos(heading), speed * xp.sin(heading)], -1)

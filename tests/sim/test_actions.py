@@ -43,3 +43,18 @@ def test_bad_kinematics_and_speed():
         action_table(kinematics="car")
     with pytest.raises(ValueError, match="v_pref"):
         action_table(v_pref=0.0)
+
+
+def test_robot_frame_actions_rotate_with_goal_direction():
+    import torch
+
+    from mibe_lab.sim.actions import robot_frame_velocities
+
+    # goal straight up: robot-frame heading 0 (towards the goal) is world +y
+    robot = np.array([[0, -4, 0, 0, 0.3, 0, 4, 1, 0.0], [0, 0, 0, 0, 0.3, 4, 0, 1, 0.0]])
+    a = np.array([1 + 4 * 16 + 0, 1 + 4 * 16 + 4])  # full speed, heading 0 and 90 deg
+    v = robot_frame_velocities(a, robot)
+    np.testing.assert_allclose(v, [[0, 1], [0, 1]], atol=1e-12)  # 2nd: goal +x, +90 deg is +y
+    vt = robot_frame_velocities(torch.tensor(a), torch.tensor(robot))
+    np.testing.assert_allclose(vt.numpy(), v, atol=1e-12)
+    assert np.allclose(robot_frame_velocities(np.array([0, 0]), robot), 0)

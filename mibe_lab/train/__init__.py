@@ -1,0 +1,1 @@
+"""Training: replay with history windows, imitation warm start, DQN, checkpoints and resume."""

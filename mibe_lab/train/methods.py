@@ -1,0 +1,50 @@
+"""Each learned method's published training recipe, as a default ``ExperimentConfig``.
+
+| method  | network | acts by                         | reward    | imitation warm start |
+|---------|---------|---------------------------------|-----------|----------------------|
+| cadrl   | value   | one-step lookahead (CrowdNav)   | crowdnav  | yes (CrowdNav)       |
+| lstm_rl | value   | one-step lookahead              | crowdnav  | yes (CrowdNav)       |
+| sarl    | value   | one-step lookahead              | crowdnav  | yes (CrowdNav)       |
+| rgl     | Q       | tree search, w = 2, d = 2 (RGL) | crowdnav  | yes (RGL)            |
+| sg_dqn  | Q       | tree search, w = 2, d = 2       | sg_dqn    | no (SG-D3QN)         |
+| mibe    | Q       | tree search, w = 2, d = 5       | mibe      | no (paper is silent) |
+
+SG-D3QN's own default plans one level with width 10; we give it the same w = 2 and one level of
+look-ahead (d = 2) as RGL so that the planning ablation of the paper isolates depth. Ablations of
+MIBE are switches on its config: ``net.multi_interaction`` (Network), ``reward.kind`` ``mibe`` vs
+``mibe_position`` (Reward) and ``plan.enabled`` / ``width`` / ``depth`` (Action).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from mibe_lab.config import ExperimentConfig, NetConfig, PlanConfig, RewardConfig, TrainConfig, scenario_config
+
+VALUE_METHODS = ("cadrl", "lstm_rl", "sarl")
+Q_METHODS = ("rgl", "sg_dqn", "mibe")
+LEARNED_METHODS = VALUE_METHODS + Q_METHODS
+REWARD_OF = {"cadrl": "crowdnav", "lstm_rl": "crowdnav", "sarl": "crowdnav", "rgl": "crowdnav",
+             "sg_dqn": "sg_dqn", "mibe": "mibe"}
+IMITATION = {"cadrl": True, "lstm_rl": True, "sarl": True, "rgl": True, "sg_dqn": False, "mibe": False}
+PLAN_OF = {"rgl": PlanConfig(width=2, depth=2), "sg_dqn": PlanConfig(width=2, depth=2),
+           "mibe": PlanConfig(width=2, depth=5)}
+
+
+def uses_imitation(method: str) -> bool:
+    """Whether the method's authors warm-started it by imitating ORCA."""
+    return IMITATION[method]
+
+
+def default_config(method: str, scenario: str = "general_dense", seed: int = 0,
+                   **train_overrides: Any) -> ExperimentConfig:
+    """The default experiment for ``method`` on ``scenario``; ``train_overrides`` edit TrainConfig."""
+    if method not in LEARNED_METHODS:
+        raise ValueError(f"method={method!r} is not a learned method; allowed: {LEARNED_METHODS}")
+    env = scenario_config(scenario)
+    train = dataclasses.replace(TrainConfig(), **train_overrides)
+    plan = PLAN_OF.get(method, PlanConfig(enabled=False, depth=1, width=1))
+    return ExperimentConfig(method=method, seed=seed, env=env,
+                            reward=RewardConfig(kind=REWARD_OF[method]), net=NetConfig(),
+                            plan=plan, train=train)

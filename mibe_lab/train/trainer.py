@@ -1,0 +1,394 @@
+"""DQN training of every learned method, batched, checkpointed and resumable.
+
+One loop serves all methods. ``num_envs`` episodes run side by side in one ``CrowdSim``; the policy
+acts for all of them in one network call; each batched step stores its transitions (with history
+windows) and performs ``updates_per_step`` gradient updates:
+
+* value networks (CADRL, LSTM-RL, SARL): ``V(s) <- r + gamma_bar V_target(s')``, acting by one-step
+  lookahead (CrowdNav);
+* Q networks (RGL, SG-DQN, MIBE): double-DQN ``Q(s, a) <- r + gamma_bar Q_target(s', argmax_a'
+  Q(s', a'))`` with a dueling head; the state predictor (environment model for tree search) learns
+  by MSE on the same transitions.
+
+``gamma_bar = gamma ** (dt * v_pref)`` (eq. 4). Terminal transitions (collision, success) do not
+bootstrap; timeouts do (the episode could have gone on). Exploration is epsilon-greedy, linear from
+``epsilon_start`` to ``epsilon_end`` over ``epsilon_decay_episodes``.
+
+A run folder holds ``config.json``, ``train_log.csv`` (one row per finished training episode),
+``val_log.csv``, ``last.pt`` (every ``checkpoint_interval`` episodes, for ``--resume``), ``best.pt``
+(best validation success) and ``learning_curve.png``. Resuming restores networks, optimizers,
+counters and RNG states; the replay buffer is refilled from scratch (it is not saved: 100k windows
+would make checkpoints large), which costs ``warmup_transitions`` steps without updates.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from mibe_lab.config import ExperimentConfig, PlanConfig
+from mibe_lab.evaluate import PHASE_SEEDS, SEED_STRIDE, compute_metrics, run_episodes
+from mibe_lab.inductive_bias.rewards import reward as reward_fn
+from mibe_lab.nets import make_network
+from mibe_lab.nets.base import featurize
+from mibe_lab.nets.state_predictor import StatePredictor
+from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
+from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.train.checkpoint import (
+    CheckpointError,
+    checkpoint_config,
+    git_commit,
+    load_checkpoint,
+    load_state,
+    save_checkpoint,
+)
+from mibe_lab.train.imitation import collect_demonstrations
+from mibe_lab.train.methods import uses_imitation
+from mibe_lab.train.replay import Batch, HistoryTracker, ReplayBuffer
+
+TRAIN_FIELDS = ("episode", "env_steps", "updates", "outcome", "time", "return", "loss", "epsilon",
+                "wall_s")
+VAL_FIELDS = ("episode", "env_steps", "updates", "success_rate", "collision_rate", "timeout_rate",
+              "nav_time", "safe_rate", "wall_s")
+
+
+def seed_everything(seed: int) -> None:
+    """Seed torch's global generator (networks' initial weights); numpy uses explicit Generators."""
+    torch.manual_seed(seed)
+
+
+def _window_features(robot: np.ndarray, humans: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+    """World windows ``(B, W, 9)``, ``(B, W, N, 5)`` -> robot-centric ``(B, W, 6)``, ``(B, W, N, 7)``."""
+    b, w = robot.shape[:2]
+    f = featurize(robot.reshape(b * w, -1), humans.reshape(b * w, *humans.shape[2:]))
+    return f.robot.reshape(b, w, -1), f.humans.reshape(b, w, *f.humans.shape[1:])
+
+
+class Trainer:
+    """Train one method into ``out``; ``resume=True`` continues from ``out/last.pt``."""
+
+    def __init__(self, config: ExperimentConfig, out: str | Path, *, resume: bool = False,
+                 progress: bool = True) -> None:
+        self.out = Path(out)
+        if resume:
+            data = load_checkpoint(self.out / "last.pt", method=config.method)
+            config = checkpoint_config(data)
+        elif (self.out / "last.pt").exists():
+            raise ValueError(f"{self.out} already holds a run; pass resume=True (--resume) to continue "
+                             "it or choose another --out")
+        self.config, self.progress = config, progress
+        env, train = config.env, config.train
+        seed_everything(config.seed)
+        self.gamma_bar = train.gamma ** (env.time_step * env.v_pref)
+        self.net = make_network(config.method, config.net)
+        self.target = copy.deepcopy(self.net)
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=train.lr)
+        self.is_q = self.net.kind == "q"
+        self.predictor = StatePredictor(dt=env.time_step) if self.is_q else None
+        self.predictor_optimizer = (torch.optim.Adam(self.predictor.parameters(), lr=train.predictor_lr)
+                                    if self.predictor is not None else None)
+        self.history = train.history if self.net.recurrent else 1
+        self.replay = ReplayBuffer(train.replay_size, env.num_humans, self.history)
+        self.rng = np.random.default_rng(config.seed)
+        self.counters = {"episodes": 0, "env_steps": 0, "updates": 0, "next_seed": 0,
+                         "imitation_done": 0, "wall_s": 0.0}
+        self.best_val = -1.0
+        self.policy = self._make_policy(train_plan=train.plan_while_training, seed=config.seed)
+        if resume:
+            self._restore(data)
+
+    # ----------------------------------------------------------------------------- policies
+    def _make_policy(self, *, train_plan: bool, seed: int, epsilon: float = 0.0):
+        c = self.config
+        if not self.is_q:
+            return ValueLookaheadPolicy(self.net, c.env, c.reward, gamma=c.train.gamma, epsilon=epsilon,
+                                        seed=seed)
+        plan = c.plan if train_plan else PlanConfig(enabled=False, width=1, depth=1)
+        return QPlanningPolicy(self.net, self.predictor, c.env, c.reward, plan, gamma=c.train.gamma,
+                               epsilon=epsilon, seed=seed)
+
+    def epsilon(self) -> float:
+        """Exploration rate at the current episode count."""
+        t = self.config.train
+        frac = min(1.0, self.counters["episodes"] / max(1, t.epsilon_decay_episodes))
+        return t.epsilon_start + (t.epsilon_end - t.epsilon_start) * frac
+
+    # ----------------------------------------------------------------------------- losses
+    def td_loss(self, batch: Batch) -> torch.Tensor:
+        """The DQN / value TD loss of one minibatch."""
+        robot, humans = _window_features(batch.robot, batch.humans)
+        reward = torch.as_tensor(batch.reward)
+        not_terminal = torch.as_tensor(~batch.terminal, dtype=torch.float32)
+        if not self.is_q:
+            value = self.net.value(robot[:, :1], humans[:, :1])[:, 0]
+            with torch.no_grad():
+                target = reward + self.gamma_bar * not_terminal * self.target.value(robot[:, 1:], humans[:, 1:])[:, 0]
+            return torch.nn.functional.mse_loss(value, target)
+        q, _ = self.net.q_values(robot[:, :-1], humans[:, :-1])
+        q_taken = q[:, -1].gather(1, torch.as_tensor(batch.action)[:, None])[:, 0]
+        with torch.no_grad():
+            q_next_online, _ = self.net.q_values(robot[:, 1:], humans[:, 1:])
+            best = q_next_online[:, -1].argmax(1, keepdim=True)
+            q_next, _ = self.target.q_values(robot[:, 1:], humans[:, 1:])
+            target = reward + self.gamma_bar * not_terminal * q_next[:, -1].gather(1, best)[:, 0]
+        return torch.nn.functional.mse_loss(q_taken, target)
+
+    def predictor_loss(self, batch: Batch) -> torch.Tensor:
+        """MSE of the state predictor on the last transition of each window."""
+        before = torch.as_tensor(batch.humans[:, -2])
+        after = torch.as_tensor(batch.humans[:, -1])
+        return self.predictor.loss(before, after)
+
+    def update(self) -> float:
+        """One gradient step (and one predictor step); returns the TD loss."""
+        t = self.config.train
+        batch = self.replay.sample(t.batch_size, self.rng)
+        loss = self.td_loss(batch)
+        self.optimizer.zero_grad()
+        loss.backward()
+        self.optimizer.step()
+        if self.predictor is not None:
+            p_loss = self.predictor_loss(batch)
+            self.predictor_optimizer.zero_grad()
+            p_loss.backward()
+            self.predictor_optimizer.step()
+        self.counters["updates"] += 1
+        if self.counters["updates"] % t.target_update == 0:
+            self.target.load_state_dict(self.net.state_dict())
+        return float(loss)
+
+    # ----------------------------------------------------------------------------- imitation
+    def imitate(self) -> dict[str, float]:
+        """Imitation warm start: regress V (or Q of the demonstrated action) onto ORCA returns."""
+        c = self.config
+        demos = collect_demonstrations(c, c.train.imitation_episodes)
+        robot, humans = _window_features(demos.robot[:, None], demos.humans[:, None])
+        ret = torch.as_tensor(demos.ret)
+        action = torch.as_tensor(demos.action)
+        steps = len(ret)
+        first = last = float("nan")
+        for epoch in range(c.train.imitation_epochs):
+            order = torch.as_tensor(self.rng.permutation(steps))
+            total = 0.0
+            for start in range(0, steps, c.train.batch_size):
+                idx = order[start:start + c.train.batch_size]
+                if self.is_q:
+                    q, _ = self.net.q_values(robot[idx], humans[idx])
+                    pred = q[:, 0].gather(1, action[idx, None])[:, 0]
+                else:
+                    pred = self.net.value(robot[idx], humans[idx])[:, 0]
+                loss = torch.nn.functional.mse_loss(pred, ret[idx])
+                self.optimizer.zero_grad()
+                loss.backward()
+                self.optimizer.step()
+                total += float(loss) * len(idx)
+            last = total / steps
+            first = last if epoch == 0 else first
+        # demonstrations also seed the replay buffer (CrowdNav keeps its imitation memory)
+        if self.history == 1:
+            self.replay.add(np.stack([demos.robot, demos.next_robot], 1),
+                            np.stack([demos.humans, demos.next_humans], 1), demos.action,
+                            demos.reward, demos.terminal)
+        if self.predictor is not None:
+            for start in range(0, steps, c.train.batch_size):
+                sl = slice(start, start + c.train.batch_size)
+                p_loss = self.predictor.loss(torch.as_tensor(demos.humans[sl]),
+                                             torch.as_tensor(demos.next_humans[sl]))
+                self.predictor_optimizer.zero_grad()
+                p_loss.backward()
+                self.predictor_optimizer.step()
+        self.target.load_state_dict(self.net.state_dict())
+        self.counters["imitation_done"] = 1
+        return {"demo_steps": steps, "first_epoch_loss": first, "last_epoch_loss": last}
+
+    # ----------------------------------------------------------------------------- training
+    def _new_seeds(self, count: int) -> np.ndarray:
+        base = PHASE_SEEDS["train"] + self.config.seed * SEED_STRIDE + self.counters["next_seed"]
+        self.counters["next_seed"] += count
+        return np.arange(base, base + count)
+
+    def train(self) -> dict[str, Any]:
+        """Run until ``train.episodes`` episodes (or ``max_minutes``); returns a summary."""
+        from tqdm.auto import tqdm
+
+        c, t = self.config, self.config.train
+        self.out.mkdir(parents=True, exist_ok=True)
+        if self.counters["episodes"] == 0 and not (self.out / "config.json").exists():
+            (self.out / "config.json").write_text(json.dumps(
+                {**c.to_dict(), "git_commit": git_commit(), "package_version": _version()}, indent=2))
+        start_wall = time.perf_counter() - self.counters["wall_s"]
+        if uses_imitation(c.method) and not self.counters["imitation_done"] and t.imitation_episodes > 0:
+            info = self.imitate()
+            print(f"imitation: {info}")
+        n_env = min(t.num_envs, max(1, t.episodes - self.counters["episodes"]))
+        sim = CrowdSim(c.env, n_env)
+        sim.reset(self._new_seeds(n_env))
+        tracker = HistoryTracker(n_env, c.env.num_humans, self.history)
+        tracker.reset(np.arange(n_env), sim.robot, sim.humans)
+        self.policy.reset(n_env)
+        ep_return = np.zeros(n_env)
+        recent: list[float] = []
+        losses: list[float] = []
+        bar = tqdm(total=t.episodes, initial=self.counters["episodes"], disable=not self.progress,
+                   desc=f"{c.method}", unit="ep", dynamic_ncols=True)
+        update_credit = 0.0
+        next_ckpt = (self.counters["episodes"] // t.checkpoint_interval + 1) * t.checkpoint_interval
+        next_eval = (self.counters["episodes"] // t.eval_interval + 1) * t.eval_interval
+        stopped_by_time = False
+        while self.counters["episodes"] < t.episodes:
+            self.policy.epsilon = self.epsilon()
+            robot, humans = sim.robot.copy(), sim.humans.copy()
+            velocity = self.policy.act(robot, humans)
+            actions = np.asarray(self.policy.last_actions)
+            events = sim.step(velocity)
+            rewards = np.asarray(reward_fn(c.reward, robot, humans, sim.robot, sim.humans, events,
+                                           c.env.time_step))
+            robot_w, humans_w = tracker.windows(sim.robot, sim.humans)
+            terminal = events.collision | events.success
+            self.replay.add(robot_w, humans_w, actions, rewards, terminal)
+            ep_return += rewards
+            self.counters["env_steps"] += n_env
+            tracker.push(sim.robot, sim.humans, np.arange(n_env))
+            if len(self.replay) >= t.warmup_transitions:
+                update_credit += t.updates_per_step
+                while update_credit >= 1:
+                    losses.append(self.update())
+                    update_credit -= 1
+            ended = np.nonzero(events.done)[0]
+            for i in ended:
+                outcome = "success" if events.success[i] else "collision" if events.collision[i] else "timeout"
+                self.counters["episodes"] += 1
+                recent = (recent + [outcome == "success"])[-100:]
+                self._log("train_log.csv", TRAIN_FIELDS, {
+                    "episode": self.counters["episodes"], "env_steps": self.counters["env_steps"],
+                    "updates": self.counters["updates"], "outcome": outcome,
+                    "time": float(sim.time[i]), "return": float(ep_return[i]),
+                    "loss": float(np.mean(losses[-50:])) if losses else float("nan"),
+                    "epsilon": self.policy.epsilon, "wall_s": time.perf_counter() - start_wall})
+                bar.update(1)
+            if len(ended):
+                bar.set_postfix(success=f"{np.mean(recent):.2f}", eps=f"{self.policy.epsilon:.2f}")
+                sim.reset(self._new_seeds(len(ended)), ended)
+                tracker.reset(ended, sim.robot, sim.humans)
+                self.policy.reset(n_env, ended)
+                ep_return[ended] = 0.0
+            self.counters["wall_s"] = time.perf_counter() - start_wall
+            if self.counters["episodes"] >= next_eval:
+                self.validate()
+                next_eval += t.eval_interval
+            if self.counters["episodes"] >= next_ckpt:
+                self.save("last.pt")
+                next_ckpt += t.checkpoint_interval
+            if t.max_minutes and self.counters["wall_s"] > 60 * t.max_minutes:
+                stopped_by_time = True
+                break
+        bar.close()
+        summary = self.validate() if not stopped_by_time else {}
+        self.save("last.pt")
+        self.plot_curve()
+        return {**self.counters, "best_val_success": self.best_val, "final_val": summary,
+                "stopped_by_time": stopped_by_time}
+
+    def greedy_policy(self):
+        """The trained policy without exploration (and without planning, for fast validation)."""
+        return self._make_policy(train_plan=False, seed=self.config.seed)
+
+    def validate(self) -> dict[str, Any]:
+        """Success etc. over ``val_episodes`` fixed validation episodes; keeps ``best.pt``."""
+        c = self.config
+        records = run_episodes(self.greedy_policy(), c.env, c.train.val_episodes, phase="val",
+                               seed=c.seed % 10)
+        m = compute_metrics(records)
+        row = {"episode": self.counters["episodes"], "env_steps": self.counters["env_steps"],
+               "updates": self.counters["updates"], **{k: m[k] for k in VAL_FIELDS if k in m},
+               "wall_s": self.counters["wall_s"]}
+        self._log("val_log.csv", VAL_FIELDS, row)
+        if m["success_rate"] > self.best_val:
+            self.best_val = m["success_rate"]
+            self.save("best.pt")
+        return m
+
+    # ----------------------------------------------------------------------------- persistence
+    def state(self) -> dict[str, Any]:
+        """Everything needed to resume (no replay buffer)."""
+        payload: dict[str, Any] = {
+            "config": self.config.to_json(), "method": self.config.method, "git_commit": git_commit(),
+            "model": self.net.state_dict(), "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(), "counters": dict(self.counters),
+            "best_val": self.best_val, "torch_rng": torch.get_rng_state(),
+            "numpy_rng": json.dumps(self.rng.bit_generator.state),
+            "policy_rng": json.dumps(self.policy.rng_state()),
+        }
+        if self.predictor is not None:
+            payload["predictor"] = self.predictor.state_dict()
+            payload["predictor_optimizer"] = self.predictor_optimizer.state_dict()
+        return payload
+
+    def save(self, name: str) -> Path:
+        """Atomically write a checkpoint into the run folder."""
+        return save_checkpoint(self.out / name, self.state())
+
+    def _restore(self, data: dict[str, Any]) -> None:
+        path = self.out / "last.pt"
+        load_state(self.net, data["model"], "model", path)
+        load_state(self.target, data["target"], "target", path)
+        try:
+            self.optimizer.load_state_dict(data["optimizer"])
+            if self.predictor is not None:
+                load_state(self.predictor, data["predictor"], "predictor", path)
+                self.predictor_optimizer.load_state_dict(data["predictor_optimizer"])
+            self.counters.update(data["counters"])
+            self.best_val = float(data["best_val"])
+            torch.set_rng_state(data["torch_rng"])
+            self.rng.bit_generator.state = json.loads(data["numpy_rng"])
+            self.policy.set_rng_state(json.loads(data["policy_rng"]))
+        except (KeyError, ValueError, RuntimeError) as error:
+            raise CheckpointError(f"cannot resume from {path}: {error}") from error
+        for name, key in (("train_log.csv", "episodes"), ("val_log.csv", "episodes")):
+            _truncate_log(self.out / name, self.counters[key])
+
+    def _log(self, name: str, fields: tuple[str, ...], row: dict[str, Any]) -> None:
+        path = self.out / name
+        new = not path.exists()
+        with path.open("a", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=fields, extrasaction="ignore")
+            if new:
+                writer.writeheader()
+            writer.writerow(row)
+
+    def plot_curve(self) -> Path | None:
+        """Write ``learning_curve.png``: running training success and validation success."""
+        from mibe_lab.viz.curves import plot_learning_curve
+
+        return plot_learning_curve(self.out)
+
+
+def _truncate_log(path: Path, episodes: int) -> None:
+    """Drop rows logged after the checkpoint being resumed (they will be produced again)."""
+    if not path.exists():
+        return
+    with path.open() as handle:
+        rows = list(csv.DictReader(handle))
+        fields = rows[0].keys() if rows else None
+    if fields is None:
+        return
+    kept = [r for r in rows if int(r["episode"]) <= episodes]
+    tmp = path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(fields))
+        writer.writeheader()
+        writer.writerows(kept)
+    tmp.replace(path)
+
+
+def _version() -> str:
+    from mibe_lab import __version__
+
+    return __version__
