@@ -28,7 +28,7 @@ HUMAN_DIM = len(HUMAN_FIELDS)
 
 def _ops(array: Any) -> Any:
     """The array module (numpy or torch) that owns ``array``."""
-    if isinstance(array, np.ndarray):
+    if isinstance(array, (np.ndarray, np.generic, float, int)):
         return np
     import torch
 
@@ -82,6 +82,7 @@ def robot_centric(robot: Any, humans: Any) -> tuple[Any, Any]:
     dg = xp.sqrt((robot[:, 5] - robot[:, 0]) ** 2 + (robot[:, 6] - robot[:, 1]) ** 2)
     vx, vy = rotate(robot[:, 2], robot[:, 3], cos, sin)
     theta = robot[:, 8] - angle
+    theta = xp.arctan2(xp.sin(theta), xp.cos(theta)) if xp is np else xp.atan2(xp.sin(theta), xp.cos(theta))
     robot_feats = xp.stack([dg, robot[:, 7], theta, robot[:, 4], vx, vy], -1)
 
     c, s = cos[:, None], sin[:, None]

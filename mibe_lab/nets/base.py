@@ -90,3 +90,74 @@ class DuelingHead(nn.Module):
         """``(..., in_dim) -> (..., num_actions)``."""
         advantage = self.advantage(x)
         return self.value(x) + advantage - advantage.mean(-1, keepdim=True)
+
+
+def prepare_inputs(robot: torch.Tensor, humans: torch.Tensor,
+                   mask: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Validate the contract and make padding harmless.
+
+    Args:
+        robot: ``(B, T, 6)`` robot features (float32).
+        humans: ``(B, T, N, 7)`` human features (float32).
+        mask: ``(B, T, N)`` True for present humans (any dtype; read as bool), or None.
+
+    Returns:
+        ``(humans, mask)``: human features with padded rows set to 0 (they may hold garbage, even
+        inf/nan, which must not reach any arithmetic) and the mask as bool, or None when every
+        human is present (networks skip the masking work then).
+    """
+    check_inputs(robot, humans, mask)
+    if robot.dtype != torch.float32 or humans.dtype != torch.float32:
+        raise ValueError(f"features must be float32 (got robot {robot.dtype}, humans "
+                         f"{humans.dtype}); build them with featurize or call .float()")
+    if mask is None:
+        return humans, None
+    mask = mask.bool()
+    # where, not multiply: 0 * inf is nan
+    return torch.where(mask[..., None], humans, torch.zeros((), dtype=humans.dtype)), mask
+
+
+class ValueNetwork(nn.Module):
+    """State-value networks (CADRL, LSTM-RL, SARL): ``value(robot, humans, mask) -> (B, T)``.
+
+    Every time step is an independent state (no memory); ``forward`` is ``value``.
+    """
+
+    kind = "value"
+    recurrent = False
+
+    def value(self, robot: torch.Tensor, humans: torch.Tensor,
+              mask: torch.Tensor | None = None) -> torch.Tensor:
+        """State values ``(B, T)`` of ``robot (B, T, 6)``, ``humans (B, T, N, 7)``."""
+        raise NotImplementedError
+
+    def forward(self, robot: torch.Tensor, humans: torch.Tensor,
+                mask: torch.Tensor | None = None) -> torch.Tensor:
+        """Alias of ``value``."""
+        return self.value(robot, humans, mask)
+
+
+class QNetwork(nn.Module):
+    """Action-value networks (RGL, SG-DQN, MIBE): ``q_values(...) -> (q (B, T, 81), hidden)``.
+
+    ``forward`` is ``q_values``. Non-recurrent networks take ``hidden=None`` and return None.
+    """
+
+    kind = "q"
+    recurrent = False
+    num_actions = NUM_ACTIONS
+
+    def q_values(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
+                 hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Q values ``(B, T, 81)`` (robot-centric action indices) and the memory after step T."""
+        raise NotImplementedError
+
+    def forward(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
+                hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Alias of ``q_values``."""
+        return self.q_values(robot, humans, mask, hidden)
+
+    def _check_no_memory(self, hidden: torch.Tensor | None) -> None:
+        """A memoryless network given a memory: the caller expects recurrence it does not have."""
+        if hidden is not None:
+            raise ValueError(f"{type(self).__name__} is not recurrent; pass hidden=None")

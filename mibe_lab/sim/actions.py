@@ -80,7 +80,8 @@ def action_velocities(
     heading = angle if kinematics == "holonomic" else theta + angle
     velocity = np.stack([speed * np.cos(heading), speed * np.sin(heading)], -1)
     if kinematics == "holonomic":
-        new_theta = np.where(speed > 0, heading, theta)
+        # same convention as CrowdSim (atan2 of the velocity, in (-pi, pi])
+        new_theta = np.where(speed > 0, np.arctan2(np.sin(heading), np.cos(heading)), theta)
     else:
         new_theta = np.mod(heading + np.pi, 2 * np.pi) - np.pi
     return velocity, new_theta

@@ -58,8 +58,8 @@ def closest_approach(robot_start: Any, robot_end: Any, human_start: Any, human_e
     ee = (e * e).sum(-1)
     pe = (p0 * e).sum(-1)
     # s* = -p0.e / |e|^2 clipped to the step; a zero relative displacement keeps s = 0.
-    safe_ee = xp.where(ee > 1e-12, ee, xp.ones_like(ee))
-    s = xp.where(ee > 1e-12, -pe / safe_ee, xp.zeros_like(ee))
+    safe_ee = xp.where(ee > 0, ee, xp.ones_like(ee))
+    s = xp.where(ee > 0, -pe / safe_ee, xp.zeros_like(ee))
     s = s.clip(0.0, 1.0)
     closest = p0 + s[..., None] * e
     return xp.sqrt((closest * closest).sum(-1))

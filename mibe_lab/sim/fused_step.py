@@ -92,7 +92,7 @@ def advance(robot, humans, goals, velocity, live, orca_radius, v_pref, range_sq,
             p0x, p0y = hx0 - rx0, hy0 - ry0
             ex, ey = (hx1 - rx1) - p0x, (hy1 - ry1) - p0y
             ee = ex * ex + ey * ey
-            s = min(max(-(p0x * ex + p0y * ey) / ee, 0.0), 1.0) if ee > 1e-12 else 0.0
+            s = min(max(-(p0x * ex + p0y * ey) / ee, 0.0), 1.0) if ee > 0.0 else 0.0
             cx, cy = p0x + s * ex, p0y + s * ey
             sep = math.sqrt(cx * cx + cy * cy) - humans[b, i, 4] - robot[b, 4]
             separation[b, i] = sep

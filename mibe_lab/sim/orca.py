@@ -4,6 +4,7 @@ Each human takes the velocity closest to its preferred one inside its max-speed 
 permitted side of one ORCA half-plane per neighbour (van den Berg et al., 2011). We reproduce
 ``Agent::computeNeighbors`` + ``Agent::computeNewVelocity`` of the C++ RVO2 library (agent-agent
 lines only, no obstacles) for a batch of scenes instead of driving one ``RVOSimulator`` per scene.
+``orca_half_planes`` shows one agent's lines, built by the kernel's own helpers.
 
 Why float32 and odd-looking arithmetic: RVO2 computes in ``float``, and its ``Vector2 / s``
 multiplies by ``1.0f / s``. The infeasible branch (linearProgram3) is ill-conditioned, so a float64
@@ -129,12 +130,12 @@ def _lp3(dx, dy, px, py, n, begin, radius, rx, ry, qdx, qdy, qpx, qpy):
     return rx, ry
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _neighbors(pos, mask, b, i, range_sq, cap, nb_d, nb_j):
-    """RVO2's ``insertAgentNeighbor`` over all agents of scene ``b``; returns the count kept.
+    """RVO2's ``computeNeighbors`` for agent ``i`` of scene ``b``: the count kept in ``nb_j``.
 
-    Fills ``nb_j[:count]`` with the ``cap`` closest present agents (squared distance ``nb_d``,
-    ascending) closer than ``sqrt(range_sq)``; once the list is full the range shrinks to its last.
+    ``insertAgentNeighbor``'s sorted insertion (squared distances in ``nb_d``); once ``cap``
+    agents are kept, the range shrinks to the farthest of them.
     """
     cnt = 0
     pix, piy = pos[b, i, 0], pos[b, i, 1]
@@ -156,19 +157,20 @@ def _neighbors(pos, mask, b, i, range_sq, cap, nb_d, nb_j):
     return cnt
 
 
-@njit(cache=True)
-def _orca_line(pos, vel, rad, b, i, j, inv_th, inv_dt):
-    """Agent ``i``'s ORCA half-plane for neighbour ``j``: (direction x, y, point x, y).
+@njit(cache=True, inline="always")
+def _orca_line(pix, piy, vix, viy, ri, pjx, pjy, vjx, vjy, rj, i_first, inv_th, inv_dt):
+    """Agent i's ORCA half-plane for neighbour j: ``(ok, direction x, y, point x, y)``.
 
-    ``u`` is the smallest change of the relative velocity that leaves the velocity obstacle
-    (truncated at the time horizon, or at one time step if the two already overlap); the line
-    passes through ``v_i + u / 2`` and the permitted side is left of the unit direction.
+    ``u`` is the smallest change of the relative velocity ``v_i - v_j`` that leaves the velocity
+    obstacle (truncated at the time horizon, or at one step if the two overlap); the line passes
+    through ``v_i + u / 2``, permitted side left of its unit direction. ``i_first`` (i has the lower
+    index) breaks the tie of coincident agents; callers drop lines with ``ok`` False (non-finite,
+    see module docstring). Scalars in: inlined helpers taking the arrays slowed the kernel ~25 %.
     """
-    pix, piy, vix, viy = pos[b, i, 0], pos[b, i, 1], vel[b, i, 0], vel[b, i, 1]
-    rpx, rpy = pos[b, j, 0] - pix, pos[b, j, 1] - piy
-    rvx, rvy = vix - vel[b, j, 0], viy - vel[b, j, 1]
+    rpx, rpy = pjx - pix, pjy - piy
+    rvx, rvy = vix - vjx, viy - vjy
     dist_sq = rpx * rpx + rpy * rpy
-    cr = rad[b, i] + rad[b, j]
+    cr = ri + rj
     cr_sq = cr * cr
     if dist_sq > cr_sq:  # apart: velocity obstacle truncated at time_horizon
         wx, wy = rvx - inv_th * rpx, rvy - inv_th * rpy
@@ -200,38 +202,18 @@ def _orca_line(pos, vel, rad, b, i, j, inv_th, inv_dt):
             inv = _ONE / w_len
             ux, uy = wx * inv, wy * inv
         else:  # RVO2 would divide 0 by 0 here; see module docstring.
-            ux, uy = (_ONE if i < j else -_ONE), _ZERO
+            ux, uy = (_ONE if i_first else -_ONE), _ZERO
         ldx, ldy = uy, -ux
         s = cr * inv_dt - w_len
         ux, uy = s * ux, s * uy
-    return ldx, ldy, vix + _HALF * ux, viy + _HALF * uy  # each agent takes half the effort
-
-
-@njit(cache=True)
-def _agent_lines(pos, vel, rad, mask, b, i, range_sq, cap, inv_th, inv_dt, nb_d, nb_j,
-                 dx, dy, px, py):
-    """All ORCA lines of agent ``i`` in scene ``b``; returns their count ``n``.
-
-    Writes directions ``dx, dy``, points ``px, py`` and the neighbour of each line ``nb_j`` into
-    ``[:n]`` (buffers of length ``cap``), closest neighbour first, as RVO2 orders them.
-    """
-    n_lines = 0
-    for k in range(_neighbors(pos, mask, b, i, range_sq, cap, nb_d, nb_j)):
-        j = nb_j[k]
-        ldx, ldy, lpx, lpy = _orca_line(pos, vel, rad, b, i, j, inv_th, inv_dt)
-        if not np.isfinite(ldx + ldy + lpx + lpy):  # see module docstring
-            continue
-        dx[n_lines], dy[n_lines], px[n_lines], py[n_lines] = ldx, ldy, lpx, lpy
-        nb_j[n_lines] = j  # n_lines <= k: entries not read again
-        n_lines += 1
-    return n_lines
+    lpx, lpy = vix + _HALF * ux, viy + _HALF * uy  # each agent takes half the effort
+    return np.isfinite(ldx + ldy + lpx + lpy), ldx, ldy, lpx, lpy
 
 
 @njit(cache=True)
 def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt, out, used_lp3):
     n_b, n_a = mask.shape
-    nb_d = np.empty(cap, np.float32)
-    nb_j = np.empty(cap, np.int64)
+    nb_d, nb_j = np.empty(cap, np.float32), np.empty(cap, np.int64)
     dx, dy = np.empty(cap, np.float32), np.empty(cap, np.float32)
     px, py = np.empty(cap, np.float32), np.empty(cap, np.float32)
     qdx, qdy = np.empty(cap, np.float32), np.empty(cap, np.float32)
@@ -243,8 +225,17 @@ def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt
             used_lp3[b, i] = False
             if not mask[b, i]:
                 continue
-            n_lines = _agent_lines(pos, vel, rad, mask, b, i, range_sq0, cap, inv_th, inv_dt,
-                                   nb_d, nb_j, dx, dy, px, py)
+            pix, piy, vix, viy = pos[b, i, 0], pos[b, i, 1], vel[b, i, 0], vel[b, i, 1]
+            # One ORCA half-plane (point p, direction d; allowed side is left of d) per neighbour.
+            n_lines = 0
+            for k in range(_neighbors(pos, mask, b, i, range_sq0, cap, nb_d, nb_j)):
+                j = nb_j[k]
+                ok, ldx, ldy, lpx, lpy = _orca_line(
+                    pix, piy, vix, viy, rad[b, i], pos[b, j, 0], pos[b, j, 1], vel[b, j, 0],
+                    vel[b, j, 1], rad[b, j], i < j, inv_th, inv_dt)
+                if ok:
+                    dx[n_lines], dy[n_lines], px[n_lines], py[n_lines] = ldx, ldy, lpx, lpy
+                    n_lines += 1
             ms = vmax[b, i]
             fail, rx, ry = _lp2(dx, dy, px, py, n_lines, ms, pref[b, i, 0], pref[b, i, 1], False)
             if fail < n_lines:
@@ -265,6 +256,19 @@ def _as_scalar(name, value, allow_zero):
         allowed = ">= 0" if allow_zero else "> 0"
         raise ValueError(f"{name} must be finite and {allowed} (in float32); got {value!r}")
     return x
+
+
+def _constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents):
+    """The kernel's float32 constants ``(range_sq, cap, inv_th, inv_dt)``, checked."""
+    nd = _as_scalar("neighbor_dist", neighbor_dist, allow_zero=True)
+    th = _as_scalar("time_horizon", time_horizon, allow_zero=False)
+    step = _as_scalar("dt", dt, allow_zero=False)
+    if isinstance(max_neighbors, bool) or not isinstance(max_neighbors, numbers.Integral) \
+            or max_neighbors < 0:
+        raise ValueError(f"max_neighbors must be an integer >= 0; got {max_neighbors!r}")
+    # Keeping min(max_neighbors, N - 1) is the same as RVO2's list: it can never hold more.
+    cap = int(min(int(max_neighbors), max(num_agents - 1, 0)))
+    return nd * nd, cap, _ONE / th, _ONE / step
 
 
 def _validate(positions, velocities, pref_velocities, radii, max_speeds, mask):
@@ -300,18 +304,11 @@ def _orca_with_flags(positions, velocities, pref_velocities, radii, max_speeds, 
     """:func:`orca_velocities` plus a ``(B, N)`` bool array: who hit the infeasible LP3 branch."""
     pos, vel, pref, rad, vmax, m = _validate(positions, velocities, pref_velocities, radii,
                                              max_speeds, mask)
-    nd = _as_scalar("neighbor_dist", neighbor_dist, allow_zero=True)
-    th = _as_scalar("time_horizon", time_horizon, allow_zero=False)
-    step = _as_scalar("dt", dt, allow_zero=False)
-    if isinstance(max_neighbors, bool) or not isinstance(max_neighbors, numbers.Integral) \
-            or max_neighbors < 0:
-        raise ValueError(f"max_neighbors must be an integer >= 0; got {max_neighbors!r}")
     n_b, n_a = m.shape
-    # Keeping min(max_neighbors, N - 1) is the same as RVO2's list: it can never hold more.
-    cap = int(min(int(max_neighbors), max(n_a - 1, 0)))
+    constants = _constants(neighbor_dist, max_neighbors, time_horizon, dt, n_a)
     out = np.empty((n_b, n_a, 2), np.float32)
     used = np.empty((n_b, n_a), np.bool_)
-    _orca_kernel(pos, vel, pref, rad, vmax, m, nd * nd, cap, _ONE / th, _ONE / step, out, used)
+    _orca_kernel(pos, vel, pref, rad, vmax, m, *constants, out, used)
     return out.astype(np.float64), used
 
 
@@ -346,3 +343,58 @@ def orca_velocities(positions, velocities, pref_velocities, radii, max_speeds, *
     return _orca_with_flags(positions, velocities, pref_velocities, radii, max_speeds,
                             neighbor_dist=neighbor_dist, max_neighbors=max_neighbors,
                             time_horizon=time_horizon, dt=dt, mask=mask)[0]
+
+
+def orca_half_planes(positions, velocities, radii, agent, *, neighbor_dist=10.0, max_neighbors=10,
+                     time_horizon=5.0, dt=0.25):
+    """The ORCA half-planes one agent of one scene must respect, as :func:`orca_velocities` builds.
+
+    Built by the kernel's own helpers (``_neighbors``, ``_orca_line``): exactly the constraints of
+    the agent's linear program. Line ``k`` permits ``v`` with ``det(directions[k], v - points[k])
+    >= 0`` (left of the direction, as in RVO2); ``points[k] = v_agent + u / 2``, ``u`` the smallest
+    change of the relative velocity that clears neighbour ``neighbors[k]``'s velocity obstacle.
+
+    Args:
+        positions: ``(N, 2)`` agent centres, m.
+        velocities: ``(N, 2)`` current velocities, m/s.
+        radii: ``(N,)`` agent radii (>= 0), m.
+        agent: index of the agent whose half-planes are wanted, ``0 <= agent < N``.
+        neighbor_dist: only agents closer than this (centre to centre) are considered, m.
+        max_neighbors: at most this many closest neighbours are considered (>= 0).
+        time_horizon: how far ahead collisions are avoided (> 0), s.
+        dt: simulation time step (> 0), s; sets how fast overlaps are resolved.
+
+    Returns:
+        Dict of ``neighbors`` ``(K,)`` (closest first, RVO2's line order), ``points`` and unit
+        ``directions`` ``(K, 2)`` (m/s; float64 holding float32 values), K <= max_neighbors.
+
+    Raises:
+        ValueError: on wrong shapes, ``agent`` out of range, or what ``orca_velocities`` rejects.
+    """
+    pos, vel, rad = np.asarray(positions), np.asarray(velocities), np.asarray(radii)
+    if pos.ndim != 2 or pos.shape[1] != 2:
+        raise ValueError(f"positions must have shape (N, 2); got {pos.shape}")
+    n_a = pos.shape[0]
+    if vel.shape != pos.shape:
+        raise ValueError(f"velocities must have shape {pos.shape}; got {vel.shape}")
+    if rad.shape != (n_a,):
+        raise ValueError(f"radii must have shape ({n_a},); got {rad.shape}")
+    if isinstance(agent, bool) or not isinstance(agent, numbers.Integral) or not 0 <= agent < n_a:
+        raise ValueError(f"agent must be an integer index in [0, {n_a}); got {agent!r}")
+    agent = int(agent)
+    pos, vel, _, rad, _, mask = _validate(pos[None], vel[None], np.zeros((1, n_a, 2)), rad[None],
+                                          np.ones((1, n_a)), None)
+    range_sq, cap, inv_th, inv_dt = _constants(neighbor_dist, max_neighbors, time_horizon, dt, n_a)
+    nb_j = np.empty(cap, np.int64)
+    count = _neighbors(pos, mask, 0, agent, range_sq, cap, np.empty(cap, np.float32), nb_j)
+    (pix, piy), (vix, viy), ri = pos[0, agent], vel[0, agent], rad[0, agent]
+    neighbors, lines = [], []
+    for j in nb_j[:count]:
+        ok, *line = _orca_line(pix, piy, vix, viy, ri, pos[0, j, 0], pos[0, j, 1], vel[0, j, 0],
+                               vel[0, j, 1], rad[0, j], bool(agent < j), inv_th, inv_dt)
+        if ok:
+            neighbors.append(int(j))
+            lines.append(line)
+    lines = np.array(lines, np.float64).reshape(-1, 4)
+    return {"neighbors": np.array(neighbors, np.int64), "points": lines[:, 2:].copy(),
+            "directions": lines[:, :2].copy()}

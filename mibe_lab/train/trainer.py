@@ -188,7 +188,7 @@ class Trainer:
                 self.optimizer.zero_grad()
                 loss.backward()
                 self.optimizer.step()
-                total += float(loss) * len(idx)
+                total += float(loss.detach()) * len(idx)
             last = total / steps
             first = last if epoch == 0 else first
         # demonstrations also seed the replay buffer (CrowdNav keeps its imitation memory)

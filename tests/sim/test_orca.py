@@ -252,3 +252,92 @@ def test_absent_agents_may_hold_garbage():
     mask[0, 2] = False
     out = orca_velocities(**kw, mask=mask)
     assert np.all(np.isfinite(out)) and np.all(out[0, 2] == 0)
+
+
+# --- orca_half_planes: the kernel's own lines for one agent ---------------------------------------
+
+def _det(d, w):
+    return d[..., 0] * w[..., 1] - d[..., 1] * w[..., 0]
+
+
+def test_chosen_velocity_satisfies_every_half_plane():
+    rng = np.random.default_rng(5)
+    n_scenes, kw = 300, dict(neighbor_dist=3.0, max_neighbors=6, time_horizon=4.0, dt=0.25)
+    pos, vel, pref, radii, vmax, mask = random_scenes(rng, n_scenes, 12)
+    out, used_lp3 = orca._orca_with_flags(pos, vel, pref, radii, vmax, mask=mask, **kw)
+    checked = 0
+    for c in range(n_scenes):
+        n = mask[c].sum()
+        for agent in range(n):
+            hp = orca.orca_half_planes(pos[c, :n], vel[c, :n], radii[c, :n], agent, **kw)
+            nb, points, dirs = hp["neighbors"], hp["points"], hp["directions"]
+            assert nb.shape == (len(points),) and points.shape == dirs.shape == (len(nb), 2)
+            assert len(nb) <= kw["max_neighbors"] and agent not in nb
+            dist = np.linalg.norm(pos[c, nb].astype(F32) - pos[c, agent].astype(F32), axis=1)
+            assert np.all(dist < kw["neighbor_dist"]) and np.all(np.diff(dist) >= -1e-6)
+            np.testing.assert_allclose(np.linalg.norm(dirs, axis=1), 1.0, atol=1e-6)
+            assert np.array_equal(points, points.astype(F32))  # float32-exact values
+            if not used_lp3[c, agent]:  # feasible LP: the result is on every permitted side
+                assert np.all(_det(dirs, points - out[c, agent]) <= 1e-5)
+                checked += len(nb)
+    assert checked > 2000
+
+
+def test_half_planes_head_on_by_hand():
+    # The scene of test_head_on_by_hand. w = v_rel - p_rel / tau = (1.6, 0) lies on the cone's
+    # axis, so RVO2 takes the right leg: direction (-leg, r) / d with r = 0.6, d = 2,
+    # leg = sqrt(d^2 - r^2); u = (v_rel . dir) dir - v_rel and the line passes through v_A + u / 2.
+    pos = np.array([[-1.0, 0.0], [1.0, 0.0]])
+    vel = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    leg = np.sqrt(3.64)
+    direction = np.array([-leg / 2, 0.3])
+    u = 2 * direction[0] * direction - np.array([2.0, 0.0])
+    point = vel[0] + u / 2
+    np.testing.assert_allclose(point, [1 - 0.09, -0.3 * leg / 2], atol=1e-12)  # = ORCA's answer
+    a = orca.orca_half_planes(pos, vel, np.full(2, 0.3), 0)
+    b = orca.orca_half_planes(pos, vel, np.full(2, 0.3), 1)
+    np.testing.assert_array_equal(a["neighbors"], [1])
+    np.testing.assert_array_equal(b["neighbors"], [0])
+    np.testing.assert_allclose(a["directions"], [direction], atol=1e-6)
+    np.testing.assert_allclose(a["points"], [point], atol=1e-6)
+    np.testing.assert_allclose(b["directions"], [-direction], atol=1e-6)  # mirror image
+    np.testing.assert_allclose(b["points"], [-point], atol=1e-6)
+
+
+def test_half_planes_overlap_and_out_of_range():
+    # Overlapping agents (distance 0.4 < 0.6): the line is resolved within one step dt.
+    pos = np.array([[0.0, 0.0], [0.4, 0.0], [50.0, 0.0]])
+    hp = orca.orca_half_planes(pos, np.zeros((3, 2)), np.full(3, 0.3), 0, dt=0.25)
+    np.testing.assert_array_equal(hp["neighbors"], [1])  # agent 2 is beyond neighbor_dist
+    # w = -p_rel / dt = (-1.6, 0); u = (r / dt - |w|) w / |w| = (-0.8, 0); direction (0, 1).
+    np.testing.assert_allclose(hp["points"], [[-0.4, 0.0]], atol=1e-6)
+    np.testing.assert_allclose(hp["directions"], [[0.0, 1.0]], atol=1e-6)
+    empty = orca.orca_half_planes(pos, np.zeros((3, 2)), np.full(3, 0.3), 2)
+    assert empty["neighbors"].shape == (0,) and empty["points"].shape == (0, 2)
+
+
+def _good_scene():
+    return dict(positions=np.array([[0.0, 0.0], [1.0, 0.0]]), velocities=np.zeros((2, 2)),
+                radii=np.full(2, 0.3), agent=0)
+
+
+@pytest.mark.parametrize("change, match", [
+    (dict(positions=np.zeros((1, 2, 2))), r"positions must have shape \(N, 2\)"),
+    (dict(velocities=np.zeros((3, 2))), "velocities must have shape"),
+    (dict(radii=np.zeros((2, 1))), "radii must have shape"),
+    (dict(agent=2), r"agent must be an integer index in \[0, 2\)"),
+    (dict(agent=-1), "agent must be an integer index"),
+    (dict(agent=0.0), "agent must be an integer index"),
+    (dict(agent=True), "agent must be an integer index"),
+    (dict(radii=np.array([0.3, -0.1])), "radii must be >= 0"),
+    (dict(velocities=np.array([[np.nan, 0.0], [0.0, 0.0]])), "velocities must be finite"),
+    (dict(time_horizon=0.0), "time_horizon must be finite and > 0"),
+    (dict(dt=-1.0), "dt must be finite and > 0"),
+    (dict(max_neighbors=1.5), "max_neighbors must be an integer"),
+])
+def test_half_planes_bad_inputs(change, match):
+    kw = _good_scene() | change
+    agent = kw.pop("agent")
+    with pytest.raises(ValueError, match=match):
+        orca.orca_half_planes(kw.pop("positions"), kw.pop("velocities"), kw.pop("radii"), agent,
+                              **kw)

@@ -1,0 +1,227 @@
+"""Learned policies: one-step value lookahead (CADRL, LSTM-RL, SARL) and Q + tree search (RGL, SG-DQN, MIBE).
+
+Both take world-frame NumPy states at the boundary, work in float32 torch inside and return
+world-frame velocities ``(B, 2)``. After ``act`` they expose ``last_actions`` ``(B,)`` (the chosen
+action indices, for the replay buffer) and ``last_values`` ``(B,)`` (the value that chose them).
+Exploration is epsilon-greedy from a ``numpy.random.Generator`` seeded once: with probability
+``epsilon`` an action uniform over the 81.
+
+* ``ValueLookaheadPolicy`` (CrowdNav): for every one of the 81 world-frame actions of
+  ``mibe_lab.sim.actions`` move the robot, move the humans one step at their current velocity, score
+  ``r + gamma_bar * V(s')`` with the environment's reward (just ``r`` when the step ends the
+  episode) and take the best; ``last_actions`` are world-frame indices, as the env takes them.
+* ``QPlanningPolicy``: the eq. 25 tree search of ``mibe_lab.inductive_bias.tree_search`` over a Q
+  network and a state predictor (plain argmax Q when planning is off or depth is 1);
+  ``last_actions`` are robot-centric indices, as the Q network outputs them. A recurrent network's
+  hidden state follows each episode: ``act`` keeps the memory after the current state, ``reset``
+  clears it at episode starts.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from mibe_lab.config import EnvConfig, PlanConfig, RewardConfig
+from mibe_lab.frames import check_state
+from mibe_lab.inductive_bias.rewards import reward
+from mibe_lab.inductive_bias.tree_search import (
+    PlanResult,
+    Predictor,
+    environment_reward_fn,
+    network_q_fn,
+    plan,
+)
+from mibe_lab.nets.base import featurize
+from mibe_lab.sim.actions import NUM_ACTIONS, action_table, action_velocities
+from mibe_lab.sim.events import step_events
+
+
+def discount_per_step(gamma: float, env_config: EnvConfig) -> float:
+    """``gamma_bar = gamma ** (dt * v_pref)`` (eq. 4, CrowdNav's normalised discount)."""
+    return gamma ** (env_config.time_step * env_config.v_pref)
+
+
+def _device(net: Any) -> torch.device:
+    params = list(net.parameters()) if isinstance(net, torch.nn.Module) else []
+    return params[0].device if params else torch.device("cpu")
+
+
+class _EpsilonGreedy:
+    """Shared epsilon-greedy bookkeeping (seeded generator, ``last_actions``/``last_values``)."""
+
+    def __init__(self, epsilon: float, seed: int) -> None:
+        if not 0.0 <= epsilon <= 1.0:
+            raise ValueError(f"epsilon={epsilon!r}; allowed: 0 <= epsilon <= 1")
+        self.epsilon = epsilon
+        self.rng = np.random.default_rng(seed)
+        self.last_actions = np.zeros(0, dtype=np.int64)
+        self.last_values = np.zeros(0, dtype=np.float32)
+
+    def rng_state(self) -> dict:
+        """The exploration generator's state (saved in checkpoints for exact resume)."""
+        return self.rng.bit_generator.state
+
+    def set_rng_state(self, state: dict) -> None:
+        """Restore a state from ``rng_state``."""
+        self.rng.bit_generator.state = state
+
+    def _explore(self, greedy: np.ndarray) -> np.ndarray:
+        """Replace each greedy action by a uniform one with probability ``epsilon``."""
+        if self.epsilon <= 0.0:
+            return greedy
+        random = self.rng.integers(0, NUM_ACTIONS, greedy.shape[0])
+        return np.where(self.rng.random(greedy.shape[0]) < self.epsilon, random, greedy)
+
+
+class ValueLookaheadPolicy(_EpsilonGreedy):
+    """CrowdNav's one-step lookahead over a state-value network (CADRL, LSTM-RL, SARL).
+
+    Args:
+        net: a value network (``kind == "value"``, non-recurrent).
+        env_config: the scene (time step, v_pref, kinematics, discomfort distance).
+        reward_config: the reward the environment pays (the lookahead scores with it).
+        gamma: discount per second at v_pref 1 (TrainConfig.gamma, 0.9).
+        epsilon: exploration rate.
+        seed: seed of the exploration generator.
+    """
+
+    name = "value_lookahead"
+
+    def __init__(self, net: Any, env_config: EnvConfig, reward_config: RewardConfig, *, gamma: float,
+                 epsilon: float = 0.0, seed: int = 0) -> None:
+        if net.kind != "value" or net.recurrent:
+            raise ValueError("ValueLookaheadPolicy needs a non-recurrent value network")
+        super().__init__(epsilon, seed)
+        self.net, self.env_config, self.reward_config = net, env_config, reward_config
+        self.gamma_bar = discount_per_step(gamma, env_config)
+        self.device = _device(net)
+        table = torch.as_tensor(action_table(env_config.v_pref, env_config.kinematics),
+                                dtype=torch.float32, device=self.device)
+        self._speed, self._angle = table[:, 0], table[:, 1]
+
+    def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
+        """No per-episode memory."""
+
+    def _next_robot(self, robot: torch.Tensor) -> torch.Tensor:
+        """``(B, 9) -> (B, 81, 9)``: the robot after each action, as ``action_velocities`` moves it."""
+        theta = robot[:, 8:9]
+        if self.env_config.kinematics == "holonomic":
+            heading = self._angle.expand(robot.shape[0], -1)
+            new_theta = torch.where(self._speed > 0, heading, theta)
+        else:
+            heading = theta + self._angle
+            new_theta = torch.remainder(heading + torch.pi, 2 * torch.pi) - torch.pi
+        vx, vy = self._speed * torch.cos(heading), self._speed * torch.sin(heading)
+        dt = self.env_config.time_step
+        rest = robot[:, None, 4:8].expand(-1, NUM_ACTIONS, -1)
+        return torch.cat([torch.stack([robot[:, None, 0] + vx * dt, robot[:, None, 1] + vy * dt,
+                                       vx, vy], -1), rest, new_theta[..., None]], -1)
+
+    @torch.no_grad()
+    def lookahead_values(self, robot: np.ndarray, humans: np.ndarray) -> torch.Tensor:
+        """``r + gamma_bar * V(s')`` of every world-frame action, ``(B, 81)`` (terminal: ``r``)."""
+        check_state(robot, humans)
+        r = torch.as_tensor(robot, dtype=torch.float32, device=self.device)
+        h = torch.as_tensor(humans, dtype=torch.float32, device=self.device)
+        b = h.shape[0]
+        next_h = h.clone()
+        next_h[..., :2] += h[..., 2:4] * self.env_config.time_step  # constant velocity
+        rows = b * NUM_ACTIONS
+        rep_r = r.repeat_interleave(NUM_ACTIONS, 0)
+        rep_h = h.repeat_interleave(NUM_ACTIONS, 0)
+        rep_next_h = next_h.repeat_interleave(NUM_ACTIONS, 0)
+        next_r = self._next_robot(r).reshape(rows, -1)
+        events = step_events(rep_r, rep_h, next_r, rep_next_h, d_safe=self.env_config.discomfort_dist)
+        rew = reward(self.reward_config, rep_r, rep_h, next_r, rep_next_h, events,
+                     self.env_config.time_step)
+        f = featurize(next_r, rep_next_h)
+        v = self.net.value(f.robot.unsqueeze(1), f.humans.unsqueeze(1), None)[:, -1]
+        terminal = events.collision | events.success
+        return (rew + self.gamma_bar * torch.where(terminal, 0.0, v)).view(b, NUM_ACTIONS)
+
+    def act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
+        """World velocities ``(B, 2)`` of the best lookahead action (or a random one)."""
+        values = self.lookahead_values(robot, humans)
+        greedy = values.argmax(-1).cpu().numpy()
+        actions = self._explore(greedy)
+        self.last_actions = actions
+        self.last_values = values.gather(1, torch.as_tensor(actions, device=self.device)[:, None]) \
+            .squeeze(1).cpu().numpy()
+        c = self.env_config
+        velocity, _ = action_velocities(actions, np.asarray(robot)[:, 8], c.v_pref, c.kinematics)
+        return velocity
+
+
+class QPlanningPolicy(_EpsilonGreedy):
+    """Q network + eq. 25 tree search over a state predictor (RGL, SG-DQN, MIBE).
+
+    Args:
+        net: a Q network (``kind == "q"``; recurrent ones carry their hidden state per episode).
+        predictor: environment model ``(B, N, 5) -> (B, N, 5)`` for the humans.
+        env_config: the scene (time step, v_pref, discomfort distance; holonomic kinematics).
+        reward_config: the reward the environment pays (the planner scores with it).
+        plan_config: width, depth and the on/off switch of the planner.
+        gamma: discount per second at v_pref 1 (TrainConfig.gamma, 0.9).
+        epsilon: exploration rate.
+        seed: seed of the exploration generator.
+        blend: eq. 25 weights, ``paper`` or ``half`` (``tree_search.plan``).
+        keep_tree: keep the search tree in ``last_plan.tree`` (for drawing; costs ~0.2 ms per act).
+    """
+
+    name = "q_planning"
+
+    def __init__(self, net: Any, predictor: Predictor, env_config: EnvConfig,
+                 reward_config: RewardConfig, plan_config: PlanConfig, *, gamma: float,
+                 epsilon: float = 0.0, seed: int = 0, blend: str = "paper",
+                 keep_tree: bool = False) -> None:
+        if env_config.kinematics != "holonomic":
+            raise ValueError("Q networks index holonomic robot-centric actions; "
+                             f"kinematics={env_config.kinematics!r} is not supported")
+        super().__init__(epsilon, seed)
+        self.net, self.predictor = net, predictor
+        self.env_config, self.plan_config, self.blend = env_config, plan_config, blend
+        self.keep_tree = keep_tree
+        self.q_fn = network_q_fn(net)
+        self.reward_fn = environment_reward_fn(reward_config, env_config)
+        self.gamma_bar = discount_per_step(gamma, env_config)
+        self.device = _device(net)
+        self.hidden: torch.Tensor | None = None
+        """Memory after the last state of each running episode, ``(B, N + 1, H)``; None = zeros."""
+        self.last_plan: PlanResult | None = None
+        self._unit_speed, self._angle = action_table(1.0).T
+
+    def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
+        """Zero the hidden state of ``indices`` (all rows, and a new batch size, when None)."""
+        if indices is None or self.hidden is None:
+            if indices is None:
+                self.hidden = None
+            return
+        self.hidden = self.hidden.clone()
+        self.hidden[torch.as_tensor(np.asarray(indices), device=self.hidden.device)] = 0.0
+
+    def act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
+        """World velocities ``(B, 2)`` of the planned action (or a random one)."""
+        check_state(robot, humans)
+        if self.hidden is not None and self.hidden.shape[0] != robot.shape[0]:
+            raise ValueError(f"batch of {robot.shape[0]} but hidden state for {self.hidden.shape[0]}; "
+                             "call reset(batch_size) first")
+        r = torch.as_tensor(robot, dtype=torch.float32, device=self.device)
+        h = torch.as_tensor(humans, dtype=torch.float32, device=self.device)
+        c = self.plan_config
+        depth = c.depth if c.enabled else 1
+        result = plan(self.q_fn, self.predictor, self.reward_fn, r, h, width=c.width, depth=depth,
+                      gamma_bar=self.gamma_bar, hidden=self.hidden, dt=self.env_config.time_step,
+                      blend=self.blend, keep_tree=self.keep_tree)
+        self.last_plan, self.hidden = result, result.hidden_after_root
+        actions = self._explore(result.action.cpu().numpy())
+        self.last_actions = actions
+        self.last_values = result.q.gather(1, torch.as_tensor(actions, device=self.device)[:, None]) \
+            .squeeze(1).cpu().numpy()
+        # robot_frame_velocities with the table built once (it rebuilds it per call)
+        robot = np.asarray(robot, dtype=float)
+        speed = self._unit_speed[actions] * robot[:, 7]
+        heading = self._angle[actions] + np.arctan2(robot[:, 6] - robot[:, 1], robot[:, 5] - robot[:, 0])
+        return np.stack([speed * np.cos(heading), speed * np.sin(heading)], -1)

@@ -1,0 +1,214 @@
+"""Value-lookahead and Q-planning policies on toy networks (and a smoke run of the real ones)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from mibe_lab.config import EnvConfig, PlanConfig, RewardConfig
+from mibe_lab.inductive_bias.rewards import reward
+from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy, discount_per_step
+from mibe_lab.sim.actions import NUM_ACTIONS, action_table, action_velocities, robot_frame_velocities
+from mibe_lab.sim.events import step_events
+
+ENV = EnvConfig()
+GAMMA = 0.9
+GAMMA_BAR = GAMMA ** (ENV.time_step * ENV.v_pref)
+UP_FULL_SPEED = 1 + 4 * 16 + 4  # world frame: speed 1.0, heading pi/2
+AT_GOAL_FULL_SPEED = 1 + 4 * 16 + 0  # robot-centric frame: speed 1.0 straight at the goal
+
+
+def scene(humans=((4.0, 4.0, 0.0, 0.0),), b=1):
+    """Robot at (0, -4) at rest facing up, goal (0, 4); humans ``(px, py, vx, vy)`` of radius 0.3."""
+    robot = np.array([[0.0, -4.0, 0.0, 0.0, 0.3, 0.0, 4.0, 1.0, math.pi / 2]] * b)
+    h = np.array([[list(x) + [0.3] for x in humans]] * b, dtype=float)
+    return robot, h
+
+
+class GoalValueNet(torch.nn.Module):
+    """V(s) = -(distance to the goal): feature 0 of the robot-centric robot state."""
+
+    kind, recurrent = "value", False
+
+    def value(self, robot, humans, mask=None):
+        return -robot[..., 0]
+
+
+class GoalQNet(torch.nn.Module):
+    """Q(s, a) = -(distance to the goal after action a); optional toy memory counting steps."""
+
+    kind = "q"
+
+    def __init__(self, recurrent=False, size=2):
+        super().__init__()
+        self.recurrent, self.size = recurrent, size
+        table = torch.as_tensor(action_table(1.0), dtype=torch.float32)
+        self.register_buffer("dx", table[:, 0] * torch.cos(table[:, 1]) * ENV.time_step)
+        self.register_buffer("dy", table[:, 0] * torch.sin(table[:, 1]) * ENV.time_step)
+        self.seen_hidden = []
+
+    def q_values(self, robot, humans, mask=None, hidden=None):
+        q = -torch.sqrt((robot[..., :1] - self.dx) ** 2 + self.dy**2)
+        if not self.recurrent:
+            return q, None
+        b, n = humans.shape[0], humans.shape[2]
+        hidden = torch.zeros(b, n + 1, self.size) if hidden is None else hidden
+        self.seen_hidden.append(hidden.clone())
+        return q, hidden + robot.shape[1]
+
+
+def constant_velocity(humans, mask=None):
+    nxt = humans.clone()
+    nxt[..., :2] += ENV.time_step * humans[..., 2:4]
+    return nxt
+
+
+def test_discount_per_step():
+    assert discount_per_step(0.9, EnvConfig(time_step=0.5, v_pref=2.0)) == pytest.approx(0.9)
+    assert discount_per_step(0.9, ENV) == pytest.approx(GAMMA_BAR)
+
+
+def test_value_lookahead_hand_computed():
+    # no human within d_huma: straight up at 1 m/s leaves 7.75 m to go,
+    # r = vartheta * (8 - 7.75) = 0.025 and no direction penalty (moving along the force);
+    # value = 0.025 + gamma_bar * (-7.75)
+    policy = ValueLookaheadPolicy(GoalValueNet(), ENV, RewardConfig(), gamma=GAMMA)
+    robot, humans = scene()
+    velocity = policy.act(robot, humans)
+    assert policy.last_actions.tolist() == [UP_FULL_SPEED]
+    np.testing.assert_allclose(velocity, [[0.0, 1.0]], atol=1e-12)
+    assert policy.last_values[0] == pytest.approx(0.025 - GAMMA_BAR * 7.75, abs=1e-5)
+
+
+def oracle_lookahead(robot, humans, reward_config, env=ENV):
+    """One action at a time in float64 with the simulator's own functions."""
+    values = []
+    for a in range(NUM_ACTIONS):
+        velocity, theta = action_velocities(np.array([a]), robot[:, 8], env.v_pref, env.kinematics)
+        nxt = robot.copy()
+        nxt[:, 2:4], nxt[:, 8] = velocity, theta
+        nxt[:, :2] += ENV.time_step * velocity
+        nh = humans.copy()
+        nh[..., :2] += ENV.time_step * humans[..., 2:4]
+        events = step_events(robot, humans, nxt, nh, d_safe=ENV.discomfort_dist)
+        r = reward(reward_config, robot, humans, nxt, nh, events, ENV.time_step)[0]
+        done = events.collision[0] or events.success[0]
+        dg = np.hypot(*(nxt[0, 5:7] - nxt[0, :2]))
+        values.append(r if done else r - GAMMA_BAR * dg)
+    return np.array(values)
+
+
+@pytest.mark.parametrize(("kind", "kinematics"), [("mibe", "holonomic"), ("crowdnav", "holonomic"),
+                                                  ("sg_dqn", "unicycle")])
+def test_value_lookahead_avoids_a_human_like_the_oracle(kind, kinematics):
+    # a human just ahead: going straight up collides (the closest approach is < 0.6 m)
+    env = EnvConfig(kinematics=kinematics)
+    robot, humans = scene(((0.0, -3.25, 0.0, -0.5), (3.0, 3.0, 0.0, 0.0)))
+    policy = ValueLookaheadPolicy(GoalValueNet(), env, RewardConfig(kind=kind), gamma=GAMMA)
+    policy.act(robot, humans)
+    expected = oracle_lookahead(robot, humans, RewardConfig(kind=kind), env)
+    np.testing.assert_allclose(policy.lookahead_values(robot, humans)[0].numpy(), expected, atol=1e-5)
+    assert policy.last_actions[0] == expected.argmax()
+    if kinematics == "holonomic":
+        assert expected.argmax() != UP_FULL_SPEED
+        assert expected[UP_FULL_SPEED] == pytest.approx(RewardConfig(kind=kind).tau, abs=0.1)
+
+
+@pytest.mark.parametrize("which", ["value", "q"])
+def test_epsilon_one_is_random_and_reproducible(which):
+    robot, humans = scene(b=64)
+
+    def make(seed):
+        if which == "value":
+            return ValueLookaheadPolicy(GoalValueNet(), ENV, RewardConfig(), gamma=GAMMA, epsilon=1.0,
+                                        seed=seed)
+        return QPlanningPolicy(GoalQNet(), constant_velocity, ENV, RewardConfig(),
+                               PlanConfig(width=2, depth=2), gamma=GAMMA, epsilon=1.0, seed=seed)
+
+    runs = []
+    for seed in (7, 7, 8):
+        policy = make(seed)
+        actions = []
+        for _ in range(3):
+            velocity = policy.act(robot, humans)
+            assert velocity.shape == (64, 2) and policy.last_values.shape == (64,)
+            if which == "q":  # robot-centric indices
+                expected = robot_frame_velocities(policy.last_actions, robot, ENV.v_pref)
+            else:  # world-frame indices
+                expected = action_velocities(policy.last_actions, robot[:, 8], ENV.v_pref)[0]
+            np.testing.assert_allclose(velocity, expected, atol=1e-12)
+            actions.append(policy.last_actions.copy())
+        runs.append(np.stack(actions))
+    assert np.array_equal(runs[0], runs[1]) and not np.array_equal(runs[0], runs[2])
+    assert len(np.unique(runs[0])) > 40  # 192 uniform draws over 81 actions
+
+
+@pytest.mark.parametrize("plan_config", [PlanConfig(enabled=False), PlanConfig(width=2, depth=1),
+                                         PlanConfig(width=2, depth=5)])
+def test_q_planning_heads_for_the_goal(plan_config):
+    policy = QPlanningPolicy(GoalQNet(), constant_velocity, ENV, RewardConfig(), plan_config,
+                             gamma=GAMMA, keep_tree=True)
+    # goal to the right: robot-centric "straight at the goal" is world +x
+    robot, humans = scene(b=2)
+    robot[1, 5:7] = (4.0, -4.0)
+    velocity = policy.act(robot, humans)
+    assert policy.last_actions.tolist() == [AT_GOAL_FULL_SPEED] * 2
+    np.testing.assert_allclose(velocity, [[0.0, 1.0], [1.0, 0.0]], atol=1e-6)
+    np.testing.assert_allclose(policy.last_values, policy.last_plan.value.numpy())
+    assert len(policy.last_plan.tree) == (plan_config.depth if plan_config.enabled else 1)
+
+
+def test_reset_zeroes_hidden_only_for_given_indices():
+    net = GoalQNet(recurrent=True)
+    policy = QPlanningPolicy(net, constant_velocity, ENV, RewardConfig(), PlanConfig(width=2, depth=3),
+                             gamma=GAMMA)
+    robot, humans = scene(b=3)
+    policy.reset(3)
+    for _ in range(3):
+        policy.act(robot, humans)
+    assert torch.equal(policy.hidden, torch.full((3, 2, 2), 3.0))  # one step of memory per act
+    policy.reset(3, indices=np.array([1]))
+    assert policy.hidden[:, 0, 0].tolist() == [3.0, 0.0, 3.0]
+    net.seen_hidden.clear()
+    policy.act(robot, humans)
+    assert net.seen_hidden[0][:, 0, 0].tolist() == [3.0, 0.0, 3.0]  # the root sees the episode memory
+    assert policy.hidden[:, 0, 0].tolist() == [4.0, 1.0, 4.0]
+    policy.reset(3)
+    assert policy.hidden is None
+    policy.act(robot, humans)
+    with pytest.raises(ValueError, match="reset"):
+        policy.act(*scene(b=2))  # hidden state is for 3 episodes
+
+
+def test_wrong_network_kinds_are_refused():
+    with pytest.raises(ValueError):
+        ValueLookaheadPolicy(GoalQNet(), ENV, RewardConfig(), gamma=GAMMA)
+    with pytest.raises(ValueError):
+        QPlanningPolicy(GoalValueNet(), constant_velocity, ENV, RewardConfig(), PlanConfig(), gamma=GAMMA)
+    with pytest.raises(ValueError):
+        ValueLookaheadPolicy(GoalValueNet(), ENV, RewardConfig(), gamma=GAMMA, epsilon=1.5)
+
+
+def test_real_networks_smoke():
+    nets = pytest.importorskip("mibe_lab.nets")
+    if not hasattr(nets, "make_network"):
+        pytest.skip("mibe_lab.nets.make_network not available yet")
+    torch.manual_seed(0)
+    robot, humans = scene(((1.0, 0.0, -0.5, 0.0), (-1.0, 1.0, 0.5, 0.0)), b=2)
+    for name in ("cadrl", "lstm_rl", "sarl", "rgl", "sg_dqn", "mibe"):
+        net = nets.make_network(name).eval()
+        if net.kind == "value":
+            policy = ValueLookaheadPolicy(net, ENV, RewardConfig(), gamma=GAMMA)
+        else:
+            predictor = nets.StatePredictor(ENV.time_step).eval()
+            policy = QPlanningPolicy(net, predictor, ENV, RewardConfig(), PlanConfig(width=2, depth=3),
+                                    gamma=GAMMA)
+        policy.reset(2)
+        for _ in range(2):
+            velocity = policy.act(robot, humans)
+            assert velocity.shape == (2, 2) and np.isfinite(velocity).all(), name
+            assert np.linalg.norm(velocity, axis=-1).max() <= ENV.v_pref + 1e-6
+        assert policy.last_actions.shape == (2,) and policy.last_values.shape == (2,)

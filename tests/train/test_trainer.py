@@ -1,0 +1,102 @@
+"""Smoke trainings, determinism and resume (small budgets; CI runs them)."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from mibe_lab.train.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from mibe_lab.train.methods import LEARNED_METHODS, default_config
+from mibe_lab.train.trainer import Trainer
+
+SMALL = dict(episodes=12, num_envs=4, warmup_transitions=64, batch_size=16, eval_interval=12,
+             val_episodes=4, checkpoint_interval=6, imitation_episodes=8, imitation_epochs=1,
+             target_update=20, replay_size=5000)
+
+
+def _trainer(method, out, **kw):
+    config = default_config(method, "general_dense", seed=0, **{**SMALL, **kw})
+    return Trainer(config, out, progress=False)
+
+
+@pytest.mark.parametrize("method", LEARNED_METHODS)
+def test_smoke_training_every_method(method, tmp_path):
+    summary = _trainer(method, tmp_path / method).train()
+    assert summary["episodes"] >= 12 and summary["updates"] > 0
+    run = tmp_path / method
+    for name in ("config.json", "train_log.csv", "val_log.csv", "last.pt", "best.pt",
+                 "learning_curve.png"):
+        assert (run / name).exists(), name
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["method"] == method and "git_commit" in cfg and "package_version" in cfg
+    data = load_checkpoint(run / "last.pt", method=method)
+    assert data["counters"]["episodes"] == summary["episodes"]
+
+
+def test_train_twice_same_seed_identical_weights(tmp_path):
+    a = _trainer("mibe", tmp_path / "a")
+    a.train()
+    b = _trainer("mibe", tmp_path / "b")
+    b.train()
+    for (ka, va), (kb, vb) in zip(a.net.state_dict().items(), b.net.state_dict().items(), strict=True):
+        assert ka == kb and torch.equal(va, vb), ka
+
+
+def test_resume_continues_counters(tmp_path):
+    out = tmp_path / "run"
+    first = _trainer("sg_dqn", out, episodes=6)
+    first.train()
+    episodes, updates = first.counters["episodes"], first.counters["updates"]
+    config = default_config("sg_dqn", "general_dense", seed=0, **{**SMALL, "episodes": 14})
+    with pytest.raises(ValueError, match="already holds a run"):
+        Trainer(config, out, progress=False)
+    resumed = Trainer(config, out, resume=True, progress=False)
+    assert resumed.counters["episodes"] == episodes and resumed.counters["updates"] == updates
+    resumed.config = config  # the longer budget
+    summary = resumed.train()
+    assert summary["episodes"] >= 14 and summary["updates"] > updates
+    rows = (out / "train_log.csv").read_text().strip().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == list(range(1, len(rows) + 1))
+
+
+def test_corrupt_and_mismatched_checkpoints(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="corrupt"):
+        load_checkpoint(bad)
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_checkpoint(tmp_path / "missing.pt")
+    save_checkpoint(tmp_path / "x.pt", {"config": "{}", "method": "sarl", "model": {}})
+    with pytest.raises(CheckpointError, match="holds method 'sarl', not 'mibe'"):
+        load_checkpoint(tmp_path / "x.pt", method="mibe")
+    torch.save({"format": "other"}, tmp_path / "y.pt")
+    with pytest.raises(CheckpointError, match="format"):
+        load_checkpoint(tmp_path / "y.pt")
+
+
+def test_loss_falls_on_fixed_batch(tmp_path):
+    t = _trainer("mibe", tmp_path / "fixed")
+    rng = np.random.default_rng(0)
+    from mibe_lab.sim.crowd import CrowdSim
+
+    sim = CrowdSim(t.config.env, 32)
+    sim.reset(np.arange(32))
+    windows = [(sim.robot.copy(), sim.humans.copy())]
+    for _ in range(t.history):
+        sim.step(rng.uniform(-1, 1, (32, 2)))
+        windows.append((sim.robot.copy(), sim.humans.copy()))
+    robot = np.stack([w[0] for w in windows], 1).astype(np.float32)
+    humans = np.stack([w[1] for w in windows], 1).astype(np.float32)
+    from mibe_lab.train.replay import Batch
+
+    batch = Batch(robot, humans, rng.integers(0, 81, 32), rng.uniform(-0.3, 0.3, 32).astype(np.float32),
+                  np.ones(32, bool))
+    losses = []
+    for _ in range(200):
+        loss = t.td_loss(batch)
+        t.optimizer.zero_grad()
+        loss.backward()
+        t.optimizer.step()
+        losses.append(float(loss))
+    assert losses[-1] < losses[0] / 5
