@@ -19,3 +19,9 @@ DATA_DIR: Path = Path(__file__).resolve().parent.parent / "data"
 def fast_or(full: int, fast: int) -> int:
     """Return ``fast`` in fast mode, else ``full`` (episode counts, training budgets)."""
     return fast if FAST else full
+
+
+TORCH_THREADS: int = int(os.environ.get("MIBE_LAB_THREADS", "1"))
+"""Threads torch may use for training/evaluation (``MIBE_LAB_THREADS``; default 1). Small networks
+run fastest on one thread, and several threads per process on a 2-core machine thrash when more
+than one process runs."""

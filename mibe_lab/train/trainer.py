@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from mibe_lab import settings
 from mibe_lab.config import ExperimentConfig, PlanConfig
 from mibe_lab.evaluate import PHASE_SEEDS, SEED_STRIDE, compute_metrics, run_episodes
 from mibe_lab.inductive_bias.rewards import reward as reward_fn
@@ -62,6 +63,7 @@ VAL_FIELDS = ("episode", "env_steps", "updates", "success_rate", "collision_rate
 def seed_everything(seed: int) -> None:
     """Seed torch's global generator (networks' initial weights); numpy uses explicit Generators."""
     torch.manual_seed(seed)
+    torch.set_num_threads(settings.TORCH_THREADS)
 
 
 def _window_features(robot: np.ndarray, humans: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
@@ -131,12 +133,13 @@ class Trainer:
             with torch.no_grad():
                 target = reward + self.gamma_bar * not_terminal * self.target.value(robot[:, 1:], humans[:, 1:])[:, 0]
             return torch.nn.functional.mse_loss(value, target)
-        q, _ = self.net.q_values(robot[:, :-1], humans[:, :-1])
-        q_taken = q[:, -1].gather(1, torch.as_tensor(batch.action)[:, None])[:, 0]
+        # one pass over the whole window serves both ends: step -2 is Q(s_t, .), step -1 the online
+        # Q(s_{t+1}, .) of double DQN (its memory has seen one more step, as when acting)
+        q, _ = self.net.q_values(robot, humans)
+        q_taken = q[:, -2].gather(1, torch.as_tensor(batch.action)[:, None])[:, 0]
         with torch.no_grad():
-            q_next_online, _ = self.net.q_values(robot[:, 1:], humans[:, 1:])
-            best = q_next_online[:, -1].argmax(1, keepdim=True)
-            q_next, _ = self.target.q_values(robot[:, 1:], humans[:, 1:])
+            best = q[:, -1].argmax(1, keepdim=True)
+            q_next, _ = self.target.q_values(robot, humans)
             target = reward + self.gamma_bar * not_terminal * q_next[:, -1].gather(1, best)[:, 0]
         return torch.nn.functional.mse_loss(q_taken, target)
 
@@ -162,7 +165,7 @@ class Trainer:
         self.counters["updates"] += 1
         if self.counters["updates"] % t.target_update == 0:
             self.target.load_state_dict(self.net.state_dict())
-        return float(loss)
+        return float(loss.detach())
 
     # ----------------------------------------------------------------------------- imitation
     def imitate(self) -> dict[str, float]:
