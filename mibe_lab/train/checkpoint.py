@@ -88,3 +88,16 @@ def load_state(module: torch.nn.Module, state: dict[str, Any], what: str, path: 
         module.load_state_dict(state)
     except RuntimeError as error:
         raise CheckpointError(f"{what} in {path} does not match the network: {error}") from error
+
+
+SHIPPED_FIELDS = ("config", "method", "git_commit", "model", "predictor", "counters", "best_val")
+
+
+def export_checkpoint(source: str | Path, target: str | Path) -> Path:
+    """Copy the acting parts of a training checkpoint (no optimizer, target net or RNG states).
+
+    Shipped checkpoints in ``data/checkpoints`` are written this way to stay small; they load with
+    ``policy_from_checkpoint`` like any other.
+    """
+    data = load_checkpoint(source)
+    return save_checkpoint(target, {k: data[k] for k in SHIPPED_FIELDS if k in data})

@@ -293,7 +293,7 @@ class Trainer:
                 stopped_by_time = True
                 break
         bar.close()
-        summary = self.validate() if not stopped_by_time else {}
+        summary = self.validate()
         self.save("last.pt")
         self.plot_curve()
         return {**self.counters, "best_val_success": self.best_val, "final_val": summary,
