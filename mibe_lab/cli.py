@@ -58,6 +58,13 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ship(args: argparse.Namespace) -> int:
+    from mibe_lab.train.ship import ship_run
+
+    print(f"wrote {ship_run(args.run, args.scenario, args.method, checkpoint=args.checkpoint)}")
+    return 0
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from mibe_lab.reproduce import reproduce
 
@@ -105,6 +112,13 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--num-envs", type=int, default=None, help="episodes collected side by side")
     tr.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     tr.set_defaults(func=_train)
+
+    sp = sub.add_parser("ship", help="publish a finished run into data/ (small checkpoint + logs)")
+    sp.add_argument("--run", required=True, type=Path)
+    sp.add_argument("--scenario", required=True, choices=sorted(PRESETS))
+    sp.add_argument("--method", required=True)
+    sp.add_argument("--checkpoint", default="best.pt", help="which checkpoint of the run")
+    sp.set_defaults(func=_ship)
 
     rp = sub.add_parser("reproduce", help="regenerate the result tables and figures")
     rp.add_argument("--out", default="out/reproduce", help="output folder")

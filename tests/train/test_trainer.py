@@ -100,3 +100,19 @@ def test_loss_falls_on_fixed_batch(tmp_path):
         t.optimizer.step()
         losses.append(float(loss))
     assert losses[-1] < losses[0] / 5
+
+
+def test_ship_run_small_checkpoint_loads_as_policy(tmp_path):
+    from mibe_lab.config import GENERAL_DENSE
+    from mibe_lab.evaluate import run_episodes
+    from mibe_lab.policies import make_policy
+    from mibe_lab.train.ship import ship_run
+
+    run = tmp_path / "run"
+    _trainer("mibe", run, episodes=4, eval_interval=4).train()
+    shipped = ship_run(run, "general_dense", "mibe", data_dir=tmp_path / "data")
+    assert shipped.stat().st_size < (run / "best.pt").stat().st_size / 2
+    assert (tmp_path / "data/checkpoints/general_dense/mibe.json").exists()
+    policy = make_policy("mibe", GENERAL_DENSE, checkpoint=shipped, planning_depth=2)
+    rec = run_episodes(policy, GENERAL_DENSE, 2)
+    assert set(rec.outcome) <= {"success", "collision", "timeout"}

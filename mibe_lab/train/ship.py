@@ -1,0 +1,35 @@
+"""Publish a finished run into ``data/``: a small checkpoint plus its config, logs and curve.
+
+``data/checkpoints/<scene>/<method>.pt`` (acting weights only, see ``export_checkpoint``),
+``<method>.json`` (the run's config.json: full config, seed, version, commit),
+``<method>_train_log.csv`` / ``<method>_val_log.csv`` and ``data/figures/learning_curves/
+<scene>_<method>.png``.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from mibe_lab import settings
+from mibe_lab.train.checkpoint import export_checkpoint
+
+
+def ship_run(run: str | Path, scene: str, method: str, data_dir: Path | None = None,
+             checkpoint: str = "best.pt") -> Path:
+    """Copy run folder ``run`` into ``data_dir`` (default ``settings.DATA_DIR``); returns the .pt."""
+    run, data = Path(run), Path(data_dir or settings.DATA_DIR)
+    if not (run / checkpoint).exists():
+        raise ValueError(f"{run} has no {checkpoint}; train it first (mibe-lab train --out {run})")
+    folder = data / "checkpoints" / scene
+    folder.mkdir(parents=True, exist_ok=True)
+    target = export_checkpoint(run / checkpoint, folder / f"{method}.pt")
+    for src, dst in (("config.json", f"{method}.json"), ("train_log.csv", f"{method}_train_log.csv"),
+                     ("val_log.csv", f"{method}_val_log.csv")):
+        if (run / src).exists():
+            shutil.copyfile(run / src, folder / dst)
+    if (run / "learning_curve.png").exists():
+        curves = data / "figures" / "learning_curves"
+        curves.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(run / "learning_curve.png", curves / f"{scene}_{method}.png")
+    return target
