@@ -12,9 +12,7 @@ from mibe_lab.config import PRESETS, scenario_config
 
 def _evaluate(args: argparse.Namespace) -> int:
     from mibe_lab.evaluate import compute_metrics, format_table, run_episodes, save_metrics
-    from mibe_lab.policies import make_policy
-
-    from mibe_lab.policies import METHODS
+    from mibe_lab.policies import METHODS, make_policy
 
     if args.method not in METHODS:
         raise ValueError(f"unknown method {args.method!r}; allowed: {list(METHODS)}")

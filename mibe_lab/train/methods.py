@@ -20,14 +20,22 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from mibe_lab.config import ExperimentConfig, NetConfig, PlanConfig, RewardConfig, TrainConfig, scenario_config
+from mibe_lab.config import (
+    ExperimentConfig,
+    NetConfig,
+    PlanConfig,
+    RewardConfig,
+    TrainConfig,
+    scenario_config,
+)
 
 VALUE_METHODS = ("cadrl", "lstm_rl", "sarl")
 Q_METHODS = ("rgl", "sg_dqn", "mibe")
 LEARNED_METHODS = VALUE_METHODS + Q_METHODS
 REWARD_OF = {"cadrl": "crowdnav", "lstm_rl": "crowdnav", "sarl": "crowdnav", "rgl": "crowdnav",
              "sg_dqn": "sg_dqn", "mibe": "mibe"}
-IMITATION = {"cadrl": True, "lstm_rl": True, "sarl": True, "rgl": True, "sg_dqn": False, "mibe": False}
+IMITATION = {"cadrl": True, "lstm_rl": True, "sarl": True, "rgl": True, "sg_dqn": False,
+             "mibe": False}
 PLAN_OF = {"rgl": PlanConfig(width=2, depth=2), "sg_dqn": PlanConfig(width=2, depth=2),
            "mibe": PlanConfig(width=2, depth=5)}
 

@@ -131,7 +131,8 @@ class Trainer:
         if not self.is_q:
             value = self.net.value(robot[:, :1], humans[:, :1])[:, 0]
             with torch.no_grad():
-                target = reward + self.gamma_bar * not_terminal * self.target.value(robot[:, 1:], humans[:, 1:])[:, 0]
+                next_value = self.target.value(robot[:, 1:], humans[:, 1:])[:, 0]
+                target = reward + self.gamma_bar * not_terminal * next_value
             return torch.nn.functional.mse_loss(value, target)
         # one pass over the whole window serves both ends: step -2 is Q(s_t, .), step -1 the online
         # Q(s_{t+1}, .) of double DQN (its memory has seen one more step, as when acting)
@@ -266,7 +267,8 @@ class Trainer:
                     update_credit -= 1
             ended = np.nonzero(events.done)[0]
             for i in ended:
-                outcome = "success" if events.success[i] else "collision" if events.collision[i] else "timeout"
+                outcome = ("success" if events.success[i] else
+                           "collision" if events.collision[i] else "timeout")
                 self.counters["episodes"] += 1
                 recent = (recent + [outcome == "success"])[-100:]
                 self._log("train_log.csv", TRAIN_FIELDS, {

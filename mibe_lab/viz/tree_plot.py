@@ -1,0 +1,406 @@
+"""Drawings of one eq. 25 planning decision: the search tree as a graph, over the scene, and Q.
+
+Input is a ``tree_search.PlanResult`` made with ``keep_tree=True``: ``depth`` levels, level ``l``
+holding ``w^l`` nodes per environment, node ``i`` of level ``l`` the parent of nodes
+``i * w .. i * w + w - 1`` of level ``l + 1``. Every node carries the robot's planned state, every
+level the predicted humans; every edge the robot-centric action that leads into its child, the
+step's reward and the blended value ``Q^d(parent, action)`` of eq. 25.
+
+* ``chosen_path``: the principal variation, from the root through the best child at every level;
+  its first edge is the planner's chosen action.
+* ``plot_tree``: the tree as a layered graph (root on the left, one column per level), edges
+  labelled with speed, heading and ``Q^d``, nodes coloured by their backed-up value, the chosen
+  path in red.
+* ``plot_tree_in_space``: the robot's planned positions of every branch over the scene, with the
+  predicted humans of each level as fading circles.
+* ``plot_q_polar``: 81 Q values as a polar heat map, speed (rings) x heading (robot frame, the goal
+  straight up).
+* ``planning_view`` / ``planning_explorer``: one decision at width w and depth d, drawn and timed,
+  and the sliders around it (the view/explorer pattern of ``mibe_lab.viz.widgets``).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import ipywidgets as widgets
+import numpy as np
+import torch
+from matplotlib import patheffects
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.colors import Normalize, to_rgb
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+
+from mibe_lab.config import PlanConfig, RewardConfig, TrainConfig, scenario_config
+from mibe_lab.inductive_bias.tree_search import PlanResult, plan
+from mibe_lab.policies.learned import QPlanningPolicy
+from mibe_lab.sim.actions import NUM_HEADINGS, NUM_SPEEDS, speeds
+from mibe_lab.viz.trajectories import GOAL_COLOR, ROBOT_COLOR, human_color
+from mibe_lab.viz.widgets import _explorer, draw_scene
+
+PATH_COLOR = GOAL_COLOR
+"""Colour of the chosen path (and the chosen action in the Q map)."""
+VALUE_CMAP = "viridis"
+_TEXT_HALO = [patheffects.withStroke(linewidth=2.0, foreground="white")]
+MAX_EDGE_LABELS = 16
+"""Levels with more edges than this label only the chosen path's edge (the rest would overlap)."""
+
+
+# --- reading a plan -----------------------------------------------------------------------------
+
+def _levels(result: PlanResult, env_index: int) -> list[dict[str, np.ndarray]]:
+    """The tree of environment ``env_index`` as NumPy arrays, one dict of ``PlanLevel`` fields per level."""
+    if not result.tree:
+        raise ValueError("the plan has no tree; call plan(..., keep_tree=True) "
+                         "(QPlanningPolicy(..., keep_tree=True))")
+    batch = result.action.shape[0]
+    if not 0 <= env_index < batch:
+        raise IndexError(f"env_index={env_index!r}; the plan holds {batch} environments")
+    out = []
+    for level in result.tree:
+        fields = {name: getattr(level, name)[env_index].detach().cpu().numpy()
+                  for name in level._fields}
+        out.append(fields)
+    return out
+
+
+def tree_size(width: int, depth: int) -> int:
+    """Nodes of a width-w, depth-d search tree, ``sum_{l < d} w^l`` (the root included)."""
+    return sum(width**level for level in range(depth))
+
+
+def chosen_path(result: PlanResult, env_index: int = 0) -> np.ndarray:
+    """Node index at each level of the principal variation, ``(depth,)`` (0 at the root).
+
+    From the root, the child whose edge value ``Q^d`` is largest, and so on down: the branch along
+    which the backed-up values of eq. 25 were taken. Its first edge is ``result.action``.
+    """
+    levels = _levels(result, env_index)
+    width = len(levels[1]["q"]) if len(levels) > 1 else 1
+    path = [0]
+    for level in levels[1:]:
+        children = np.arange(path[-1] * width, (path[-1] + 1) * width)
+        path.append(int(children[np.argmax(level["q"][children])]))
+    return np.asarray(path)
+
+
+def action_speed_heading(action: int, v_pref: float = 1.0) -> tuple[float, float]:
+    """Speed (m/s) and robot-frame heading (deg in [-180, 180), + = left of the goal) of an action."""
+    if action == 0:
+        return 0.0, 0.0
+    k, j = divmod(int(action) - 1, NUM_HEADINGS)
+    return float(speeds(v_pref)[k]), (360.0 * j / NUM_HEADINGS + 180.0) % 360.0 - 180.0
+
+
+def action_label(action: int, v_pref: float = 1.0) -> str:
+    """``"0.71 m/s +45°"`` (``action_speed_heading``), or ``"stop"``."""
+    if action == 0:
+        return "stop"
+    speed, degrees = action_speed_heading(action, v_pref)
+    return f"{speed:.2f} m/s {degrees:+g}°"
+
+
+def _node_positions(sizes: list[int]) -> list[np.ndarray]:
+    """``(K_l, 2)`` graph positions: x = level, y = the centre of the node's share of the leaves."""
+    return [np.stack([np.full(k, float(level)), 1.0 - (np.arange(k) + 0.5) / k], -1)
+            for level, k in enumerate(sizes)]
+
+
+def _check_ax(ax: Axes | None, figsize: tuple[float, float], polar: bool = False) -> Axes:
+    if ax is None:
+        fig = Figure(figsize=figsize, layout="constrained")
+        return fig.add_subplot(projection="polar" if polar else None)
+    if polar and ax.name != "polar":
+        raise ValueError("plot_q_polar needs polar axes: fig.add_subplot(projection='polar')")
+    return ax
+
+
+# --- the tree as a graph ------------------------------------------------------------------------
+
+def plot_tree(plan_result: PlanResult, env_index: int = 0, ax: Axes | None = None, *,
+              colorbar: bool = True) -> Axes:
+    """The search tree of one decision as a layered graph.
+
+    Args:
+        plan_result: ``plan(..., keep_tree=True)`` output.
+        env_index: which environment of the batch.
+        ax: axes to draw on; a new figure when None.
+        colorbar: add a colour bar of the node values.
+
+    Returns:
+        The axes. Nodes are one scatter with gid ``"tree_nodes"`` (level by level, root first),
+        the chosen path a line with gid ``"chosen_path"``, terminal nodes (the step ended the
+        episode: no bootstrap) a scatter with gid ``"terminal_nodes"``.
+    """
+    levels = _levels(plan_result, env_index)
+    ax = _check_ax(ax, (8, 5))
+    positions = _node_positions([len(level["q"]) for level in levels])
+    path = chosen_path(plan_result, env_index)
+    v_pref = float(levels[0]["robot"][0, 7])
+    values = np.concatenate([level["value"] for level in levels])
+    segments = [np.stack([positions[lv - 1][levels[lv]["parent"]], positions[lv]], 1)
+                for lv in range(1, len(levels))]
+    if segments:
+        ax.add_collection(LineCollection(np.concatenate(segments), colors="0.6", lw=0.8, zorder=1))
+    ax.plot(*np.stack([positions[lv][i] for lv, i in enumerate(path)]).T, color=PATH_COLOR, lw=2.5,
+            zorder=2, gid="chosen_path")
+    nodes = ax.scatter(*np.concatenate(positions).T, c=values, cmap=VALUE_CMAP, s=60, ec="black",
+                       lw=0.5, zorder=3, gid="tree_nodes")
+    terminal = np.concatenate([level["terminal"] for level in levels])
+    ax.scatter(*np.concatenate(positions)[terminal].T, marker="x", s=30, color="black", lw=1.2,
+               zorder=4, gid="terminal_nodes")
+    for lv in range(1, len(levels)):
+        level, count = levels[lv], len(levels[lv]["q"])
+        for i in range(count):
+            on_path = path[lv] == i
+            if count > MAX_EDGE_LABELS and not on_path:
+                continue
+            middle = 0.5 * (positions[lv - 1][level["parent"][i]] + positions[lv][i])
+            ax.annotate(f"{action_label(level['action'][i], v_pref)}\n$Q^{{{len(levels) - lv + 1}}}$ "
+                        f"= {level['q'][i]:.3f}", middle, ha="center", va="center",
+                        fontsize=6.5 if count <= 8 else 5.5, zorder=5,
+                        color=PATH_COLOR if on_path else "0.15",
+                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
+    ax.annotate(f"root\nV = {levels[0]['value'][0]:.3f}", positions[0][0], xytext=(0, 12),
+                textcoords="offset points", ha="center", va="bottom", fontsize=8)
+    ax.set_xticks(range(len(levels)),
+                  [f"{lv} step{'s' if lv != 1 else ''}\n(d = {len(levels) - lv})"
+                   for lv in range(len(levels))], fontsize=8)
+    ax.set_xlim(-0.35, len(levels) - 0.65)
+    ax.set_ylim(-0.02, 1.08)
+    ax.set_yticks([])
+    for side in ("left", "right", "top"):
+        ax.spines[side].set_visible(False)
+    ax.set_xlabel("steps ahead of the decision (remaining depth d of eq. 25)")
+    if colorbar:
+        ax.figure.colorbar(nodes, ax=ax, shrink=0.8, label="backed-up node value")
+    return ax
+
+
+# --- the tree over the scene --------------------------------------------------------------------
+
+def plot_tree_in_space(plan_result: PlanResult, env_index: int = 0, ax: Axes | None = None, *,
+                       window: float | None = 2.0) -> Axes:
+    """The robot's planned positions of every branch over the scene at the decision.
+
+    Args:
+        plan_result: ``plan(..., keep_tree=True)`` output.
+        env_index: which environment of the batch.
+        ax: axes to draw on; a new figure when None.
+        window: half-width of the view around the robot, m (None: the whole 10 x 10 m scene).
+
+    Returns:
+        The axes. Planned positions are one scatter with gid ``"tree_nodes"`` (root first, level by
+        level), the chosen path a line with gid ``"chosen_path"``, predicted humans circles with
+        gid ``"predicted l"`` for level ``l >= 1``.
+    """
+    levels = _levels(plan_result, env_index)
+    ax = _check_ax(ax, (5, 5))
+    robot, humans = levels[0]["robot"][0], levels[0]["humans"]
+    draw_scene(ax, robot, humans)
+    ax.patches[-1].set_facecolor((0.25, 0.25, 0.25, 0.3))  # the robot's disc: keep the nodes visible
+    depth = len(levels)
+    for lv in range(1, depth):
+        fade = 0.55 * (1 - (lv - 1) / depth)
+        for i, (px, py, _, _, radius) in enumerate(levels[lv]["humans"]):
+            rgb = to_rgb(human_color(i))
+            ax.add_patch(Circle((px, py), radius, fc=(*rgb, 0.25 * fade), ec=(*rgb, fade), lw=0.8,
+                                ls="--", zorder=2, gid=f"predicted {lv}"))
+    xy = [level["robot"][:, :2] for level in levels]
+    segments = [np.stack([xy[lv - 1][levels[lv]["parent"]], xy[lv]], 1) for lv in range(1, depth)]
+    if segments:
+        ax.add_collection(LineCollection(np.concatenate(segments), colors="0.35", lw=0.8, zorder=5))
+    path = chosen_path(plan_result, env_index)
+    line = np.stack([xy[lv][i] for lv, i in enumerate(path)])
+    ax.plot(*line.T, color=PATH_COLOR, lw=2.2, zorder=6, gid="chosen_path")
+    ax.add_patch(Circle(tuple(line[-1]), robot[4], fill=False, ec=ROBOT_COLOR, ls=":", lw=1.0,
+                        zorder=6))
+    all_xy = np.concatenate(xy)
+    ax.scatter(*all_xy.T, s=9, color="0.1", zorder=7, gid="tree_nodes")
+    terminal = np.concatenate([level["terminal"] for level in levels])
+    ax.scatter(*all_xy[terminal].T, marker="x", s=30, color=PATH_COLOR, lw=1.2, zorder=8,
+               gid="terminal_nodes")
+    ax.plot(*np.stack([robot[:2], robot[5:7]]).T, ls=":", color=GOAL_COLOR, lw=0.8, zorder=1)
+    if window is not None:
+        ax.set(xlim=(robot[0] - window, robot[0] + window), ylim=(robot[1] - window, robot[1] + window))
+    ax.set_title(f"{len(all_xy)} planned robot positions, humans predicted {depth - 1} steps",
+                 fontsize=9)
+    return ax
+
+
+# --- Q over the action set ----------------------------------------------------------------------
+
+def q_grid(q: Any) -> tuple[float, np.ndarray]:
+    """81 Q values -> ``(stop, (5 speeds, 16 headings) grid)``; index ``1 + 16 k + j``."""
+    q = np.asarray(q, dtype=float).reshape(-1)
+    if q.shape != (1 + NUM_SPEEDS * NUM_HEADINGS,):
+        raise ValueError(f"q has shape {q.shape}; expected (81,)")
+    return float(q[0]), q[1:].reshape(NUM_SPEEDS, NUM_HEADINGS)
+
+
+def _action_polar_xy(action: int) -> tuple[float, float]:
+    """Where an action sits in ``plot_q_polar``: (angle, ring centre)."""
+    if action == 0:
+        return 0.0, 0.0
+    k, j = divmod(int(action) - 1, NUM_HEADINGS)
+    return 2 * np.pi * j / NUM_HEADINGS, k + 1.5
+
+
+def plot_q_polar(q: Any, ax: Axes | None = None, *, chosen: int | None = None,
+                 expanded: Any = (), v_pref: float = 1.0, title: str | None = None,
+                 colorbar: bool = True) -> Axes:
+    """81 Q values as a polar heat map: rings = speeds (stop in the centre), angle = heading.
+
+    Headings are robot-centric (``mibe_lab.nets.base``): 0 is the goal direction, drawn straight
+    up, and angles grow counter-clockwise, as in a scene whose goal is up.
+
+    Args:
+        q: ``(81,)`` values (numpy or torch).
+        ax: polar axes; a new figure when None.
+        chosen: action to ring in red (e.g. the planner's choice); the argmax of ``q`` gets a white
+            star (say so in the title: there is no legend).
+        expanded: actions to mark with small black dots (e.g. the root's top-w).
+        v_pref: preferred speed, m/s (ring labels).
+        title: axes title.
+        colorbar: add a colour bar.
+
+    Returns:
+        The polar axes; the heat map is ``ax.collections[0]`` with rows = stop then the 5 speeds.
+    """
+    stop, grid = q_grid(q)
+    ax = _check_ax(ax, (4.5, 4.5), polar=True)
+    ax.set_theta_zero_location("N")
+    theta = np.linspace(-np.pi / NUM_HEADINGS, 2 * np.pi - np.pi / NUM_HEADINGS, NUM_HEADINGS + 1)
+    rings = np.arange(NUM_SPEEDS + 2, dtype=float)
+    values = np.concatenate([np.full((1, NUM_HEADINGS), stop), grid])
+    mesh = ax.pcolormesh(theta, rings, values, cmap=VALUE_CMAP, shading="flat",
+                         norm=Normalize(values.min(), values.max()), ec="white", lw=0.3)
+    ax.set_yticks(rings[1:-1] + 0.5, [f"{s:.2f}" for s in speeds(v_pref)], fontsize=6)
+    for label in ax.get_yticklabels():
+        label.set_path_effects(_TEXT_HALO)
+    ax.set_rlabel_position(-180 / NUM_HEADINGS)  # on a cell border, between two headings
+    ax.set_xticks(np.radians(np.arange(0, 360, 45)),
+                  ["goal", "+45°", "+90°", "+135°", "180°", "-135°", "-90°", "-45°"], fontsize=7)
+    ax.set_ylim(0, rings[-1])
+    ax.grid(False)
+    q_flat = np.concatenate([[stop], grid.ravel()])
+    ax.plot(*_action_polar_xy(int(np.argmax(q_flat))), marker="*", ms=12, color="white", mec="black",
+            ls="", zorder=5)
+    for a in np.asarray(expanded, dtype=int).ravel():
+        ax.plot(*_action_polar_xy(int(a)), marker="o", ms=4, color="black", mec="white", ls="",
+                zorder=5)
+    if chosen is not None:
+        ax.plot(*_action_polar_xy(int(chosen)), marker="o", ms=13, mfc="none", mec=PATH_COLOR,
+                mew=2, ls="", zorder=6)
+    if title:
+        ax.set_title(title, fontsize=9, pad=12)
+    if colorbar:
+        ax.figure.colorbar(mesh, ax=ax, shrink=0.7, pad=0.1)
+    return ax
+
+
+# --- the view and its explorer ------------------------------------------------------------------
+
+def _as_policy(policy_or_parts: Any) -> QPlanningPolicy:
+    """A ``QPlanningPolicy``, or ``(net, predictor)`` wrapped in one for the general_dense scene."""
+    if isinstance(policy_or_parts, QPlanningPolicy):
+        return policy_or_parts
+    if isinstance(policy_or_parts, tuple) and len(policy_or_parts) == 2:
+        net, predictor = policy_or_parts
+        return QPlanningPolicy(net, predictor, scenario_config("general_dense"), RewardConfig(),
+                               PlanConfig(), gamma=TrainConfig.gamma)
+    raise TypeError("planning_view takes a QPlanningPolicy or a (q_network, predictor) tuple, "
+                    f"not {type(policy_or_parts).__name__}")
+
+
+def plan_decision(policy_or_parts: Any, robot: Any, humans: Any, width: int, depth: int, *,
+                  hidden: torch.Tensor | None = None, keep_tree: bool = True) -> PlanResult:
+    """``tree_search.plan`` for one scene with the policy's Q network, predictor, reward and discount.
+
+    The policy itself is not changed (its plan config, hidden state and ``last_plan`` stay).
+
+    Args:
+        policy_or_parts: a ``QPlanningPolicy`` or ``(q_network, predictor)`` (general_dense scene).
+        robot: ``(9,)`` or ``(1, 9)`` world robot state.
+        humans: ``(N, 5)`` or ``(1, N, 5)`` world human states.
+        width: w.
+        depth: d.
+        hidden: recurrent memory before the scene, ``(1, N + 1, H)``; None = an episode start.
+        keep_tree: keep the levels for drawing.
+    """
+    policy = _as_policy(policy_or_parts)
+    r = torch.as_tensor(np.asarray(robot, dtype=np.float32).reshape(1, -1), device=policy.device)
+    h = torch.as_tensor(np.asarray(humans, dtype=np.float32), device=policy.device)
+    h = h.reshape(1, *h.shape[-2:])
+    return plan(policy.q_fn, policy.predictor, policy.reward_fn, r, h, width=width, depth=depth,
+                gamma_bar=policy.gamma_bar, hidden=hidden, dt=policy.env_config.time_step,
+                blend=policy.blend, keep_tree=keep_tree)
+
+
+def planning_view(policy_or_parts: Any, robot: Any, humans: Any, width: int = 2, depth: int = 5, *,
+                  hidden: torch.Tensor | None = None, repeats: int = 5,
+                  window: float | None = 2.0) -> tuple[Figure, dict[str, Any]]:
+    """One planning decision at width w and depth d: the tree, its branches in space, the root's Q.
+
+    Args:
+        policy_or_parts: a ``QPlanningPolicy`` or ``(q_network, predictor)`` (general_dense scene).
+        robot: ``(9,)`` world robot state.
+        humans: ``(N, 5)`` world human states.
+        width: w, actions expanded per node.
+        depth: d, planning depth (1 = argmax Q).
+        hidden: recurrent memory before the scene; None = an episode start.
+        repeats: timed calls (after one warm-up); the latency is their median.
+        window: half-width of the scene panel around the robot, m (None: whole scene).
+
+    Returns:
+        The figure and ``{"action", "greedy_action" (argmax of the plain Q), "speed" m/s,
+        "heading" deg (robot frame), "value", "latency_ms", "q" (81,) expanded, "root_q" (81,),
+        "nodes"}``. The latency is one ``plan`` call without the tree (as ``QPlanningPolicy.act``
+        runs it), on whatever threads torch has.
+    """
+    if repeats < 1:
+        raise ValueError(f"repeats={repeats!r}; must be >= 1")
+    policy = _as_policy(policy_or_parts)
+    timings = []
+    for k in range(repeats + 1):
+        start = time.perf_counter()
+        plan_decision(policy, robot, humans, width, depth, hidden=hidden, keep_tree=False)
+        if k:  # the first call warms caches up
+            timings.append((time.perf_counter() - start) * 1e3)
+    result = plan_decision(policy, robot, humans, width, depth, hidden=hidden)
+    action = int(result.action[0])
+    q, root_q = result.q[0].cpu().numpy(), result.root_q[0].cpu().numpy()
+    v_pref = float(np.asarray(robot).reshape(-1)[7])
+    top = np.unique(result.tree[1].action[0].cpu().numpy()) if depth > 1 else np.array([], int)
+    fig = Figure(figsize=(16, 5.4), layout="constrained")
+    grid = fig.add_gridspec(1, 3, width_ratios=[1.7, 1.0, 1.0])
+    plot_tree(result, ax=fig.add_subplot(grid[0]))
+    plot_tree_in_space(result, ax=fig.add_subplot(grid[1]), window=window)
+    plot_q_polar(root_q, ax=fig.add_subplot(grid[2], projection="polar"), chosen=action, expanded=top,
+                 v_pref=v_pref, title="network Q at the root (robot frame)\n"
+                 "☆ argmax Q, red ring: chosen, dots: expanded")
+    latency = float(np.median(timings))
+    fig.suptitle(f"w = {width}, d = {depth}: {action_label(action, v_pref)} "
+                 f"(argmax Q: {action_label(int(root_q.argmax()), v_pref)}), {latency:.1f} ms",
+                 fontsize=11)
+    speed, heading = action_speed_heading(action, v_pref)
+    return fig, {"action": action, "greedy_action": int(root_q.argmax()), "speed": speed,
+                 "heading": heading, "value": float(result.value[0]), "latency_ms": latency, "q": q,
+                 "root_q": root_q, "nodes": tree_size(width, depth)}
+
+
+def planning_explorer(policy_or_parts: Any, robot: Any, humans: Any, *,
+                      hidden: torch.Tensor | None = None, max_width: int = 4, max_depth: int = 6,
+                      window: float | None = 2.0) -> widgets.VBox:
+    """Sliders over w and d for ``planning_view`` (the policy's defaults as starting values)."""
+    policy = _as_policy(policy_or_parts)
+    start = policy.plan_config
+    controls = {"width": widgets.IntSlider(min(start.width, max_width), 1, max_width, description="w",
+                                           continuous_update=False),
+                "depth": widgets.IntSlider(min(start.depth, max_depth), 1, max_depth, description="d",
+                                           continuous_update=False)}
+    return _explorer(planning_view, controls, policy_or_parts=policy, robot=robot, humans=humans,
+                     hidden=hidden, window=window)
