@@ -4,8 +4,9 @@ Available methods are ORCA and every learned method whose trained checkpoint is 
 ``data/checkpoints/<scene>/<method>.pt``.
 
 Every method meets the same fixed test episodes (``mibe_lab.evaluate.PHASE_SEEDS``). Output folder:
-``table_<scene>.csv|md``, ``metrics_<scene>.json`` and ``fig_<scene>.png`` (one test case drawn in
-the paper's trajectory style).
+``table1_general_dense.csv|md`` (and ``table2_dense``, ``table_crowdnav_classic``), per-episode
+outcomes ``episodes_<scene>.csv``, ``metrics_<scene>.json`` and ``fig7_general_dense.png`` /
+``fig8_dense.png`` / ``fig_crowdnav_classic.png`` (one test case, every method, the paper's style).
 """
 
 from __future__ import annotations
@@ -27,6 +28,13 @@ CSV_FIELDS = ("method", "episodes", "success_rate", "success_rate_ci", "collisio
               "discomfort_frequency")
 FIGURE_CASE = 0
 """Index of the test episode drawn in each scene's figure."""
+BATCH = 25
+"""Episodes simulated together. Fixed, so that re-evaluating the first batch reproduces the stored
+per-episode outcomes exactly (batched matrix products may round differently at other sizes)."""
+TABLE_NAMES = {"general_dense": "table1_general_dense", "dense": "table2_dense",
+               "crowdnav_classic": "table_crowdnav_classic"}
+FIGURE_NAMES = {"general_dense": "fig7_general_dense", "dense": "fig8_dense",
+                "crowdnav_classic": "fig_crowdnav_classic"}
 
 
 def write_table(rows: dict[str, dict[str, Any]], stem: Path) -> None:
@@ -49,6 +57,19 @@ def write_table(rows: dict[str, dict[str, Any]], stem: Path) -> None:
     md = stem.with_suffix(".md.tmp")
     md.write_text(format_table(rows) + "\n")
     md.replace(stem.with_suffix(".md"))
+
+
+def write_episodes(per_episode: dict[str, Any], path: Path) -> None:
+    """Per-episode outcomes (method, seed, outcome, time, min separation) as CSV, atomically."""
+    tmp = path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["method", "seed", "outcome", "time", "min_separation"])
+        for method, rec in per_episode.items():
+            for seed, outcome, t, sep in zip(rec.seeds, rec.outcome, rec.time, rec.min_separation,
+                                             strict=True):
+                writer.writerow([method, int(seed), outcome, f"{t:.2f}", f"{sep:.6f}"])
+    tmp.replace(path)
 
 
 def shipped_checkpoint(scene: str, method: str) -> Path:
@@ -76,11 +97,13 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES) 
         config = scenario_config(scene)
         rows: dict[str, dict[str, Any]] = {}
         cases: dict[str, tuple] = {}
+        per_episode: dict[str, Any] = {}
         for method in available_methods(scene):
             start = time.perf_counter()
             kwargs = {} if method == "orca" else {"checkpoint": shipped_checkpoint(scene, method)}
             policy = make_policy(method, config, **kwargs)
-            records = run_episodes(policy, config, episodes, record=True)
+            records = run_episodes(policy, config, episodes, record=True, batch_size=BATCH)
+            per_episode[method] = records
             rows[method] = compute_metrics(records)
             rows[method]["wall_s"] = time.perf_counter() - start
             case = FIGURE_CASE
@@ -88,11 +111,12 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES) 
                 records.robot_path[case], records.human_path[case], records.turning_points[case])
         fig = plot_comparison(cases, ncols=min(4, len(cases)), dt=config.time_step)
         fig.suptitle(f"{scene}: test case {FIGURE_CASE}, every method")
-        tmp = out / f"fig_{scene}.tmp.png"
+        tmp = out / f"{FIGURE_NAMES[scene]}.tmp.png"
         fig.savefig(tmp, dpi=110)
         plt.close(fig)
-        tmp.replace(out / f"fig_{scene}.png")
-        write_table(rows, out / f"table_{scene}")
+        tmp.replace(out / f"{FIGURE_NAMES[scene]}.png")
+        write_table(rows, out / TABLE_NAMES[scene])
+        write_episodes(per_episode, out / f"episodes_{scene}.csv")
         save_metrics(rows, out / f"metrics_{scene}.json")
         print(f"\n{scene}: {episodes} test episodes")
         print(format_table(rows))

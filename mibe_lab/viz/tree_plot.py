@@ -41,8 +41,7 @@ from mibe_lab.sim.actions import NUM_HEADINGS, NUM_SPEEDS, speeds
 from mibe_lab.viz.trajectories import GOAL_COLOR, ROBOT_COLOR, human_color
 from mibe_lab.viz.widgets import _explorer, draw_scene
 
-PATH_COLOR = GOAL_COLOR
-"""Colour of the chosen path (and the chosen action in the Q map)."""
+PATH_COLOR = GOAL_COLOR  # the chosen path, and the chosen action in the Q map
 VALUE_CMAP = "viridis"
 _TEXT_HALO = [patheffects.withStroke(linewidth=2.0, foreground="white")]
 MAX_EDGE_LABELS = 16
@@ -59,12 +58,8 @@ def _levels(result: PlanResult, env_index: int) -> list[dict[str, np.ndarray]]:
     batch = result.action.shape[0]
     if not 0 <= env_index < batch:
         raise IndexError(f"env_index={env_index!r}; the plan holds {batch} environments")
-    out = []
-    for level in result.tree:
-        fields = {name: getattr(level, name)[env_index].detach().cpu().numpy()
-                  for name in level._fields}
-        out.append(fields)
-    return out
+    return [{name: value[env_index].detach().cpu().numpy() for name, value in level._asdict().items()}
+            for level in result.tree]
 
 
 def tree_size(width: int, depth: int) -> int:
@@ -143,8 +138,8 @@ def plot_tree(plan_result: PlanResult, env_index: int = 0, ax: Axes | None = Non
     values = np.concatenate([level["value"] for level in levels])
     segments = [np.stack([positions[lv - 1][levels[lv]["parent"]], positions[lv]], 1)
                 for lv in range(1, len(levels))]
-    if segments:
-        ax.add_collection(LineCollection(np.concatenate(segments), colors="0.6", lw=0.8, zorder=1))
+    ax.add_collection(LineCollection(np.concatenate([np.zeros((0, 2, 2)), *segments]), colors="0.6",
+                                     lw=0.8, zorder=1))
     ax.plot(*np.stack([positions[lv][i] for lv, i in enumerate(path)]).T, color=PATH_COLOR, lw=2.5,
             zorder=2, gid="chosen_path")
     nodes = ax.scatter(*np.concatenate(positions).T, c=values, cmap=VALUE_CMAP, s=60, ec="black",
@@ -158,12 +153,14 @@ def plot_tree(plan_result: PlanResult, env_index: int = 0, ax: Axes | None = Non
             on_path = path[lv] == i
             if count > MAX_EDGE_LABELS and not on_path:
                 continue
-            middle = 0.5 * (positions[lv - 1][level["parent"][i]] + positions[lv][i])
-            ax.annotate(f"{action_label(level['action'][i], v_pref)}\n$Q^{{{len(levels) - lv + 1}}}$ "
-                        f"= {level['q'][i]:.3f}", middle, ha="center", va="center",
-                        fontsize=6.5 if count <= 8 else 5.5, zorder=5,
+            # just left of the child: siblings' labels are a full node spacing apart there
+            sep = "\n" if count <= 4 else "  "  # one line where the column is crowded
+            ax.annotate(f"{action_label(level['action'][i], v_pref)}{sep}$Q^{{{len(levels) - lv + 1}}}$"
+                        f" = {level['q'][i]:.3f}", positions[lv][i], xytext=(-7, 0),
+                        textcoords="offset points", ha="right", va="center",
+                        fontsize=7 if count <= 4 else 6, zorder=5,
                         color=PATH_COLOR if on_path else "0.15",
-                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
+                        bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8})
     ax.annotate(f"root\nV = {levels[0]['value'][0]:.3f}", positions[0][0], xytext=(0, 12),
                 textcoords="offset points", ha="center", va="bottom", fontsize=8)
     ax.set_xticks(range(len(levels)),
@@ -172,8 +169,7 @@ def plot_tree(plan_result: PlanResult, env_index: int = 0, ax: Axes | None = Non
     ax.set_xlim(-0.35, len(levels) - 0.65)
     ax.set_ylim(-0.02, 1.08)
     ax.set_yticks([])
-    for side in ("left", "right", "top"):
-        ax.spines[side].set_visible(False)
+    ax.spines[["left", "right", "top"]].set_visible(False)
     ax.set_xlabel("steps ahead of the decision (remaining depth d of eq. 25)")
     if colorbar:
         ax.figure.colorbar(nodes, ax=ax, shrink=0.8, label="backed-up node value")
@@ -211,8 +207,8 @@ def plot_tree_in_space(plan_result: PlanResult, env_index: int = 0, ax: Axes | N
                                 ls="--", zorder=2, gid=f"predicted {lv}"))
     xy = [level["robot"][:, :2] for level in levels]
     segments = [np.stack([xy[lv - 1][levels[lv]["parent"]], xy[lv]], 1) for lv in range(1, depth)]
-    if segments:
-        ax.add_collection(LineCollection(np.concatenate(segments), colors="0.35", lw=0.8, zorder=5))
+    ax.add_collection(LineCollection(np.concatenate([np.zeros((0, 2, 2)), *segments]), colors="0.35",
+                                     lw=0.8, zorder=5))
     path = chosen_path(plan_result, env_index)
     line = np.stack([xy[lv][i] for lv, i in enumerate(path)])
     ax.plot(*line.T, color=PATH_COLOR, lw=2.2, zorder=6, gid="chosen_path")
@@ -289,16 +285,15 @@ def plot_q_polar(q: Any, ax: Axes | None = None, *, chosen: int | None = None,
     q_flat = np.concatenate([[stop], grid.ravel()])
     ax.plot(*_action_polar_xy(int(np.argmax(q_flat))), marker="*", ms=12, color="white", mec="black",
             ls="", zorder=5)
-    for a in np.asarray(expanded, dtype=int).ravel():
-        ax.plot(*_action_polar_xy(int(a)), marker="o", ms=4, color="black", mec="white", ls="",
-                zorder=5)
+    dots = [_action_polar_xy(int(a)) for a in np.asarray(expanded, dtype=int).ravel()]
+    ax.plot(*np.reshape(dots, (-1, 2)).T, marker="o", ms=4, color="black", mec="white", ls="", zorder=5)
     if chosen is not None:
         ax.plot(*_action_polar_xy(int(chosen)), marker="o", ms=13, mfc="none", mec=PATH_COLOR,
                 mew=2, ls="", zorder=6)
     if title:
         ax.set_title(title, fontsize=9, pad=12)
     if colorbar:
-        ax.figure.colorbar(mesh, ax=ax, shrink=0.7, pad=0.1)
+        ax.figure.colorbar(mesh, ax=ax, shrink=0.7, pad=0.1, label="Q")
     return ax
 
 
@@ -333,8 +328,8 @@ def plan_decision(policy_or_parts: Any, robot: Any, humans: Any, width: int, dep
     """
     policy = _as_policy(policy_or_parts)
     r = torch.as_tensor(np.asarray(robot, dtype=np.float32).reshape(1, -1), device=policy.device)
-    h = torch.as_tensor(np.asarray(humans, dtype=np.float32), device=policy.device)
-    h = h.reshape(1, *h.shape[-2:])
+    humans = np.asarray(humans, dtype=np.float32)
+    h = torch.as_tensor(humans.reshape(1, *humans.shape[-2:]), device=policy.device)
     return plan(policy.q_fn, policy.predictor, policy.reward_fn, r, h, width=width, depth=depth,
                 gamma_bar=policy.gamma_bar, hidden=hidden, dt=policy.env_config.time_step,
                 blend=policy.blend, keep_tree=keep_tree)

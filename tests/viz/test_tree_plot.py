@@ -155,3 +155,22 @@ def test_planning_explorer_has_sliders_over_w_and_d(policy, scenes):
     assert [s.description for s in sliders] == ["w", "d"]
     assert (sliders[0].value, sliders[1].value) == (2, 3)
     sliders[1].value = 2  # re-renders without error
+
+
+def test_terminal_steps_are_marked(policy):
+    # a human standing just ahead of the robot: the fast straight action collides (a terminal step)
+    robot = torch.tensor([[0.0, -4.0, 0.0, 0.0, 0.3, 0.0, 4.0, 1.0, np.pi / 2]])
+    humans = torch.tensor([[[0.0, -3.2, 0.0, 0.0, 0.3], [4.0, 4.0, 0.0, 0.0, 0.3]]])
+
+    def forward_first(robot_, humans_, mask_, hidden_):
+        q = torch.zeros(robot_.shape[0], 81)
+        q[:, 65], q[:, 66] = 1.0, 0.5  # 1 m/s at the goal, then 22.5 degrees to its left
+        return q, hidden_
+
+    result = plan(forward_first, policy.predictor, policy.reward_fn, robot, humans, width=2, depth=3,
+                  gamma_bar=policy.gamma_bar)
+    terminal = torch.cat([lv.terminal[0] for lv in result.tree]).numpy()
+    assert terminal.any()
+    for draw in (T.plot_tree, T.plot_tree_in_space):
+        (marks,) = _by_gid(draw(result), "terminal_nodes")
+        assert len(marks.get_offsets()) == terminal.sum()
