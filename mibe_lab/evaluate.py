@@ -100,7 +100,7 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
     robots, humans = [sim.robot.copy()], [sim.humans.copy()]
     while not sim.done.all():
         live = ~sim.done
-        events = sim.step(policy.act(sim.robot, sim.humans))
+        events = sim.step(policy.act(sim.robot, sim.humans, live=live))
         unsafe += (live & (events.min_separation < config.discomfort_dist)).astype(np.int64)
         min_sep = np.where(live, np.minimum(min_sep, events.min_separation), min_sep)
         for name in ("collision", "success", "timeout"):

@@ -6,6 +6,7 @@ velocities; learned policies convert to the robot-centric frame themselves (one 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
@@ -19,5 +20,21 @@ class Policy(Protocol):
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
         """Forget per-episode memory (e.g. a GRU hidden state) for ``indices`` (default: all)."""
 
-    def act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
-        """Robot velocities ``(B, 2)`` (m/s, world frame) for states ``(B, 9)``, ``(B, N, 5)``."""
+    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
+        """Robot velocities ``(B, 2)`` (m/s, world frame) for states ``(B, 9)``, ``(B, N, 5)``.
+
+        ``live`` ``(B,)`` marks the episodes still running; the others get velocity 0 and cost
+        nothing (evaluation stops planning for finished episodes).
+        """
+
+
+def on_live_rows(act: Callable[[np.ndarray, np.ndarray], np.ndarray], robot: np.ndarray,
+                 humans: np.ndarray, live: np.ndarray | None) -> np.ndarray:
+    """Run a stateless ``act`` on the live rows only; finished rows get velocity 0."""
+    if live is None or np.all(live):
+        return act(robot, humans)
+    out = np.zeros((len(robot), 2))
+    idx = np.nonzero(live)[0]
+    if len(idx):
+        out[idx] = act(robot[idx], humans[idx])
+    return out

@@ -35,6 +35,7 @@ from mibe_lab.inductive_bias.tree_search import (
     plan,
 )
 from mibe_lab.nets.base import featurize
+from mibe_lab.policies.base import on_live_rows
 from mibe_lab.sim.actions import NUM_ACTIONS, action_table, action_velocities
 from mibe_lab.sim.events import step_events
 
@@ -142,8 +143,14 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
         terminal = events.collision | events.success
         return (rew + self.gamma_bar * torch.where(terminal, 0.0, v)).view(b, NUM_ACTIONS)
 
-    def act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
+    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
         """World velocities ``(B, 2)`` of the best lookahead action (or a random one)."""
+        if live is not None and not np.all(live):
+            actions = np.zeros(len(robot), dtype=np.int64)
+            out = on_live_rows(self.act, robot, humans, live)
+            actions[np.asarray(live)] = self.last_actions if np.any(live) else []
+            self.last_actions = actions
+            return out
         values = self.lookahead_values(robot, humans)
         greedy = values.argmax(-1).cpu().numpy()
         actions = self._explore(greedy)
@@ -202,8 +209,31 @@ class QPlanningPolicy(_EpsilonGreedy):
         self.hidden = self.hidden.clone()
         self.hidden[torch.as_tensor(np.asarray(indices), device=self.hidden.device)] = 0.0
 
-    def act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
-        """World velocities ``(B, 2)`` of the planned action (or a random one)."""
+    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
+        """World velocities ``(B, 2)`` of the planned action (or a random one).
+
+        With ``live``, only running episodes are planned for; the others keep their memory.
+        """
+        if live is None or np.all(live):
+            return self._act(robot, humans)
+        idx = np.nonzero(live)[0]
+        full = self.hidden
+        out = np.zeros((len(robot), 2))
+        actions = np.zeros(len(robot), dtype=np.int64)
+        if len(idx):
+            self.hidden = None if full is None else full[torch.as_tensor(idx)]
+            out[idx] = self._act(robot[idx], humans[idx])
+            actions[idx] = self.last_actions
+            new = self.hidden
+            if new is not None:
+                merged = new.new_zeros((len(robot), *new.shape[1:])) if full is None else full.clone()
+                merged[torch.as_tensor(idx)] = new
+                new = merged
+            self.hidden = new
+        self.last_actions = actions
+        return out
+
+    def _act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
         check_state(robot, humans)
         if self.hidden is not None and self.hidden.shape[0] != robot.shape[0]:
             raise ValueError(f"batch of {robot.shape[0]} but hidden state for {self.hidden.shape[0]}; "

@@ -13,6 +13,7 @@ import numpy as np
 
 from mibe_lab.config import EnvConfig
 from mibe_lab.frames import check_state
+from mibe_lab.policies.base import on_live_rows
 from mibe_lab.sim.crowd import preferred_velocity
 from mibe_lab.sim.orca import orca_velocities
 
@@ -31,8 +32,11 @@ class OrcaPolicy:
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
         """ORCA keeps no memory between steps."""
 
-    def act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
-        """Robot velocities ``(B, 2)`` for world states ``(B, 9)``, ``(B, N, 5)``."""
+    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
+        """Robot velocities ``(B, 2)`` for world states ``(B, 9)``, ``(B, N, 5)`` (live rows only)."""
+        return on_live_rows(self._act, robot, humans, live)
+
+    def _act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
         check_state(robot, humans)
         c = self.config
         pad = c.orca_radius_padding + self.safety_space

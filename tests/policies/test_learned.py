@@ -212,3 +212,29 @@ def test_real_networks_smoke():
             assert velocity.shape == (2, 2) and np.isfinite(velocity).all(), name
             assert np.linalg.norm(velocity, axis=-1).max() <= ENV.v_pref + 1e-6
         assert policy.last_actions.shape == (2,) and policy.last_values.shape == (2,)
+
+
+def test_live_rows_only_planned_and_memory_kept():
+    """Finished episodes are not planned for; running ones act exactly as if alone."""
+    import numpy as np
+
+    from mibe_lab.config import GENERAL_DENSE, PlanConfig, RewardConfig
+    from mibe_lab.nets import make_network
+    from mibe_lab.nets.state_predictor import ConstantVelocityPredictor
+    from mibe_lab.policies.learned import QPlanningPolicy
+    from mibe_lab.sim.crowd import CrowdSim
+
+    torch.manual_seed(0)
+    net = make_network("mibe")
+    pol = QPlanningPolicy(net, ConstantVelocityPredictor(0.25), GENERAL_DENSE, RewardConfig(),
+                          PlanConfig(width=2, depth=2), gamma=0.9)
+    sim = CrowdSim(GENERAL_DENSE, 3)
+    sim.reset([0, 1, 2])
+    pol.reset(3)
+    pol.act(sim.robot, sim.humans)
+    before = pol.hidden.clone()
+    live = np.array([True, False, True])
+    v = pol.act(sim.robot, sim.humans, live=live)
+    assert np.all(v[1] == 0)
+    assert torch.equal(pol.hidden[1], before[1])
+    assert not torch.equal(pol.hidden[0], before[0])
