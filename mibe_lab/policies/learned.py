@@ -35,7 +35,6 @@ from mibe_lab.inductive_bias.tree_search import (
     plan,
 )
 from mibe_lab.nets.base import featurize
-from mibe_lab.policies.base import on_live_rows
 from mibe_lab.sim.actions import NUM_ACTIONS, action_table, action_velocities
 from mibe_lab.sim.events import step_events
 
@@ -145,10 +144,12 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
 
     def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
         """World velocities ``(B, 2)`` of the best lookahead action (or a random one)."""
-        if live is not None and not np.all(live):
-            actions = np.zeros(len(robot), dtype=np.int64)
-            out = on_live_rows(self.act, robot, humans, live)
-            actions[np.asarray(live)] = self.last_actions if np.any(live) else []
+        if live is not None and not np.all(live):  # stateless: act on the live rows alone
+            idx = np.nonzero(live)[0]
+            out, actions = np.zeros((len(robot), 2)), np.zeros(len(robot), dtype=np.int64)
+            if len(idx):
+                out[idx] = self.act(robot[idx], humans[idx])
+                actions[idx] = self.last_actions
             self.last_actions = actions
             return out
         values = self.lookahead_values(robot, humans)

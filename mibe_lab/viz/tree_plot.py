@@ -39,7 +39,7 @@ from mibe_lab.inductive_bias.tree_search import PlanResult, plan
 from mibe_lab.policies.learned import QPlanningPolicy
 from mibe_lab.sim.actions import NUM_HEADINGS, NUM_SPEEDS, speeds
 from mibe_lab.viz.trajectories import GOAL_COLOR, ROBOT_COLOR, human_color
-from mibe_lab.viz.widgets import _explorer, draw_scene
+from mibe_lab.viz.widgets import draw_scene, slider_explorer
 
 PATH_COLOR = GOAL_COLOR  # the chosen path, and the chosen action in the Q map
 VALUE_CMAP = "viridis"
@@ -397,5 +397,5 @@ def planning_explorer(policy_or_parts: Any, robot: Any, humans: Any, *,
                                            continuous_update=False),
                 "depth": widgets.IntSlider(min(start.depth, max_depth), 1, max_depth, description="d",
                                            continuous_update=False)}
-    return _explorer(planning_view, controls, policy_or_parts=policy, robot=robot, humans=humans,
+    return slider_explorer(planning_view, controls, policy_or_parts=policy, robot=robot, humans=humans,
                      hidden=hidden, window=window)

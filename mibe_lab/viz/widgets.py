@@ -147,7 +147,7 @@ def _slider(low: float, high: float, value: float, step: float, label: str) -> w
                                continuous_update=False)
 
 
-def _explorer(view: Callable[..., tuple[Figure, dict]], controls: dict[str, widgets.Widget],
+def slider_explorer(view: Callable[..., tuple[Figure, dict]], controls: dict[str, widgets.Widget],
               **fixed: Any) -> widgets.VBox:
     """Sliders in a row above an output that shows ``view(**fixed, **slider values)``."""
     out = widgets.Output()
@@ -171,7 +171,7 @@ def apf_explorer(robot: np.ndarray, humans: np.ndarray, extent: float = 5.0) -> 
                 "zeta": _slider(0.01, 0.5, 0.1, 0.01, "zeta"),
                 "x": _slider(-extent, extent, float(robot[0]), 0.1, "robot x"),
                 "y": _slider(-extent, extent, float(robot[1]), 0.1, "robot y")}
-    return _explorer(apf_view, controls, robot=robot, humans=humans, extent=extent)
+    return slider_explorer(apf_view, controls, robot=robot, humans=humans, extent=extent)
 
 
 # --- the reward system (eq. 18-24) --------------------------------------------------------------
@@ -245,7 +245,7 @@ def reward_explorer(records: Any, dt: float = 0.25) -> widgets.VBox:
                 "vartheta": _slider(0.0, 1.0, 0.1, 0.05, "vartheta"),
                 "tau": _slider(-1.0, 0.0, -0.25, 0.05, "tau"),
                 "d_safe": _slider(0.05, 0.5, 0.2, 0.05, "d_safe (m)")}
-    return _explorer(reward_view, controls, records=records, dt=dt)
+    return slider_explorer(reward_view, controls, records=records, dt=dt)
 
 
 # --- the angular pedestrian grid (eq. 5-6) ------------------------------------------------------
@@ -294,7 +294,7 @@ def angular_grid_explorer(robot: np.ndarray, humans: np.ndarray) -> widgets.VBox
                                            continuous_update=False),
                 "sectors": widgets.IntSlider(12, 4, 24, description="U", continuous_update=False),
                 "radius": _slider(1.0, 6.0, 3.0, 0.25, "d_huma (m)")}
-    return _explorer(angular_grid_view, controls, robot=robot, humans=humans)
+    return slider_explorer(angular_grid_view, controls, robot=robot, humans=humans)
 
 
 # --- graph attention (eq. 9-11) -----------------------------------------------------------------
@@ -356,5 +356,5 @@ def attention_explorer(attention: Callable[[np.ndarray, np.ndarray], np.ndarray]
     """Sliders over the robot position for ``attention_view``."""
     controls = {"x": _slider(-extent, extent, float(robot[0]), 0.1, "robot x"),
                 "y": _slider(-extent, extent, float(robot[1]), 0.1, "robot y")}
-    return _explorer(attention_view, controls, attention=attention, robot=robot, humans=humans,
+    return slider_explorer(attention_view, controls, attention=attention, robot=robot, humans=humans,
                      extent=extent)
