@@ -49,7 +49,9 @@ def _train(args: argparse.Namespace) -> int:
         overrides.setdefault("episodes", 40)
         overrides.update(imitation_episodes=20, imitation_epochs=1, warmup_transitions=100,
                          eval_interval=20, val_episodes=10, checkpoint_interval=10, batch_size=32)
-    config = default_config(args.method, args.scenario, args.seed, **overrides)
+    config = default_config(args.method, args.scenario, args.seed,
+                            multi_interaction=not args.no_multi_interaction,
+                            reward_kind=args.reward_kind, **overrides)
     trainer = Trainer(config, args.out, resume=args.resume, progress=not args.no_progress)
     summary = trainer.train()
     print(f"finished: {summary}")
@@ -66,8 +68,12 @@ def _ship(args: argparse.Namespace) -> int:
 def _reproduce(args: argparse.Namespace) -> int:
     from mibe_lab.reproduce import reproduce
 
+    if args.retrain:
+        from mibe_lab.retrain import retrain
+
+        retrain(args.runs, jobs=args.jobs)
     episodes = args.episodes or settings.fast_or(500, 50)
-    reproduce(Path(args.out), episodes=episodes)
+    reproduce(Path(args.out), episodes=episodes, jobs=args.jobs)
     return 0
 
 
@@ -109,12 +115,18 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time")
     tr.add_argument("--num-envs", type=int, default=None, help="episodes collected side by side")
     tr.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    tr.add_argument("--no-multi-interaction", action="store_true",
+                    help="mibe ablation: plain GAT over robot/human states (no APG, no GRU)")
+    tr.add_argument("--reward-kind", choices=("mibe", "mibe_position"), default=None,
+                    help="mibe ablation: mibe_position drops the direction reward (eq. 23 only)")
     tr.set_defaults(func=_train)
 
     sp = sub.add_parser("ship", help="publish a finished run into data/ (small checkpoint + logs)")
     sp.add_argument("--run", required=True, type=Path)
     sp.add_argument("--scenario", required=True, choices=sorted(PRESETS))
-    sp.add_argument("--method", required=True)
+    sp.add_argument("--method", required=True,
+                    help="name to ship under: a method, an ablation (mibe_plain_position, ...) "
+                         "or a seed copy (mibe_seed1)")
     sp.add_argument("--checkpoint", default="best.pt", help="which checkpoint of the run")
     sp.set_defaults(func=_ship)
 
@@ -122,6 +134,12 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="out/reproduce", help="output folder")
     rp.add_argument("--episodes", type=int, default=None,
                     help="test episodes per scene (default 500; 50 in fast mode)")
+    rp.add_argument("--jobs", type=int, default=2, help="processes side by side (default 2)")
+    rp.add_argument("--retrain", action="store_true",
+                    help="first retrain every shipped checkpoint (mibe_lab.retrain.PLAN: ~5 h of "
+                         "training, ~2.5 h with --jobs 2; resumable), then evaluate")
+    rp.add_argument("--runs", type=Path, default=Path("runs/retrain"),
+                    help="run folders of --retrain")
     rp.set_defaults(func=_reproduce)
 
     bn = sub.add_parser("bench", help="simulator throughput benchmark")

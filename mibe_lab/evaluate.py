@@ -89,6 +89,18 @@ def run_episodes(policy: Policy, config: EnvConfig, episodes: int, *, phase: str
                           turning_points=sum((p.turning_points for p in parts), []))
 
 
+def run_case(policy: Policy, config: EnvConfig, case: int, *, phase: str = "test",
+             record: bool = True) -> EpisodeRecords:
+    """Simulate only episode ``case`` of ``phase`` (the ``case``-th of ``run_episodes``), alone.
+
+    Alone means batch size 1: its outcome matches the batched evaluation's except where batched
+    matrix products round differently (rare; the stored tables use ``reproduce.BATCH``).
+    """
+    if case < 0:
+        raise ValueError(f"case={case!r}; must be >= 0")
+    return _run_batch(policy, config, episode_seeds(phase, case + 1)[case:], record)
+
+
 def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: bool) -> EpisodeRecords:
     b = len(seeds)
     sim = CrowdSim(config, b)
@@ -145,18 +157,24 @@ def compute_metrics(records: EpisodeRecords) -> dict[str, Any]:
     return metrics
 
 
-def format_table(rows: dict[str, dict[str, Any]]) -> str:
-    """A Markdown table of metrics, one row per method."""
-    head = ("| method | success | collision | timeout | nav. time (s) | safety rate | time std |\n"
-            "|---|---|---|---|---|---|---|")
+def format_table(rows: dict[str, dict[str, Any]], extra: tuple[str, ...] = ()) -> str:
+    """A Markdown table of metrics, one row per method, 95% intervals in brackets.
+
+    ``extra`` names further columns taken from each row as they are (e.g. the ablation switches).
+    """
+    names = "".join(f" {k} |" for k in extra)
+    head = (f"| method |{names} success | collision | timeout | nav. time (s) | safety rate | "
+            f"time std |\n|---|{'---|' * len(extra)}---|---|---|---|---|---|")
     lines = [head]
     for name, m in rows.items():
         def rate(key: str, m: dict[str, Any] = m) -> str:
             lo, hi = m[f"{key}_ci"]
             return f"{m[key]:.3f} [{lo:.3f}, {hi:.3f}]"
-        lines.append(f"| {name} | {rate('success_rate')} | {rate('collision_rate')} | "
-                     f"{rate('timeout_rate')} | {m['nav_time']:.2f} | {rate('safe_rate')} | "
-                     f"{m['nav_time_std']:.3f} |")
+        lo, hi = m.get("nav_time_ci", (float("nan"), float("nan")))
+        cells = "".join(f" {m[k]} |" for k in extra)
+        lines.append(f"| {name} |{cells} {rate('success_rate')} | {rate('collision_rate')} | "
+                     f"{rate('timeout_rate')} | {m['nav_time']:.2f} [{lo:.2f}, {hi:.2f}] | "
+                     f"{rate('safe_rate')} | {m['nav_time_std']:.3f} |")
     return "\n".join(lines)
 
 

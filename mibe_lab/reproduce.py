@@ -1,31 +1,47 @@
-"""The main job: evaluate every available method on the paper's scenes; write tables and figures.
+"""The main job: evaluate every shipped checkpoint on the paper's scenes; write tables and figures.
 
-Available methods are ORCA and every learned method whose trained checkpoint is shipped in
-``data/checkpoints/<scene>/<method>.pt``.
+Every row meets the same fixed test episodes (``mibe_lab.evaluate.PHASE_SEEDS``) of its scene:
 
-Every method meets the same fixed test episodes (``mibe_lab.evaluate.PHASE_SEEDS``). Output folder:
-``table1_general_dense.csv|md`` (and ``table2_dense``, ``table_crowdnav_classic``), per-episode
-outcomes ``episodes_<scene>.csv``, ``metrics_<scene>.json`` and ``fig7_general_dense.png`` /
-``fig8_dense.png`` / ``fig_crowdnav_classic.png`` (one test case, every method, the paper's style).
+* ``table1_general_dense`` / ``table2_dense``: ORCA and each learned method with a shipped
+  checkpoint ``data/checkpoints/<scene>/<method>.pt`` (Tables 1-2);
+* ``table1_seeds_general_dense``: the extra training seeds ``<method>_seed<k>.pt`` beside seed 0,
+  with mean and spread across seeds;
+* ``table3_ablation_general_dense`` / ``table4_ablation_dense``: the ablation networks
+  (``train.methods.ABLATIONS``), each with tree search off and on: the 8 Network / Reward / Action
+  combinations (Tables 3-4);
+* ``table_crowdnav_classic``: ORCA and the ``general_dense`` checkpoints acting where humans stop at
+  their goals (the SARL paper's invisible-robot setting; the models are not retrained there).
+
+Also per-episode outcomes ``episodes_<scene>.csv`` (every row), ``metrics_<scene>.json`` and the
+figures ``fig7_general_dense.png``, ``fig8_dense.png`` (one test case, every method),
+``fig9_ablation.png`` (the same case without / with every inductive bias, both scenes) and
+``fig_crowdnav_classic.png``. Evaluations run ``jobs`` processes side by side; each is
+deterministic, so the tables do not depend on ``jobs``.
 """
 
 from __future__ import annotations
 
 import csv
+import statistics
 import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 from mibe_lab import settings
 from mibe_lab.config import scenario_config
-from mibe_lab.evaluate import compute_metrics, format_table, run_episodes, save_metrics
+from mibe_lab.evaluate import EpisodeRecords, compute_metrics, format_table, run_episodes, save_metrics
 from mibe_lab.policies import METHODS, make_policy
+from mibe_lab.train.methods import ABLATIONS
 
 SCENES = ("general_dense", "dense", "crowdnav_classic")
 CSV_FIELDS = ("method", "episodes", "success_rate", "success_rate_ci", "collision_rate",
               "collision_rate_ci", "timeout_rate", "timeout_rate_ci", "nav_time", "nav_time_ci",
               "safe_rate", "safe_rate_ci", "nav_time_std", "min_separation",
               "discomfort_frequency")
+ABLATION_FIELDS = ("network", "reward", "action")
 FIGURE_CASE = 0
 """Index of the test episode drawn in each scene's figure."""
 BATCH = 25
@@ -33,21 +49,151 @@ BATCH = 25
 per-episode outcomes exactly (batched matrix products may round differently at other sizes)."""
 TABLE_NAMES = {"general_dense": "table1_general_dense", "dense": "table2_dense",
                "crowdnav_classic": "table_crowdnav_classic"}
+ABLATION_TABLES = {"general_dense": "table3_ablation_general_dense", "dense": "table4_ablation_dense"}
+SEED_TABLES = {"general_dense": "table1_seeds_general_dense"}
 FIGURE_NAMES = {"general_dense": "fig7_general_dense", "dense": "fig8_dense",
                 "crowdnav_classic": "fig_crowdnav_classic"}
+TRANSFER_FROM = {"crowdnav_classic": "general_dense"}
+"""Scenes without checkpoints of their own evaluate those of another scene."""
+SEEDS = (1, 2)
+CUMULATIVE = {("mibe_plain_position", False): "baseline", ("mibe_position", False): "+Network",
+              ("mibe", False): "+Reward", ("mibe", True): "+Action"}
+"""The paper's cumulative ablation rows: which (network, planning) each one is."""
 
 
-def write_table(rows: dict[str, dict[str, Any]], stem: Path) -> None:
-    """Write ``stem.csv`` and ``stem.md`` (atomically) for metrics rows keyed by method."""
+@dataclass(frozen=True)
+class Job:
+    """One evaluation: a shipped checkpoint (or ORCA) on a scene's test episodes."""
+
+    scene: str
+    name: str
+    """``orca`` or a shipped checkpoint name (method, ablation network or seed copy)."""
+    planning: bool | None = None
+    """Tree search forced on / off; ``None`` acts as the checkpoint was trained to."""
+
+    @property
+    def label(self) -> str:
+        """Row name in the tables and the per-episode CSV."""
+        if self.planning is None:
+            return self.name
+        return f"{self.name} ({'tree search' if self.planning else 'greedy'})"
+
+    @property
+    def method(self) -> str:
+        """The policy in the registry."""
+        base = self.name.split("_seed")[0]
+        return "mibe" if base in ABLATIONS else base
+
+    @property
+    def checkpoint(self) -> Path | None:
+        """The shipped checkpoint (``None`` for ORCA)."""
+        if self.name == "orca":
+            return None
+        return shipped_checkpoint(TRANSFER_FROM.get(self.scene, self.scene), self.name)
+
+
+def shipped_checkpoint(scene: str, name: str) -> Path:
+    """Where the trained checkpoint ``name`` for ``scene`` is shipped."""
+    return settings.DATA_DIR / "checkpoints" / scene / f"{name}.pt"
+
+
+def available_methods(scene: str) -> list[str]:
+    """ORCA plus every learned method with a shipped checkpoint for ``scene``, in table order."""
+    source = TRANSFER_FROM.get(scene, scene)
+    return ["orca"] + [m for m in METHODS if m != "orca" and shipped_checkpoint(source, m).exists()]
+
+
+def seed_names(scene: str) -> dict[str, list[str]]:
+    """Method -> its shipped seed checkpoints (seed 0 first), for methods with extra seeds."""
+    if scene not in SEED_TABLES:
+        return {}
+    found = {}
+    for method in METHODS:
+        extra = [f"{method}_seed{k}" for k in SEEDS
+                 if shipped_checkpoint(scene, f"{method}_seed{k}").exists()]
+        if extra and shipped_checkpoint(scene, method).exists():
+            found[method] = [method, *extra]
+    return found
+
+
+def ablation_names(scene: str) -> list[str]:
+    """The shipped ablation networks of ``scene``, in ``ABLATIONS`` order."""
+    if scene not in ABLATION_TABLES:
+        return []
+    return [n for n in ABLATIONS if shipped_checkpoint(scene, n).exists()]
+
+
+def plan_jobs(scene: str) -> list[Job]:
+    """Every evaluation ``scene`` needs, without repeats."""
+    jobs = [Job(scene, name) for name in available_methods(scene)]
+    jobs += [Job(scene, n) for names in seed_names(scene).values() for n in names[1:]]
+    for name in ablation_names(scene):
+        jobs += [Job(scene, name, planning=False), Job(scene, name, planning=True)]
+    return list(dict.fromkeys(jobs))
+
+
+def evaluate_job(job: Job, episodes: int) -> tuple[Job, EpisodeRecords, dict[str, Any]]:
+    """Run ``job``'s test episodes; records keep the trajectory of ``FIGURE_CASE`` only."""
+    import torch
+
+    torch.set_num_threads(settings.TORCH_THREADS)
+    config = scenario_config(job.scene)
+    start = time.perf_counter()
+    kwargs: dict[str, Any] = {}
+    if job.checkpoint is not None:
+        kwargs["checkpoint"] = job.checkpoint
+        if job.planning is not None:
+            kwargs["planning"] = job.planning
+    policy = make_policy(job.method, config, **kwargs)
+    records = run_episodes(policy, config, episodes, record=True, batch_size=BATCH)
+    metrics = compute_metrics(records)
+    metrics["wall_s"] = time.perf_counter() - start
+    keep = slice(FIGURE_CASE, FIGURE_CASE + 1)
+    records = replace(records, robot_path=records.robot_path[keep],
+                      human_path=records.human_path[keep], turning_points=records.turning_points[keep])
+    return job, records, metrics
+
+
+def _same_as(job: Job) -> Job | None:
+    """An equivalent evaluation: planning forced to what the checkpoint does anyway."""
+    if job.planning is True and job.name == "mibe":
+        return Job(job.scene, "mibe")
+    return None
+
+
+def run_jobs(jobs: list[Job], episodes: int, n_procs: int) -> dict[Job, tuple[EpisodeRecords, dict]]:
+    """Evaluate ``jobs`` (``n_procs`` processes; 1 runs here), reusing equivalent evaluations."""
+    unique = [j for j in jobs if _same_as(j) not in jobs]
+    if n_procs <= 1:
+        done = [evaluate_job(j, episodes) for j in unique]
+    else:
+        # slowest first (tree search, then many humans) so the processes finish together
+        order = sorted(unique, key=lambda j: (j.planning is False, j.method not in ("mibe", "sg_dqn",
+                                              "rgl"), j.scene != "dense"))
+        # spawn: forking a process that already runs torch threads can deadlock
+        with ProcessPoolExecutor(max_workers=n_procs, mp_context=get_context("spawn")) as pool:
+            done = list(pool.map(evaluate_job, order, [episodes] * len(order)))
+    results = {job: (records, metrics) for job, records, metrics in done}
+    for job in jobs:
+        twin = _same_as(job)
+        if job not in results and twin is not None:
+            results[job] = results[twin]
+    return results
+
+
+def write_table(rows: dict[str, dict[str, Any]], stem: Path, extra: tuple[str, ...] = (),
+                note: str = "") -> None:
+    """Write ``stem.csv`` and ``stem.md`` (atomically) for metrics rows keyed by row name."""
     stem.parent.mkdir(parents=True, exist_ok=True)
     tmp = stem.with_suffix(".csv.tmp")
+    fields = ("method", *extra, *CSV_FIELDS[1:])
     with tmp.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS)
+        writer = csv.DictWriter(handle, fieldnames=fields)
         writer.writeheader()
         for method, m in rows.items():
-            row = {k: m.get(k) for k in CSV_FIELDS}
+            row = {k: m.get(k) for k in fields}
             row["method"] = method
-            for k in CSV_FIELDS:
+            for k in fields:
                 if isinstance(row[k], tuple):
                     row[k] = f"{row[k][0]:.4f}-{row[k][1]:.4f}"
                 elif isinstance(row[k], float):
@@ -55,11 +201,11 @@ def write_table(rows: dict[str, dict[str, Any]], stem: Path) -> None:
             writer.writerow(row)
     tmp.replace(stem.with_suffix(".csv"))
     md = stem.with_suffix(".md.tmp")
-    md.write_text(format_table(rows) + "\n")
+    md.write_text(format_table(rows, extra=extra) + ("\n\n" + note if note else "") + "\n")
     md.replace(stem.with_suffix(".md"))
 
 
-def write_episodes(per_episode: dict[str, Any], path: Path) -> None:
+def write_episodes(per_episode: dict[str, EpisodeRecords], path: Path) -> None:
     """Per-episode outcomes (method, seed, outcome, time, min separation) as CSV, atomically."""
     tmp = path.with_suffix(".csv.tmp")
     with tmp.open("w", newline="") as handle:
@@ -72,54 +218,115 @@ def write_episodes(per_episode: dict[str, Any], path: Path) -> None:
     tmp.replace(path)
 
 
-def shipped_checkpoint(scene: str, method: str) -> Path:
-    """Where the trained checkpoint of ``method`` for ``scene`` is shipped."""
-    return settings.DATA_DIR / "checkpoints" / scene / f"{method}.pt"
+def seed_summary(rows: dict[str, dict[str, Any]], names: list[str]) -> dict[str, float]:
+    """Mean and sample standard deviation across seeds of the headline metrics."""
+    out: dict[str, float] = {"seeds": len(names)}
+    for key in ("success_rate", "collision_rate", "timeout_rate", "nav_time", "safe_rate",
+                "nav_time_std"):
+        values = [rows[n][key] for n in names]
+        out[f"{key}_mean"] = statistics.fmean(values)
+        out[f"{key}_sd"] = statistics.stdev(values) if len(values) > 1 else float("nan")
+    return out
 
 
-def available_methods(scene: str) -> list[str]:
-    """ORCA plus every learned method with a shipped checkpoint for ``scene``, in table order."""
-    return ["orca"] + [m for m in METHODS if m != "orca" and shipped_checkpoint(scene, m).exists()]
+def _seed_markdown(summaries: dict[str, dict[str, float]]) -> str:
+    lines = ["| method | seeds | success | collision | nav. time (s) | safety rate | time std |",
+             "|---|---|---|---|---|---|---|"]
+    for method, s in summaries.items():
+        def cell(key: str, digits: int = 3, s: dict = s) -> str:
+            return f"{s[key + '_mean']:.{digits}f} ± {s[key + '_sd']:.{digits}f}"
+        lines.append(f"| {method} | {int(s['seeds'])} | {cell('success_rate')} | "
+                     f"{cell('collision_rate')} | {cell('nav_time', 2)} | {cell('safe_rate')} | "
+                     f"{cell('nav_time_std')} |")
+    return "\n".join(lines) + "\n\nmean ± sample standard deviation across training seeds"
 
 
-def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES) -> dict:
-    """Evaluate every available method on every scene; print and write tables and figures."""
+def _ablation_rows(results: dict[Job, tuple], scene: str) -> dict[str, dict[str, Any]]:
+    rows = {}
+    for name in ablation_names(scene):
+        multi_interaction, kind = ABLATIONS[name]
+        for planning in (False, True):
+            metrics = dict(results[Job(scene, name, planning)][1])
+            metrics.update(network="yes" if multi_interaction else "-",
+                           reward="yes" if kind == "mibe" else "-", action="yes" if planning else "-")
+            label = Job(scene, name, planning).label
+            if (name, planning) in CUMULATIVE:
+                label += f" = {CUMULATIVE[(name, planning)]}"
+            rows[label] = metrics
+    return rows
+
+
+def _save_figure(fig: Any, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
+              jobs: int = 1) -> dict:
+    """Evaluate every shipped checkpoint on ``scenes``; print and write the tables and figures.
+
+    Returns ``{scene: {row: metrics}}`` for the main tables and ``{"<scene>/ablation": ...}``
+    for the ablation tables.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    from mibe_lab.viz.trajectories import plot_comparison
+    from mibe_lab.viz.trajectories import episode_case, plot_comparison
 
+    unknown = [s for s in scenes if s not in SCENES]
+    if unknown:
+        raise ValueError(f"unknown scenes {unknown}; allowed: {SCENES}")
     out.mkdir(parents=True, exist_ok=True)
-    results: dict[str, dict[str, dict[str, Any]]] = {}
+    all_jobs = [job for scene in scenes for job in plan_jobs(scene)]
+    start = time.perf_counter()
+    results = run_jobs(all_jobs, episodes, jobs)
+    tables: dict[str, dict[str, dict[str, Any]]] = {}
+    fig9: dict[str, tuple] = {}
     for scene in scenes:
-        config = scenario_config(scene)
-        rows: dict[str, dict[str, Any]] = {}
-        cases: dict[str, tuple] = {}
-        per_episode: dict[str, Any] = {}
-        for method in available_methods(scene):
-            start = time.perf_counter()
-            kwargs = {} if method == "orca" else {"checkpoint": shipped_checkpoint(scene, method)}
-            policy = make_policy(method, config, **kwargs)
-            records = run_episodes(policy, config, episodes, record=True, batch_size=BATCH)
-            per_episode[method] = records
-            rows[method] = compute_metrics(records)
-            rows[method]["wall_s"] = time.perf_counter() - start
-            case = FIGURE_CASE
-            cases[f"{method} ({records.outcome[case]})"] = (
-                records.robot_path[case], records.human_path[case], records.turning_points[case])
-        fig = plot_comparison(cases, ncols=min(4, len(cases)), dt=config.time_step)
+        dt = scenario_config(scene).time_step
+        main = {n: results[Job(scene, n)] for n in available_methods(scene)}
+        rows = {n: m for n, (_, m) in main.items()}
+        note = ("" if scene not in TRANSFER_FROM else
+                f"learned methods: checkpoints trained on {TRANSFER_FROM[scene]}, not retrained here")
+        write_table(rows, out / TABLE_NAMES[scene], note=note)
+        fig = plot_comparison({f"{n} ({r.outcome[FIGURE_CASE]})": episode_case(r, 0)
+                               for n, (r, _) in main.items()},
+                              ncols=min(4, len(main)), dt=dt)
         fig.suptitle(f"{scene}: test case {FIGURE_CASE}, every method")
-        tmp = out / f"{FIGURE_NAMES[scene]}.tmp.png"
-        fig.savefig(tmp, dpi=110)
-        plt.close(fig)
-        tmp.replace(out / f"{FIGURE_NAMES[scene]}.png")
-        write_table(rows, out / TABLE_NAMES[scene])
-        write_episodes(per_episode, out / f"episodes_{scene}.csv")
-        save_metrics(rows, out / f"metrics_{scene}.json")
-        print(f"\n{scene}: {episodes} test episodes")
+        _save_figure(fig, out / f"{FIGURE_NAMES[scene]}.png")
+        print(f"\n{scene}: {episodes} test episodes ({note or 'Tables 1-2'})")
         print(format_table(rows))
-        results[scene] = rows
-    print(f"\nwrote tables and figures to {out}")
-    return results
+        tables[scene] = rows
+        seeds = seed_names(scene)
+        if seeds:
+            seed_rows = {n: results[Job(scene, n)][1] for names in seeds.values() for n in names}
+            summaries = {m: seed_summary(seed_rows, names) for m, names in seeds.items()}
+            write_table(seed_rows, out / SEED_TABLES[scene], note=_seed_markdown(summaries))
+            save_metrics(summaries, out / f"seeds_{scene}.json")
+            print(f"\n{scene}: training seeds\n{_seed_markdown(summaries)}")
+        ablation = _ablation_rows(results, scene)
+        if ablation:
+            write_table(ablation, out / ABLATION_TABLES[scene], extra=ABLATION_FIELDS)
+            print(f"\n{scene}: ablation (Network / Reward / Action)")
+            print(format_table(ablation, extra=ABLATION_FIELDS))
+            tables[f"{scene}/ablation"] = ablation
+            base, full = Job(scene, "mibe_plain_position", False), Job(scene, "mibe", True)
+            if base in results and full in results:
+                for title, job in (("no inductive bias", base), ("MIBE-DRL", full)):
+                    rec = results[job][0]
+                    fig9[f"{scene}, {title} ({rec.outcome[FIGURE_CASE]})"] = episode_case(rec, 0)
+        scene_jobs = [j for j in all_jobs if j.scene == scene]
+        write_episodes({j.label: results[j][0] for j in scene_jobs}, out / f"episodes_{scene}.csv")
+        save_metrics({j.label: results[j][1] for j in scene_jobs}, out / f"metrics_{scene}.json")
+    if fig9:
+        fig = plot_comparison(fig9, ncols=2, dt=scenario_config(scenes[0]).time_step)
+        fig.suptitle(f"test case {FIGURE_CASE}: without (left) and with (right) the inductive biases")
+        _save_figure(fig, out / "fig9_ablation.png")
+    print(f"\n{len(results)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
+          f"wrote tables and figures to {out}")
+    return tables

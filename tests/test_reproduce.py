@@ -2,10 +2,17 @@ import csv
 
 import pytest
 
-from mibe_lab.config import scenario_config
-from mibe_lab.evaluate import run_episodes
-from mibe_lab.policies import make_policy
-from mibe_lab.reproduce import BATCH, available_methods, reproduce, shipped_checkpoint
+from mibe_lab.reproduce import (
+    BATCH,
+    SCENES,
+    Job,
+    available_methods,
+    evaluate_job,
+    plan_jobs,
+    reproduce,
+    run_jobs,
+)
+from mibe_lab.results import read_table
 from mibe_lab.settings import DATA_DIR
 
 
@@ -19,20 +26,59 @@ def test_reproduce_writes_tables_and_figures(tmp_path):
     assert [r["method"] for r in rows] == available_methods("general_dense")
     assert float(rows[0]["success_rate"]) + float(rows[0]["collision_rate"]) + \
         float(rows[0]["timeout_rate"]) == 1.0
+    labels = {r["method"] for r in csv.DictReader((tmp_path / "episodes_general_dense.csv").open())}
+    assert labels == {job.label for job in plan_jobs("general_dense")}
 
 
-SHIPPED = DATA_DIR / "results" / "episodes_general_dense.csv"
+def test_reproduce_rejects_unknown_scene(tmp_path):
+    with pytest.raises(ValueError, match="unknown scenes"):
+        reproduce(tmp_path, episodes=1, scenes=("street",))
 
 
-@pytest.mark.skipif(not SHIPPED.exists(), reason="no shipped results")
-def test_shipped_results_come_from_shipped_checkpoints():
-    """Re-evaluate the first batch of test episodes of every shipped method; outcomes must match."""
-    stored = [r for r in csv.DictReader(SHIPPED.open())]
-    config = scenario_config("general_dense")
-    for method in available_methods("general_dense"):
-        kwargs = {} if method == "orca" else {"checkpoint": shipped_checkpoint("general_dense", method)}
-        n = BATCH  # the first batch exactly as reproduce simulated it
-        rec = run_episodes(make_policy(method, config, **kwargs), config, n, batch_size=BATCH)
+def test_parallel_evaluation_matches_serial():
+    jobs = [Job("general_dense", "orca"), Job("dense", "orca")]
+    serial, parallel = run_jobs(jobs, 3, 1), run_jobs(jobs, 3, 2)
+    for job in jobs:
+        assert list(serial[job][0].outcome) == list(parallel[job][0].outcome)
+        assert serial[job][1]["nav_time"] == parallel[job][1]["nav_time"]
+
+
+def test_forced_tree_search_on_mibe_reuses_its_evaluation(monkeypatch):
+    import mibe_lab.reproduce as reproduce_module
+
+    calls = []
+    monkeypatch.setattr(reproduce_module, "evaluate_job",
+                        lambda job, episodes: calls.append(job) or (job, None, {"job": job}))
+    plain, forced = Job("general_dense", "mibe"), Job("general_dense", "mibe", planning=True)
+    results = run_jobs([plain, forced, Job("general_dense", "mibe", planning=False)], 5, 1)
+    assert plain in calls and forced not in calls and len(calls) == 2
+    assert results[forced] is results[plain]
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_shipped_results_come_from_shipped_checkpoints(scene):
+    """Re-evaluate the first batch of test episodes of every stored row; outcomes must match."""
+    path = DATA_DIR / "results" / f"episodes_{scene}.csv"
+    if not path.exists():
+        pytest.skip("no shipped results")
+    stored: dict[str, list] = {}
+    for r in csv.DictReader(path.open()):
+        stored.setdefault(r["method"], []).append((int(r["seed"]), r["outcome"], r["time"]))
+    jobs = plan_jobs(scene)
+    assert {j.label for j in jobs} == set(stored), "shipped checkpoints and shipped results differ"
+    for job in jobs:
+        _, rec, _ = evaluate_job(job, BATCH)  # the first batch exactly as reproduce simulated it
         mine = [(int(s), o, f"{t:.2f}") for s, o, t in zip(rec.seeds, rec.outcome, rec.time, strict=True)]
-        theirs = [(int(r["seed"]), r["outcome"], r["time"]) for r in stored if r["method"] == method][:n]
-        assert mine == theirs, method
+        assert mine == stored[job.label][:BATCH], job.label
+
+
+def test_shipped_tables_agree_with_shipped_episodes():
+    path = DATA_DIR / "results" / "episodes_general_dense.csv"
+    if not path.exists():
+        pytest.skip("no shipped results")
+    table = read_table("table1_general_dense")
+    outcomes: dict[str, list[str]] = {}
+    for r in csv.DictReader(path.open()):
+        outcomes.setdefault(r["method"], []).append(r["outcome"])
+    for method, row in table.items():
+        assert row["success_rate"] == pytest.approx(outcomes[method].count("success") / len(outcomes[method]))

@@ -40,19 +40,50 @@ PLAN_OF = {"rgl": PlanConfig(width=2, depth=2), "sg_dqn": PlanConfig(width=2, de
            "mibe": PlanConfig(width=2, depth=5)}
 
 
+ABLATIONS: dict[str, tuple[bool, str]] = {
+    "mibe_plain_position": (False, "mibe_position"),
+    "mibe_plain": (False, "mibe"),
+    "mibe_position": (True, "mibe_position"),
+    "mibe": (True, "mibe"),
+}
+"""The paper's ablation networks (Tables 3-4), by shipped name: ``(net.multi_interaction,
+reward.kind)``. With planning on or off at evaluation they give all 8 Network / Reward / Action
+combinations; ``mibe`` itself is the full method."""
+
+
+def ablation_name(multi_interaction: bool, reward_kind: str) -> str:
+    """The shipped name of the ablation network with these switches."""
+    for name, switches in ABLATIONS.items():
+        if switches == (multi_interaction, reward_kind):
+            return name
+    raise ValueError(f"no ablation network has multi_interaction={multi_interaction!r}, "
+                     f"reward_kind={reward_kind!r}; allowed: {list(ABLATIONS.values())}")
+
+
 def uses_imitation(method: str) -> bool:
     """Whether the method's authors warm-started it by imitating ORCA."""
     return IMITATION[method]
 
 
-def default_config(method: str, scenario: str = "general_dense", seed: int = 0,
+def default_config(method: str, scenario: str = "general_dense", seed: int = 0, *,
+                   multi_interaction: bool = True, reward_kind: str | None = None,
                    **train_overrides: Any) -> ExperimentConfig:
-    """The default experiment for ``method`` on ``scenario``; ``train_overrides`` edit TrainConfig."""
+    """The default experiment for ``method`` on ``scenario``; ``train_overrides`` edit TrainConfig.
+
+    ``multi_interaction`` and ``reward_kind`` are MIBE's ablation switches (``ABLATIONS``); other
+    methods keep their own network and reward and reject them.
+    """
     if method not in LEARNED_METHODS:
         raise ValueError(f"method={method!r} is not a learned method; allowed: {LEARNED_METHODS}")
+    if method != "mibe" and (not multi_interaction or reward_kind is not None):
+        raise ValueError(f"the ablation switches (multi_interaction, reward_kind) apply to mibe "
+                         f"only, not method={method!r}")
+    kind = REWARD_OF[method] if reward_kind is None else reward_kind
+    if method == "mibe":
+        ablation_name(multi_interaction, kind)  # validates the combination
     env = scenario_config(scenario)
     train = dataclasses.replace(TrainConfig(), **train_overrides)
     plan = PLAN_OF.get(method, PlanConfig(enabled=False, depth=1, width=1))
-    return ExperimentConfig(method=method, seed=seed, env=env,
-                            reward=RewardConfig(kind=REWARD_OF[method]), net=NetConfig(),
-                            plan=plan, train=train)
+    return ExperimentConfig(method=method, seed=seed, env=env, reward=RewardConfig(kind=kind),
+                            net=NetConfig(multi_interaction=multi_interaction), plan=plan,
+                            train=train)

@@ -1,4 +1,4 @@
-"""Learning curves of a run folder: running training success and validation success."""
+"""Learning curves: running training success and validation success, of a run folder or shipped logs."""
 
 from __future__ import annotations
 
@@ -14,6 +14,36 @@ def read_log(path: Path) -> list[dict[str, str]]:
         return []
     with path.open() as handle:
         return list(csv.DictReader(handle))
+
+
+def running_success(train: list[dict[str, str]], window: int = 100) -> tuple[np.ndarray, np.ndarray]:
+    """Episode numbers and the running mean of training success over ``window`` episodes."""
+    if window < 1:
+        raise ValueError(f"window={window!r}; must be >= 1")
+    if not train:
+        return np.zeros(0, int), np.zeros(0)
+    ep = np.array([int(r["episode"]) for r in train])
+    ok = np.array([r["outcome"] == "success" for r in train], float)
+    width = min(window, len(ok))
+    return ep[width - 1:], np.convolve(ok, np.ones(width) / width, "valid")
+
+
+def plot_logs(train: list[dict[str, str]], val: list[dict[str, str]], ax, *, window: int = 100,
+              label: str = "", color=None) -> None:
+    """Draw running training success (thin) and validation success (dots) of one run on ``ax``."""
+    prefix = f"{label}: " if label else ""
+    if train:
+        ep, rate = running_success(train, window)
+        ax.plot(ep, rate, lw=1, color=color, alpha=0.6 if label else 1.0,
+                label=f"{prefix}training success (running {min(window, len(train))})")
+    if val:
+        ax.plot([int(r["episode"]) for r in val], [float(r["success_rate"]) for r in val], "o-",
+                ms=3, color=color, label=f"{prefix}validation success")
+    ax.set_xlabel("training episode")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=7)
 
 
 def plot_learning_curve(run: str | Path, ax=None, window: int = 100) -> Path | None:
@@ -32,20 +62,7 @@ def plot_learning_curve(run: str | Path, ax=None, window: int = 100) -> Path | N
     own = ax is None
     if own:
         fig, ax = plt.subplots(figsize=(6, 3.5))
-    if train:
-        ep = np.array([int(r["episode"]) for r in train])
-        ok = np.array([r["outcome"] == "success" for r in train], float)
-        kernel = np.ones(min(window, len(ok))) / min(window, len(ok))
-        ax.plot(ep[len(kernel) - 1:], np.convolve(ok, kernel, "valid"), lw=1,
-                label=f"training success (running {len(kernel)})")
-    if val:
-        ax.plot([int(r["episode"]) for r in val], [float(r["success_rate"]) for r in val], "o-",
-                label="validation success")
-    ax.set_xlabel("training episode")
-    ax.set_ylabel("success rate")
-    ax.set_ylim(-0.02, 1.02)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize=8)
+    plot_logs(train, val, ax, window=window)
     if not own:
         return None
     path = run / "learning_curve.png"

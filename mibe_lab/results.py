@@ -1,0 +1,110 @@
+"""Read shipped artefacts back: result tables, per-episode outcomes, training logs, checkpoints.
+
+``make reproduce`` writes ``data/results`` (see ``mibe_lab.reproduce``) and ``mibe-lab ship`` writes
+``data/checkpoints/<scene>/<name>{.pt,.json,_train_log.csv,_val_log.csv}``. The notebooks and
+``comparison.md`` read them through these functions, so that the numbers they show are the stored
+ones, parsed one way.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+from mibe_lab import settings
+
+INTERVAL_FIELDS = ("success_rate_ci", "collision_rate_ci", "timeout_rate_ci", "nav_time_ci",
+                   "safe_rate_ci")
+TEXT_FIELDS = ("method", "network", "reward", "action")
+_INTERVAL = re.compile(r"^(nan|\d+(?:\.\d*)?)-(nan|\d+(?:\.\d*)?)$")
+"""``write_table``'s "lo-hi" (both ends >= 0, fixed-point, or nan)."""
+
+
+def results_dir() -> Path:
+    """The shipped results folder, ``data/results``."""
+    return settings.DATA_DIR / "results"
+
+
+def _parse(key: str, value: str) -> Any:
+    if key in TEXT_FIELDS or value == "":
+        return value
+    if key in INTERVAL_FIELDS:
+        match = _INTERVAL.match(value)
+        if match is None:
+            raise ValueError(f"{key}={value!r} is not an interval 'lo-hi'")
+        return float(match[1]), float(match[2])
+    return float(value)
+
+
+def read_table(stem: str, folder: str | Path | None = None) -> dict[str, dict[str, Any]]:
+    """Rows of ``<folder>/<stem>.csv`` (default ``data/results``) keyed by row name, numbers parsed.
+
+    Raises:
+        FileNotFoundError: naming the missing table and the command that writes it.
+    """
+    path = Path(folder or results_dir()) / f"{stem}.csv"
+    if not path.exists():
+        raise FileNotFoundError(f"no result table {path}; `make reproduce` (or mibe-lab reproduce "
+                                f"--out {path.parent}) writes it")
+    with path.open() as handle:
+        return {row["method"]: {k: _parse(k, v) for k, v in row.items()}
+                for row in csv.DictReader(handle)}
+
+
+def read_episodes(scene: str, folder: str | Path | None = None) -> dict[str, list[dict[str, Any]]]:
+    """Per-episode outcomes of ``scene`` keyed by row name: ``seed``, ``outcome``, ``time``, ..."""
+    path = Path(folder or results_dir()) / f"episodes_{scene}.csv"
+    if not path.exists():
+        raise FileNotFoundError(f"no per-episode outcomes {path}; `make reproduce` writes them")
+    out: dict[str, list[dict[str, Any]]] = {}
+    with path.open() as handle:
+        for row in csv.DictReader(handle):
+            out.setdefault(row["method"], []).append(
+                {"seed": int(row["seed"]), "outcome": row["outcome"], "time": float(row["time"]),
+                 "min_separation": float(row["min_separation"])})
+    return out
+
+
+def checkpoint_path(scene: str, name: str) -> Path:
+    """``data/checkpoints/<scene>/<name>.pt``."""
+    return settings.DATA_DIR / "checkpoints" / scene / f"{name}.pt"
+
+
+def shipped_names(scene: str) -> list[str]:
+    """Every checkpoint shipped for ``scene`` (methods, ablation networks, seed copies), sorted."""
+    folder = settings.DATA_DIR / "checkpoints" / scene
+    return sorted(p.stem for p in folder.glob("*.pt")) if folder.exists() else []
+
+
+def training_log(scene: str, name: str, which: str = "val") -> list[dict[str, str]]:
+    """The shipped ``train`` or ``val`` log of checkpoint ``name`` (empty when not shipped)."""
+    if which not in ("train", "val"):
+        raise ValueError(f"which={which!r}; allowed: 'train', 'val'")
+    path = settings.DATA_DIR / "checkpoints" / scene / f"{name}_{which}_log.csv"
+    if not path.exists():
+        return []
+    with path.open() as handle:
+        return list(csv.DictReader(handle))
+
+
+def training_summary(scene: str, name: str) -> dict[str, Any]:
+    """How checkpoint ``name`` was trained: episodes, env steps, updates, wall time, best validation.
+
+    The shipped weights are those of the best validation evaluation (``best_*`` fields).
+    """
+    train, val = training_log(scene, name, "train"), training_log(scene, name, "val")
+    if not train or not val:
+        raise FileNotFoundError(f"no shipped training logs for {scene}/{name}")
+    best = max(val, key=lambda r: float(r["success_rate"]))  # first of the ties, as best.pt
+    config = json.loads((settings.DATA_DIR / "checkpoints" / scene / f"{name}.json").read_text())
+    last = train[-1]
+    return {"name": name, "method": config["method"], "seed": config["seed"],
+            "episodes": int(last["episode"]), "env_steps": int(last["env_steps"]),
+            "updates": int(last["updates"]), "wall_min": float(last["wall_s"]) / 60,
+            "best_val_success": float(best["success_rate"]), "best_episode": int(best["episode"]),
+            "best_wall_min": float(best["wall_s"]) / 60,
+            "multi_interaction": config["net"]["multi_interaction"],
+            "reward": config["reward"]["kind"]}

@@ -1,0 +1,137 @@
+"""Figures of the result tables (notebooks 09-12) and the Network / Reward / Action explorer.
+
+Rows are the dicts of ``mibe_lab.results.read_table`` (or ``compute_metrics``): rates with
+``<key>_ci`` intervals, ``nav_time`` with ``nav_time_ci``. Like ``viz.widgets``, the explorer is a
+plain view function (``ablation_view``: switches in, ``(figure, numbers)`` out) under a row of
+``ipywidgets``; the episode it draws is simulated live from the shipped checkpoint.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import ipywidgets as widgets
+import numpy as np
+from IPython.display import display
+from matplotlib.figure import Figure
+
+from mibe_lab.config import scenario_config
+from mibe_lab.train.methods import ABLATIONS, ablation_name
+
+METRIC_LABELS = {"success_rate": "success rate", "collision_rate": "collision rate",
+                 "timeout_rate": "timeout rate", "nav_time": "navigation time (s)",
+                 "safe_rate": "safety rate", "nav_time_std": "navigation time std (s)"}
+
+
+def plot_metric_bars(rows: dict[str, dict[str, Any]],
+                     keys: tuple[str, ...] = ("success_rate", "nav_time", "safe_rate"),
+                     title: str = "") -> Figure:
+    """One bar panel per metric, one bar per row, with the 95% interval where the row has one."""
+    unknown = [k for k in keys if k not in METRIC_LABELS]
+    if unknown:
+        raise ValueError(f"unknown metrics {unknown}; allowed: {list(METRIC_LABELS)}")
+    if not rows:
+        raise ValueError("rows is empty; give at least one method")
+    fig = Figure(figsize=(3.6 * len(keys), 0.45 * len(rows) + 1.4), layout="constrained")
+    axes = fig.subplots(1, len(keys), sharey=True, squeeze=False)[0]
+    names = list(rows)
+    y = np.arange(len(names))
+    for ax, key in zip(axes, keys, strict=True):
+        values = np.array([float(rows[n][key]) for n in names])
+        err = None
+        if all(isinstance(rows[n].get(f"{key}_ci"), tuple) for n in names):
+            lo = np.array([rows[n][f"{key}_ci"][0] for n in names])
+            hi = np.array([rows[n][f"{key}_ci"][1] for n in names])
+            err = np.vstack([values - lo, hi - values]).clip(0)
+        ax.barh(y, values, xerr=err, color="0.7", ecolor="black", capsize=3)
+        for yi, v in zip(y, values, strict=True):
+            ax.annotate(f"{v:.3f}" if key != "nav_time" else f"{v:.2f}", (v, yi), xytext=(3, 5),
+                        textcoords="offset points", fontsize=7)
+        ax.set_xlabel(METRIC_LABELS[key])
+        ax.grid(axis="x", alpha=0.3)
+        if key.endswith("rate"):
+            ax.set_xlim(0, 1.08)
+    axes[0].set_yticks(y, names, fontsize=8)
+    axes[0].invert_yaxis()
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def ablation_view(scene: str, network: bool, reward: bool, action: bool, case: int = 0,
+                  table: dict[str, dict[str, Any]] | None = None) -> tuple[Figure, dict[str, Any]]:
+    """One test episode of the ablation network with these switches, drawn; its table row if given.
+
+    Args:
+        scene: ``general_dense`` or ``dense``.
+        network: multi-interaction network (else plain GAT over robot/human states).
+        reward: direction + position reward (else the position reward alone).
+        action: tree search (else greedy on Q).
+        case: index of the test episode (the tables' episodes, ``PHASE_SEEDS["test"] + case``).
+        table: the scene's ablation table (``read_table``); its row for the combination is returned.
+
+    Returns:
+        The figure and ``{"name", "planning", "outcome", "time", "seed", "row"}`` (``row`` None
+        without a table). The episode runs alone (``evaluate.run_case``).
+
+    Raises:
+        FileNotFoundError: if that ablation network is not shipped for ``scene``.
+    """
+    from mibe_lab.evaluate import run_case
+    from mibe_lab.policies import make_policy
+    from mibe_lab.results import checkpoint_path
+    from mibe_lab.viz.trajectories import episode_case, plot_trajectory
+
+    if case < 0:
+        raise ValueError(f"case={case!r}; must be >= 0")
+    name = ablation_name(network, "mibe" if reward else "mibe_position")
+    path = checkpoint_path(scene, name)
+    if not path.exists():
+        raise FileNotFoundError(f"ablation network {name!r} is not shipped for {scene} ({path})")
+    config = scenario_config(scene)
+    policy = make_policy("mibe", config, checkpoint=path, planning=action)
+    records = run_case(policy, config, case)
+    fig = Figure(figsize=(5, 5), layout="constrained")
+    ax = fig.subplots()
+    plot_trajectory(*episode_case(records, 0), dt=config.time_step, ax=ax, legend=False)
+    switches = ", ".join(f"{k} {'on' if v else 'off'}" for k, v in
+                         (("Network", network), ("Reward", reward), ("Action", action)))
+    ax.set_title(f"{switches}\n{records.outcome[0]} in {records.time[0]:.2f} s", fontsize=9)
+    row = None
+    if table is not None:
+        row = next((r for label, r in table.items()
+                    if label.split(" = ")[0] == f"{name} ({'tree search' if action else 'greedy'})"),
+                   None)
+    numbers = {"name": name, "planning": action, "outcome": str(records.outcome[0]),
+               "time": float(records.time[0]), "seed": int(records.seeds[0]), "row": row}
+    return fig, numbers
+
+
+def ablation_explorer(scene: str, table: dict[str, dict[str, Any]] | None = None,
+                      max_case: int = 19) -> widgets.VBox:
+    """Check boxes for Network / Reward / Action and a test-case slider around ``ablation_view``."""
+    boxes = {k: widgets.Checkbox(value=True, description=k) for k in ("Network", "Reward", "Action")}
+    case = widgets.IntSlider(value=0, min=0, max=max_case, description="test case")
+    out = widgets.Output()
+
+    def update(_: Any = None) -> dict[str, Any]:
+        fig, numbers = ablation_view(scene, boxes["Network"].value, boxes["Reward"].value,
+                                     boxes["Action"].value, case.value, table)
+        out.clear_output(wait=True)
+        with out:
+            display(fig)
+            row = numbers["row"]
+            if row is not None:
+                print(f"500 test episodes: success {row['success_rate']:.3f}, nav. time "
+                      f"{row['nav_time']:.2f} s, safety {row['safe_rate']:.3f}")
+        return numbers
+
+    for widget in (*boxes.values(), case):
+        widget.observe(update, names="value")
+    update()
+    panel = widgets.VBox([widgets.HBox([*boxes.values(), case]), out])
+    panel.update = update  # for tests and scripted use
+    return panel
+
+
+__all__ = ["ABLATIONS", "ablation_explorer", "ablation_view", "plot_metric_bars"]

@@ -1,0 +1,67 @@
+import json
+from pathlib import Path
+
+import pytest
+
+from mibe_lab.config import REWARD_KINDS
+from mibe_lab.retrain import DONE, PLAN, RunSpec, run_one, select
+from mibe_lab.train.methods import ABLATIONS, ablation_name, default_config
+
+
+def test_ablation_switches_reach_the_config():
+    for name, (multi, kind) in ABLATIONS.items():
+        config = default_config("mibe", "dense", multi_interaction=multi, reward_kind=kind)
+        assert (config.net.multi_interaction, config.reward.kind) == (multi, kind)
+        assert ablation_name(multi, kind) == name
+    assert default_config("mibe").reward.kind == "mibe" and default_config("mibe").net.multi_interaction
+
+
+def test_ablation_switches_are_checked():
+    with pytest.raises(ValueError, match="apply to mibe only"):
+        default_config("sarl", reward_kind="mibe_position")
+    with pytest.raises(ValueError, match="no ablation network"):
+        default_config("mibe", reward_kind="crowdnav")
+    assert "crowdnav" in REWARD_KINDS  # a valid reward, but not one of MIBE's ablations
+
+
+def test_plan_covers_every_shipped_name_once():
+    names = [(s.scene, s.name) for s in PLAN]
+    assert len(names) == len(set(names)) == 22
+    for scene in ("general_dense", "dense"):
+        for name in [*ABLATIONS, "cadrl", "lstm_rl", "sarl", "rgl", "sg_dqn"]:
+            assert (scene, name) in names
+    assert {n for s, n in names if "_seed" in n} == {"mibe_seed1", "mibe_seed2", "sg_dqn_seed1",
+                                                     "sg_dqn_seed2"}
+
+
+def test_run_spec_arguments():
+    spec = RunSpec("dense", "mibe_plain_position", 15.0)
+    args = spec.train_args(Path("runs"))
+    assert spec.method == "mibe"
+    assert args[args.index("--reward-kind") + 1] == "mibe_position" and "--no-multi-interaction" in args
+    seed = RunSpec("general_dense", "sg_dqn_seed2", 12.0, seed=2)
+    seed_args = seed.train_args(Path("r"))
+    assert seed.method == "sg_dqn" and seed_args[seed_args.index("--seed") + 1] == "2"
+    assert "--reward-kind" not in seed_args
+
+
+def test_select_keeps_the_given_order_and_names_bad_runs():
+    runs = Path("runs")
+    picked = select(PLAN, runs, ["dense_sarl_s0", "general_dense_cadrl_s0"])
+    assert [s.folder(runs).name for s in picked] == ["dense_sarl_s0", "general_dense_cadrl_s0"]
+    with pytest.raises(ValueError, match="not in the plan"):
+        select(PLAN, runs, ["dense_nope_s0"])
+
+
+def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
+    monkeypatch.setenv("MIBE_LAB_FAST", "1")  # the training subprocess runs the smoke budget
+    spec = RunSpec("general_dense", "mibe_plain_position", 0.5)
+    data = tmp_path / "data"
+    target = run_one(spec, tmp_path / "runs", log=lambda m: None, data_dir=data)
+    assert target == data / "checkpoints/general_dense/mibe_plain_position.pt" and target.exists()
+    shipped = json.loads((data / "checkpoints/general_dense/mibe_plain_position.json").read_text())
+    assert shipped["net"]["multi_interaction"] is False and shipped["reward"]["kind"] == "mibe_position"
+    assert (spec.folder(tmp_path / "runs") / DONE).exists()
+    messages = []
+    assert run_one(spec, tmp_path / "runs", log=messages.append, data_dir=data) == target
+    assert messages and messages[0].startswith("skip")
