@@ -15,8 +15,8 @@ Every row meets the same fixed test episodes (``mibe_lab.evaluate.PHASE_SEEDS``)
 Also per-episode outcomes ``episodes_<scene>.csv`` (every row), ``metrics_<scene>.json`` and the
 figures ``fig7_general_dense.png``, ``fig8_dense.png`` (one test case, every method),
 ``fig9_ablation.png`` (the same case without / with every inductive bias, both scenes) and
-``fig_crowdnav_classic.png``. Evaluations run ``jobs`` processes side by side; each is
-deterministic, so the tables do not depend on ``jobs``.
+``fig_crowdnav_classic.png``, and ``claims.md`` (``mibe_lab.comparison``). Evaluations run
+``jobs`` processes side by side; each is deterministic, so the tables do not depend on ``jobs``.
 """
 
 from __future__ import annotations
@@ -327,6 +327,12 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
         fig = plot_comparison(fig9, ncols=2, dt=scenario_config(scenes[0]).time_step)
         fig.suptitle(f"test case {FIGURE_CASE}: without (left) and with (right) the inductive biases")
         _save_figure(fig, out / "fig9_ablation.png")
+    if "general_dense" in scenes:
+        from mibe_lab.comparison import claims_markdown
+
+        text = claims_markdown(out)
+        (out / "claims.md").write_text(text + "\n")
+        print(f"\nthe paper's claims against these tables (mibe_lab.comparison)\n{text}")
     print(f"\n{len(results)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
           f"wrote tables and figures to {out}")
     return tables

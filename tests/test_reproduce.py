@@ -26,6 +26,7 @@ def test_reproduce_writes_tables_and_figures(tmp_path):
     assert [r["method"] for r in rows] == available_methods("general_dense")
     assert float(rows[0]["success_rate"]) + float(rows[0]["collision_rate"]) + \
         float(rows[0]["timeout_rate"]) == 1.0
+    assert "| claim | published |" in (tmp_path / "claims.md").read_text()
     labels = {r["method"] for r in csv.DictReader((tmp_path / "episodes_general_dense.csv").open())}
     assert labels == {job.label for job in plan_jobs("general_dense")}
 
