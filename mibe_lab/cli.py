@@ -40,18 +40,27 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from mibe_lab.train.methods import default_config
     from mibe_lab.train.trainer import Trainer
 
     overrides = {k: v for k, v in (("episodes", args.episodes), ("max_minutes", args.max_minutes),
                                    ("num_envs", args.num_envs)) if v is not None}
-    if settings.FAST:
-        overrides.setdefault("episodes", 40)
-        overrides.update(imitation_episodes=20, imitation_epochs=1, warmup_transitions=100,
-                         eval_interval=20, val_episodes=10, checkpoint_interval=10, batch_size=32)
-    config = default_config(args.method, args.scenario, args.seed,
-                            multi_interaction=not args.no_multi_interaction,
-                            reward_kind=args.reward_kind, **overrides)
+    if args.resume:
+        # the run's own config, with only the budget flags given here changed
+        from mibe_lab.train.checkpoint import checkpoint_config, load_checkpoint
+
+        stored = checkpoint_config(load_checkpoint(args.out / "last.pt", method=args.method))
+        config = dataclasses.replace(stored, train=dataclasses.replace(stored.train, **overrides))
+    else:
+        if settings.FAST:
+            overrides.setdefault("episodes", 40)
+            overrides.update(imitation_episodes=20, imitation_epochs=1, warmup_transitions=100,
+                             eval_interval=20, val_episodes=10, checkpoint_interval=10, batch_size=32)
+        config = default_config(args.method, args.scenario, args.seed,
+                                multi_interaction=not args.no_multi_interaction,
+                                reward_kind=args.reward_kind, **overrides)
     trainer = Trainer(config, args.out, resume=args.resume, progress=not args.no_progress)
     summary = trainer.train()
     print(f"finished: {summary}")
@@ -110,7 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--scenario", default="general_dense", choices=sorted(PRESETS))
     tr.add_argument("--out", required=True, type=Path, help="run folder")
     tr.add_argument("--seed", type=int, default=0)
-    tr.add_argument("--resume", action="store_true", help="continue the run in --out")
+    tr.add_argument("--resume", action="store_true",
+                    help="continue the run in --out with its own config (--episodes, --max-minutes "
+                         "and --num-envs may extend it)")
     tr.add_argument("--episodes", type=int, default=None, help="training episodes (default 10000)")
     tr.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time")
     tr.add_argument("--num-envs", type=int, default=None, help="episodes collected side by side")

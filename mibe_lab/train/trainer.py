@@ -66,6 +66,38 @@ def seed_everything(seed: int) -> None:
     torch.set_num_threads(settings.TORCH_THREADS)
 
 
+RESUMABLE_CHANGES = ("episodes", "max_minutes", "num_envs")
+"""TrainConfig fields a resumed run may change: its budget and how many episodes it collects at once."""
+
+
+def resumed_config(stored: ExperimentConfig, requested: ExperimentConfig) -> ExperimentConfig:
+    """The run's stored config with the requested budget (``RESUMABLE_CHANGES``).
+
+    Raises:
+        ValueError: naming every other field where ``requested`` differs from the stored run.
+    """
+    import dataclasses
+
+    allowed = {f"train.{k}" for k in RESUMABLE_CHANGES}
+    fixed = [name for name in _differences(stored.to_dict(), requested.to_dict()) if name not in allowed]
+    if fixed:
+        raise ValueError(f"cannot resume with a different {', '.join(fixed)}: a resumed run keeps "
+                         f"its config except {', '.join(RESUMABLE_CHANGES)}")
+    budget = {k: getattr(requested.train, k) for k in RESUMABLE_CHANGES}
+    return dataclasses.replace(stored, train=dataclasses.replace(stored.train, **budget))
+
+
+def _differences(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:
+    """Dotted names of the leaves where two nested config dicts differ."""
+    out = []
+    for key, value in old.items():
+        if isinstance(value, dict):
+            out += _differences(value, new[key], f"{prefix}{key}.")
+        elif value != new[key]:
+            out.append(prefix + key)
+    return out
+
+
 def _window_features(robot: np.ndarray, humans: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
     """World windows ``(B, W, 9)``, ``(B, W, N, 5)`` -> robot-centric ``(B, W, 6)``, ``(B, W, N, 7)``."""
     b, w = robot.shape[:2]
@@ -74,14 +106,18 @@ def _window_features(robot: np.ndarray, humans: np.ndarray) -> tuple[torch.Tenso
 
 
 class Trainer:
-    """Train one method into ``out``; ``resume=True`` continues from ``out/last.pt``."""
+    """Train one method into ``out``; ``resume=True`` continues from ``out/last.pt``.
+
+    A resumed run keeps its stored config; only ``config``'s budget (``RESUMABLE_CHANGES``: episodes,
+    max_minutes, num_envs) replaces the stored one, so a run can be extended.
+    """
 
     def __init__(self, config: ExperimentConfig, out: str | Path, *, resume: bool = False,
                  progress: bool = True) -> None:
         self.out = Path(out)
         if resume:
             data = load_checkpoint(self.out / "last.pt", method=config.method)
-            config = checkpoint_config(data)
+            config = resumed_config(checkpoint_config(data), config)
         elif (self.out / "last.pt").exists():
             raise ValueError(f"{self.out} already holds a run; pass resume=True (--resume) to continue "
                              "it or choose another --out")

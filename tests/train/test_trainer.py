@@ -53,11 +53,22 @@ def test_resume_continues_counters(tmp_path):
         Trainer(config, out, progress=False)
     resumed = Trainer(config, out, resume=True, progress=False)
     assert resumed.counters["episodes"] == episodes and resumed.counters["updates"] == updates
-    resumed.config = config  # the longer budget
+    assert resumed.config.train.episodes == 14  # the longer budget replaces the stored one
     summary = resumed.train()
     assert summary["episodes"] >= 14 and summary["updates"] > updates
     rows = (out / "train_log.csv").read_text().strip().splitlines()[1:]
     assert [int(r.split(",")[0]) for r in rows] == list(range(1, len(rows) + 1))
+
+
+def test_resume_refuses_a_changed_recipe(tmp_path):
+    out = tmp_path / "run"
+    _trainer("sg_dqn", out, episodes=6).train()
+    changed = default_config("sg_dqn", "general_dense", seed=0, **{**SMALL, "episodes": 8, "lr": 1e-4})
+    with pytest.raises(ValueError, match=r"different train\.lr"):
+        Trainer(changed, out, resume=True, progress=False)
+    other_scene = default_config("sg_dqn", "dense", seed=0, **{**SMALL, "episodes": 8})
+    with pytest.raises(ValueError, match=r"env\.num_square_humans"):
+        Trainer(other_scene, out, resume=True, progress=False)
 
 
 def test_corrupt_and_mismatched_checkpoints(tmp_path):
@@ -116,3 +127,20 @@ def test_ship_run_small_checkpoint_loads_as_policy(tmp_path):
     policy = make_policy("mibe", GENERAL_DENSE, checkpoint=shipped, planning_depth=2)
     rec = run_episodes(policy, GENERAL_DENSE, 2)
     assert set(rec.outcome) <= {"success", "collision", "timeout"}
+
+
+def test_cli_resume_extends_the_run_with_its_own_config(tmp_path, monkeypatch, capsys):
+    from mibe_lab import settings
+    from mibe_lab.cli import main
+
+    monkeypatch.setattr(settings, "FAST", True)  # smoke budget: 40 episodes
+    out = tmp_path / "run"
+    base = ["train", "--method", "sg_dqn", "--out", str(out), "--no-progress"]
+    assert main([*base, "--episodes", "16", "--reward-kind", "mibe"]) == 2  # sg_dqn has no ablations
+    assert "apply to mibe only" in capsys.readouterr().err
+    assert main([*base, "--episodes", "16"]) == 0
+    assert main([*base, "--resume", "--episodes", "32"]) == 0
+    data = load_checkpoint(out / "last.pt")
+    assert data["counters"]["episodes"] >= 32
+    stored = json.loads(data["config"])
+    assert stored["train"]["episodes"] == 32 and stored["train"]["batch_size"] == 32  # fast recipe kept
