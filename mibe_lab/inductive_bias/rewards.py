@@ -13,7 +13,9 @@ simulator and the planners call; ``config.kind`` selects
 
 The action is represented by the robot's motion from ``robot`` to ``next_robot``. ``reward_terms``
 returns the same numbers split into named ``(B,)`` terms, with ``total = direction + position`` and
-``position = goal + collision + safety`` for every kind (unused terms are 0), for plotting.
+``position = goal + collision + safety`` for every kind (unused terms are 0), for plotting;
+``episode_reward_terms`` does it for every step of a recorded episode and ``discounted_terms``
+gives their discounted sums.
 
 How eq. 18-23 are read (each choice is tested in ``tests/inductive_bias/test_rewards.py``):
 
@@ -41,10 +43,12 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from mibe_lab.config import REWARD_KINDS, RewardConfig
 from mibe_lab.frames import _ops
 from mibe_lab.inductive_bias.apf import direction_reward, validate_state
-from mibe_lab.sim.events import StepEvents
+from mibe_lab.sim.events import StepEvents, step_events
 
 TERMS = ("direction", "goal", "collision", "safety", "position", "total")
 """Keys of ``reward_terms``, in plotting order."""
@@ -148,6 +152,43 @@ def reward_terms(
     position = goal + collision + safety
     return {"direction": direction, "goal": goal, "collision": collision, "safety": safety,
             "position": position, "total": direction + position}
+
+
+def episode_reward_terms(config: RewardConfig, robot_path: np.ndarray, human_path: np.ndarray,
+                         dt: float, *, timed_out: bool = False) -> dict[str, np.ndarray]:
+    """``reward_terms`` of every step of a recorded episode (its T steps as one batch).
+
+    Args:
+        config: reward constants and kind.
+        robot_path: ``(T + 1, 9)`` robot states.
+        human_path: ``(T + 1, N, 5)`` human states.
+        dt: time step, s.
+        timed_out: the episode ended by timeout (its last step is then a timeout step).
+
+    Returns:
+        ``{term: (T,)}`` keyed by ``rewards.TERMS``; entry ``k`` rewards the step from state ``k``.
+    """
+    robots, humans = np.asarray(robot_path, float), np.asarray(human_path, float)
+    if robots.ndim != 2 or len(robots) < 2:
+        raise ValueError(f"robot_path has shape {robots.shape}; expected (T + 1, 9) with T >= 1 steps")
+    timeout = np.zeros(len(robots) - 1, dtype=bool)
+    timeout[-1:] = timed_out
+    events = step_events(robots[:-1], humans[:-1], robots[1:], humans[1:], d_safe=config.d_safe,
+                         timed_out=timeout)
+    return reward_terms(config, robots[:-1], humans[:-1], robots[1:], humans[1:], events, dt)
+
+
+def discounted_terms(config: RewardConfig, robot_path: np.ndarray, human_path: np.ndarray, dt: float,
+                     gamma_bar: float, *, timed_out: bool = False) -> dict[str, float]:
+    """Each term's discounted sum over one recorded episode, ``sum_k gamma_bar**k r_k`` (eq. 4).
+
+    What the learner maximises, split by term: it shows which term dominates the return.
+    """
+    if not 0 < gamma_bar <= 1:
+        raise ValueError(f"gamma_bar={gamma_bar!r}; allowed: 0 < gamma_bar <= 1")
+    terms = episode_reward_terms(config, robot_path, human_path, dt, timed_out=timed_out)
+    weights = gamma_bar ** np.arange(len(terms["total"]))
+    return {k: float((weights * v).sum()) for k, v in terms.items()}
 
 
 def reward(

@@ -27,9 +27,8 @@ from mibe_lab.config import RewardConfig
 from mibe_lab.frames import goal_heading, robot_centric
 from mibe_lab.inductive_bias.angular_grid import angular_grid
 from mibe_lab.inductive_bias.apf import direction_reward, resultant_force
-from mibe_lab.inductive_bias.rewards import reward_terms
+from mibe_lab.inductive_bias.rewards import episode_reward_terms
 from mibe_lab.sim.actions import holonomic_headings
-from mibe_lab.sim.events import step_events
 from mibe_lab.viz.trajectories import GOAL_COLOR, ROBOT_COLOR, human_color
 
 REWARD_KINDS_SHOWN = ("mibe", "crowdnav", "sg_dqn")
@@ -175,28 +174,6 @@ def apf_explorer(robot: np.ndarray, humans: np.ndarray, extent: float = 5.0) -> 
 
 
 # --- the reward system (eq. 18-24) --------------------------------------------------------------
-
-def episode_reward_terms(config: RewardConfig, robot_path: np.ndarray, human_path: np.ndarray,
-                         dt: float, *, timed_out: bool = False) -> dict[str, np.ndarray]:
-    """``reward_terms`` of every step of a recorded episode (its T steps as one batch).
-
-    Args:
-        config: reward constants and kind.
-        robot_path: ``(T + 1, 9)`` robot states.
-        human_path: ``(T + 1, N, 5)`` human states.
-        dt: time step, s.
-        timed_out: the episode ended by timeout (its last step is then a timeout step).
-
-    Returns:
-        ``{term: (T,)}`` keyed by ``rewards.TERMS``; entry ``k`` rewards the step from state ``k``.
-    """
-    robots, humans = np.asarray(robot_path, float), np.asarray(human_path, float)
-    timeout = np.zeros(len(robots) - 1, dtype=bool)
-    timeout[-1:] = timed_out
-    events = step_events(robots[:-1], humans[:-1], robots[1:], humans[1:], d_safe=config.d_safe,
-                         timed_out=timeout)
-    return reward_terms(config, robots[:-1], humans[:-1], robots[1:], humans[1:], events, dt)
-
 
 def reward_view(records: Any, *, episode: int = 0, zeta: float = 0.1, vartheta: float = 0.1,
                 tau: float = -0.25, d_safe: float = 0.2, dt: float = 0.25) -> tuple[Figure, dict]:

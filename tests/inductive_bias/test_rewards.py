@@ -212,3 +212,21 @@ def test_bad_input_raises_naming_the_value(scenes):
     negative[0, 0, 4] = -0.3
     with pytest.raises(ValueError, match="-0.3"):
         rewards.reward(RewardConfig(), robot, negative, next_robot, next_humans, events, DT)
+
+
+def test_discounted_terms_by_hand():
+    from mibe_lab.inductive_bias.rewards import discounted_terms, episode_reward_terms
+
+    # robot walks 0.25 m/step straight at its goal, one far human: progress 0.1 * 0.25 per step
+    robot = np.array([[0.0, -4.0 + 0.25 * k, 0.0, 1.0, 0.3, 0.0, 4.0, 1.0, np.pi / 2] for k in range(3)])
+    humans = np.tile(np.array([[4.0, 4.0, 0.0, 0.0, 0.3]]), (3, 1, 1))
+    config = RewardConfig()
+    per_step = episode_reward_terms(config, robot, humans, 0.25)
+    assert per_step["goal"] == pytest.approx([0.025, 0.025])
+    sums = discounted_terms(config, robot, humans, 0.25, gamma_bar=0.5)
+    assert sums["goal"] == pytest.approx(0.025 + 0.5 * 0.025)
+    assert sums["total"] == pytest.approx(per_step["total"][0] + 0.5 * per_step["total"][1])
+    with pytest.raises(ValueError, match="gamma_bar"):
+        discounted_terms(config, robot, humans, 0.25, gamma_bar=1.5)
+    with pytest.raises(ValueError, match="T >= 1"):
+        episode_reward_terms(config, robot[:1], humans[:1], 0.25)
