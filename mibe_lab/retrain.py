@@ -68,13 +68,14 @@ PLAN: tuple[RunSpec, ...] = (
       for scene in ("general_dense", "dense") for m in LEARNED_METHODS if m != "mibe"),
     RunSpec("general_dense", "mibe", MIBE_MINUTES),
     RunSpec("dense", "mibe", MIBE_DENSE_MINUTES),
-    *(RunSpec(scene, name, MIBE_MINUTES)
+    *(RunSpec(scene, name, MIBE_MINUTES if scene == "general_dense" else MIBE_DENSE_MINUTES)
       for scene in ("general_dense", "dense") for name in ABLATIONS if name != "mibe"),
     *(RunSpec("general_dense", f"{m}_seed{k}", MIBE_MINUTES if m == "mibe" else BASELINE_MINUTES,
               seed=k) for m in ("mibe", "sg_dqn") for k in (1, 2)),
 )
 """Every shipped checkpoint: 6 methods x 2 scenes, 3 ablation networks x 2 scenes, 2 extra seeds
-of MIBE and SG-DQN on general_dense (22 runs, ~5 h of training: ~2.5 h on 2 cores with ``jobs=2``)."""
+of MIBE and SG-DQN on general_dense (22 runs, ~5.5 h of training: ~2.8 h on 2 cores with
+``jobs=2``). The ablation networks train as long as MIBE-DRL on their scene."""
 
 
 def run_one(spec: RunSpec, runs: Path, log=print, data_dir: Path | None = None) -> Path:
