@@ -47,12 +47,12 @@ def plot_logs(train: list[dict[str, str]], val: list[dict[str, str]], ax, *, win
 
 
 def plot_learning_curve(run: str | Path, ax=None, window: int = 100) -> Path | None:
-    """Plot ``train_log.csv`` / ``val_log.csv`` of ``run``; saves ``learning_curve.png`` if no ``ax``."""
-    import matplotlib
+    """Plot ``train_log.csv`` / ``val_log.csv`` of ``run``; saves ``learning_curve.png`` if no ``ax``.
 
-    if ax is None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    Without ``ax`` it draws on a bare ``Figure`` (no pyplot), so the caller's backend and open
+    figures are untouched (a notebook keeps its inline plots while a run trains).
+    """
+    from matplotlib.figure import Figure
 
     run = Path(run)
     train = read_log(run / "train_log.csv")
@@ -61,7 +61,8 @@ def plot_learning_curve(run: str | Path, ax=None, window: int = 100) -> Path | N
         return None
     own = ax is None
     if own:
-        fig, ax = plt.subplots(figsize=(6, 3.5))
+        fig = Figure(figsize=(6, 3.5))
+        ax = fig.subplots()
     plot_logs(train, val, ax, window=window)
     if not own:
         return None
@@ -69,6 +70,5 @@ def plot_learning_curve(run: str | Path, ax=None, window: int = 100) -> Path | N
     tmp = run / "learning_curve.tmp.png"
     fig.tight_layout()
     fig.savefig(tmp, dpi=120)
-    plt.close(fig)
     tmp.replace(path)
     return path
