@@ -138,6 +138,7 @@ class Trainer:
         self.counters = {"episodes": 0, "env_steps": 0, "updates": 0, "next_seed": 0,
                          "imitation_done": 0, "wall_s": 0.0}
         self.best_val = -1.0
+        self._last_val: tuple[tuple[int, int], dict[str, Any]] | None = None
         self.policy = self._make_policy(train_plan=train.plan_while_training, seed=config.seed)
         if resume:
             self._restore(data)
@@ -331,7 +332,9 @@ class Trainer:
                 stopped_by_time = True
                 break
         bar.close()
-        summary = self.validate()
+        point = (self.counters["episodes"], self.counters["updates"])
+        # no second validation of the same weights when the run ended on a validation
+        summary = self._last_val[1] if self._last_val and self._last_val[0] == point else self.validate()
         self.save("last.pt")
         self.plot_curve()
         return {**self.counters, "best_val_success": self.best_val, "final_val": summary,
@@ -351,6 +354,7 @@ class Trainer:
                "updates": self.counters["updates"], **{k: m[k] for k in VAL_FIELDS if k in m},
                "wall_s": self.counters["wall_s"]}
         self._log("val_log.csv", VAL_FIELDS, row)
+        self._last_val = ((self.counters["episodes"], self.counters["updates"]), m)
         if m["success_rate"] > self.best_val:
             self.best_val = m["success_rate"]
             self.save("best.pt")

@@ -32,6 +32,8 @@ def test_smoke_training_every_method(method, tmp_path):
     assert cfg["method"] == method and "git_commit" in cfg and "package_version" in cfg
     data = load_checkpoint(run / "last.pt", method=method)
     assert data["counters"]["episodes"] == summary["episodes"]
+    validated = [r.split(",")[0] for r in (run / "val_log.csv").read_text().splitlines()[1:]]
+    assert len(validated) == len(set(validated)), "the same weights were validated twice"
 
 
 def test_train_twice_same_seed_identical_weights(tmp_path):
