@@ -317,14 +317,14 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
             tables[f"{scene}/ablation"] = ablation
             base, full = Job(scene, "mibe_plain_position", False), Job(scene, "mibe", True)
             if base in results and full in results:
-                for title, job in (("no inductive bias", base), ("MIBE-DRL", full)):
+                for title, job in (("baseline", base), ("MIBE-DRL", full)):
                     rec = results[job][0]
                     fig9[f"{scene}, {title} ({rec.outcome[FIGURE_CASE]})"] = episode_case(rec, 0)
         scene_jobs = [j for j in all_jobs if j.scene == scene]
         write_episodes({j.label: results[j][0] for j in scene_jobs}, out / f"episodes_{scene}.csv")
         save_metrics({j.label: results[j][1] for j in scene_jobs}, out / f"metrics_{scene}.json")
     if fig9:
-        fig = plot_comparison(fig9, ncols=2, dt=scenario_config(scenes[0]).time_step)
+        fig = plot_comparison(fig9, ncols=2, dt=scenario_config(scenes[0]).time_step, panel_size=5.0)
         fig.suptitle(f"test case {FIGURE_CASE}: without (left) and with (right) the inductive biases")
         _save_figure(fig, out / "fig9_ablation.png")
     if "general_dense" in scenes:
