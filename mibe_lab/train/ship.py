@@ -15,6 +15,23 @@ from mibe_lab import settings
 from mibe_lab.train.checkpoint import export_checkpoint
 
 
+def _copy_log(src: Path, dst: Path) -> None:
+    """Copy a CSV log, dropping rows that repeat the row before them exactly.
+
+    Such rows are re-validations of the same weights when a finished run was resumed.
+    """
+    kept: list[str] = []
+    with src.open(newline="") as handle:  # newline="": csv's \r\n kept as written
+        lines = handle.read().splitlines(keepends=True)
+    for line in lines:
+        if not kept or line != kept[-1]:
+            kept.append(line)
+    tmp = dst.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as handle:
+        handle.write("".join(kept))
+    tmp.replace(dst)
+
+
 def ship_run(run: str | Path, scene: str, method: str, data_dir: Path | None = None,
              checkpoint: str = "best.pt") -> Path:
     """Copy run folder ``run`` into ``data_dir`` (default ``settings.DATA_DIR``); returns the .pt."""
@@ -27,7 +44,7 @@ def ship_run(run: str | Path, scene: str, method: str, data_dir: Path | None = N
     for src, dst in (("config.json", f"{method}.json"), ("train_log.csv", f"{method}_train_log.csv"),
                      ("val_log.csv", f"{method}_val_log.csv")):
         if (run / src).exists():
-            shutil.copyfile(run / src, folder / dst)
+            (_copy_log if src.endswith(".csv") else shutil.copyfile)(run / src, folder / dst)
     if (run / "learning_curve.png").exists():
         curves = data / "figures" / "learning_curves"
         curves.mkdir(parents=True, exist_ok=True)

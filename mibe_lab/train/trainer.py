@@ -398,6 +398,11 @@ class Trainer:
             raise CheckpointError(f"cannot resume from {path}: {error}") from error
         for name, key in (("train_log.csv", "episodes"), ("val_log.csv", "episodes")):
             _truncate_log(self.out / name, self.counters[key])
+        rows = _read_rows(self.out / "val_log.csv")
+        if rows and (int(rows[-1]["episode"]), int(rows[-1]["updates"])) == (
+                self.counters["episodes"], self.counters["updates"]):
+            # these weights were validated before the interruption: finishing needs no second run
+            self._last_val = ((self.counters["episodes"], self.counters["updates"]), rows[-1])
 
     def _log(self, name: str, fields: tuple[str, ...], row: dict[str, Any]) -> None:
         path = self.out / name
@@ -413,6 +418,13 @@ class Trainer:
         from mibe_lab.viz.curves import plot_learning_curve
 
         return plot_learning_curve(self.out)
+
+
+def _read_rows(path: Path) -> list[dict[str, str]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
 
 
 def _truncate_log(path: Path, episodes: int) -> None:

@@ -146,3 +146,21 @@ def test_cli_resume_extends_the_run_with_its_own_config(tmp_path, monkeypatch, c
     assert data["counters"]["episodes"] >= 32
     stored = json.loads(data["config"])
     assert stored["train"]["episodes"] == 32 and stored["train"]["batch_size"] == 32  # fast recipe kept
+
+
+def test_resuming_a_finished_run_does_not_validate_again(tmp_path):
+    out = tmp_path / "run"
+    _trainer("sg_dqn", out, episodes=6).train()
+    rows = (out / "val_log.csv").read_text().splitlines()
+    config = default_config("sg_dqn", "general_dense", seed=0, **{**SMALL, "episodes": 6})
+    Trainer(config, out, resume=True, progress=False).train()
+    assert (out / "val_log.csv").read_text().splitlines() == rows
+
+
+def test_ship_drops_repeated_log_rows(tmp_path):
+    from mibe_lab.train.ship import _copy_log
+
+    src = tmp_path / "val_log.csv"
+    src.write_bytes(b"episode,success_rate\r\n10,0.5\r\n20,0.7\r\n20,0.7\r\n20,0.7\r\n")
+    _copy_log(src, tmp_path / "out.csv")
+    assert (tmp_path / "out.csv").read_bytes() == b"episode,success_rate\r\n10,0.5\r\n20,0.7\r\n"
