@@ -177,14 +177,25 @@ class QPlanningPolicy(_EpsilonGreedy):
         seed: seed of the exploration generator.
         blend: eq. 25 weights, ``paper`` or ``half`` (``tree_search.plan``).
         keep_tree: keep the search tree in ``last_plan.tree`` (for drawing; costs ~0.2 ms per act).
+        memory: how a recurrent network's memory is formed. ``episode`` carries the hidden state
+            through the whole episode; ``window`` recomputes it at every step from the last
+            ``window - 1`` states (left-padded with the first one at an episode start), exactly the
+            input the network was trained on (``train.replay``: windows of ``TrainConfig.history``
+            states). Non-recurrent networks ignore it.
+        window: states per window in ``window`` mode (TrainConfig.history, 4).
     """
 
     name = "q_planning"
+    MEMORIES = ("episode", "window")
 
     def __init__(self, net: Any, predictor: Predictor, env_config: EnvConfig,
                  reward_config: RewardConfig, plan_config: PlanConfig, *, gamma: float,
                  epsilon: float = 0.0, seed: int = 0, blend: str = "paper",
-                 keep_tree: bool = False) -> None:
+                 keep_tree: bool = False, memory: str = "episode", window: int = 4) -> None:
+        if memory not in self.MEMORIES:
+            raise ValueError(f"memory={memory!r}; allowed: {self.MEMORIES}")
+        if window < 1:
+            raise ValueError(f"window={window!r}; must be >= 1")
         if env_config.kinematics != "holonomic":
             raise ValueError("Q networks index holonomic robot-centric actions; "
                              f"kinematics={env_config.kinematics!r} is not supported")
@@ -198,11 +209,22 @@ class QPlanningPolicy(_EpsilonGreedy):
         self.device = _device(net)
         self.hidden: torch.Tensor | None = None
         """Memory after the last state of each running episode, ``(B, N + 1, H)``; None = zeros."""
+        self.memory = memory if getattr(net, "recurrent", False) else "episode"
+        self.window = window
+        self.past: tuple[np.ndarray, np.ndarray] | None = None
+        """``window`` mode: the ``window - 1`` states before the current one, ``(B, W - 1, 9)`` and
+        ``(B, W - 1, N, 5)``; rows of NaN mark an episode start (filled with its first state)."""
         self.last_plan: PlanResult | None = None
         self._unit_speed, self._angle = action_table(1.0).T
 
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
         """Zero the hidden state of ``indices`` (all rows, and a new batch size, when None)."""
+        if self.past is not None:
+            if indices is None:
+                self.past = None
+            else:
+                self.past = (self.past[0].copy(), self.past[1].copy())
+                self.past[0][np.asarray(indices)] = np.nan
         if indices is None or self.hidden is None:
             if indices is None:
                 self.hidden = None
@@ -218,11 +240,12 @@ class QPlanningPolicy(_EpsilonGreedy):
         if live is None or np.all(live):
             return self._act(robot, humans)
         idx = np.nonzero(live)[0]
-        full = self.hidden
+        full, full_past = self.hidden, self.past
         out = np.zeros((len(robot), 2))
         actions = np.zeros(len(robot), dtype=np.int64)
         if len(idx):
             self.hidden = None if full is None else full[torch.as_tensor(idx)]
+            self.past = None if full_past is None else (full_past[0][idx], full_past[1][idx])
             out[idx] = self._act(robot[idx], humans[idx])
             actions[idx] = self.last_actions
             new = self.hidden
@@ -231,8 +254,40 @@ class QPlanningPolicy(_EpsilonGreedy):
                 merged[torch.as_tensor(idx)] = new
                 new = merged
             self.hidden = new
+            if self.past is not None:
+                merged_past = self._start_past(robot, humans) if full_past is None else (
+                    full_past[0].copy(), full_past[1].copy())
+                merged_past[0][idx], merged_past[1][idx] = self.past
+                self.past = merged_past
         self.last_actions = actions
         return out
+
+    def _start_past(self, robot: np.ndarray, humans: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """An empty window (every row at an episode start) for this batch."""
+        k = self.window - 1
+        return (np.full((len(robot), k, robot.shape[-1]), np.nan),
+                np.zeros((len(robot), k, *humans.shape[1:])))
+
+    def _window_memory(self, robot: np.ndarray, humans: np.ndarray) -> torch.Tensor | None:
+        """``window`` mode: the memory after the ``window - 1`` previous states; shifts the window."""
+        robot, humans = np.asarray(robot, dtype=float), np.asarray(humans, dtype=float)
+        if self.past is None or len(self.past[0]) != len(robot):
+            self.past = self._start_past(robot, humans)
+        past_r, past_h = self.past
+        start = np.isnan(past_r[:, 0, 0])  # episode start: pad with the current (first) state
+        past_r[start], past_h[start] = robot[start, None], humans[start, None]
+        hidden = None
+        if self.window > 1:
+            b, k = past_r.shape[:2]
+            f = featurize(torch.as_tensor(past_r.reshape(b * k, -1), dtype=torch.float32, device=self.device),
+                          torch.as_tensor(past_h.reshape(b * k, *past_h.shape[2:]), dtype=torch.float32,
+                                          device=self.device))
+            with torch.no_grad():
+                _, hidden = self.net.q_values(f.robot.reshape(b, k, -1),
+                                              f.humans.reshape(b, k, *f.humans.shape[1:]))
+            self.past = (np.concatenate([past_r[:, 1:], robot[:, None]], 1),
+                         np.concatenate([past_h[:, 1:], humans[:, None]], 1))
+        return hidden
 
     def _act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
         check_state(robot, humans)
@@ -243,10 +298,12 @@ class QPlanningPolicy(_EpsilonGreedy):
         h = torch.as_tensor(humans, dtype=torch.float32, device=self.device)
         c = self.plan_config
         depth = c.depth if c.enabled else 1
+        hidden = self._window_memory(robot, humans) if self.memory == "window" else self.hidden
         result = plan(self.q_fn, self.predictor, self.reward_fn, r, h, width=c.width, depth=depth,
-                      gamma_bar=self.gamma_bar, hidden=self.hidden, dt=self.env_config.time_step,
+                      gamma_bar=self.gamma_bar, hidden=hidden, dt=self.env_config.time_step,
                       blend=self.blend, keep_tree=self.keep_tree)
-        self.last_plan, self.hidden = result, result.hidden_after_root
+        self.last_plan = result
+        self.hidden = None if self.memory == "window" else result.hidden_after_root
         actions = self._explore(result.action.cpu().numpy())
         self.last_actions = actions
         self.last_values = result.q.gather(1, torch.as_tensor(actions, device=self.device)[:, None]) \

@@ -12,7 +12,7 @@ from mibe_lab.policies.base import Policy
 def policy_from_checkpoint(path: str | Path, env_config: EnvConfig | None = None, *,
                            method: str | None = None, planning_depth: int | None = None,
                            planning_width: int | None = None,
-                           planning: bool | None = None) -> Policy:
+                           planning: bool | None = None, memory: str | None = None) -> Policy:
     """The greedy policy stored in ``path``, acting in ``env_config`` (default: the training scene).
 
     Args:
@@ -22,6 +22,9 @@ def policy_from_checkpoint(path: str | Path, env_config: EnvConfig | None = None
         planning_depth: override the tree-search depth d (Q methods).
         planning_width: override the tree-search width w (Q methods).
         planning: force tree search on or off (Q methods).
+        memory: ``window`` (default) or ``episode`` memory of a recurrent Q network
+            (``QPlanningPolicy``). ``window`` rebuilds the memory from the last
+            ``TrainConfig.history`` states, the input the network was trained on.
 
     Raises:
         CheckpointError: if the file is missing, corrupt or holds another method.
@@ -48,4 +51,5 @@ def policy_from_checkpoint(path: str | Path, env_config: EnvConfig | None = None
     if "predictor" in data:
         load_state(predictor, data["predictor"], "predictor", path)
     predictor.eval()
-    return QPlanningPolicy(net, predictor, env, config.reward, plan, gamma=config.train.gamma)
+    return QPlanningPolicy(net, predictor, env, config.reward, plan, gamma=config.train.gamma,
+                           memory=memory or "window", window=config.train.history)

@@ -150,8 +150,10 @@ class Trainer:
             return ValueLookaheadPolicy(self.net, c.env, c.reward, gamma=c.train.gamma, epsilon=epsilon,
                                         seed=seed)
         plan = c.plan if train_plan else PlanConfig(enabled=False, width=1, depth=1)
+        # collection and validation carry the memory through the episode, as every shipped run did
+        # (evaluation defaults to the training window instead, see QPlanningPolicy's ``memory``)
         return QPlanningPolicy(self.net, self.predictor, c.env, c.reward, plan, gamma=c.train.gamma,
-                               epsilon=epsilon, seed=seed)
+                               epsilon=epsilon, seed=seed, memory="episode", window=c.train.history)
 
     def epsilon(self) -> float:
         """Exploration rate at the current episode count."""
