@@ -22,7 +22,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
         policy = policy_from_checkpoint(args.checkpoint, config, method=args.method,
                                         planning_depth=args.planning_depth,
-                                        planning_width=args.planning_width)
+                                        planning_width=args.planning_width, memory=args.memory)
     elif args.method != "orca":
         raise ValueError(f"method {args.method!r} is learned: pass --checkpoint PATH "
                          "(e.g. data/checkpoints/<scene>/<method>.pt or runs/NAME/best.pt)")
@@ -112,6 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--checkpoint", type=Path, help="trained checkpoint of a learned method")
     ev.add_argument("--planning-depth", type=int, default=None, help="tree-search depth d")
     ev.add_argument("--planning-width", type=int, default=None, help="tree-search width w")
+    ev.add_argument("--memory", choices=("window", "episode"), default="window",
+                    help="recurrent networks: rebuild the memory from the training window at every "
+                         "step (default) or carry it through the episode")
     ev.set_defaults(func=_evaluate)
 
     tr = sub.add_parser("train", help="train a learned method (checkpoints; --resume continues)")

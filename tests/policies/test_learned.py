@@ -238,3 +238,78 @@ def test_live_rows_only_planned_and_memory_kept():
     assert np.all(v[1] == 0)
     assert torch.equal(pol.hidden[1], before[1])
     assert not torch.equal(pol.hidden[0], before[0])
+
+
+def _mibe_window_policy(window=4):
+    from mibe_lab.config import GENERAL_DENSE
+    from mibe_lab.nets import make_network
+    from mibe_lab.nets.state_predictor import ConstantVelocityPredictor
+
+    torch.manual_seed(0)
+    net = make_network("mibe").eval()
+    return QPlanningPolicy(net, ConstantVelocityPredictor(0.25), GENERAL_DENSE, RewardConfig(),
+                           PlanConfig(enabled=False, width=1, depth=1), gamma=0.9, memory="window",
+                           window=window)
+
+
+def _states(steps=6, b=2):
+    from mibe_lab.config import GENERAL_DENSE
+    from mibe_lab.policies.orca import OrcaPolicy
+    from mibe_lab.sim.crowd import CrowdSim
+
+    sim, orca = CrowdSim(GENERAL_DENSE, b), OrcaPolicy(GENERAL_DENSE)
+    sim.reset(list(range(b)))
+    robots, humans = [], []
+    for _ in range(steps):
+        robots.append(sim.robot.copy())
+        humans.append(sim.humans.copy())
+        sim.step(orca.act(sim.robot, sim.humans))
+    return np.stack(robots, 1), np.stack(humans, 1)  # (B, T, ...)
+
+
+def _window_q(net, robots, humans):
+    """Q of the last state of each window, from zero memory: what the trainer regresses."""
+    from mibe_lab.nets.base import featurize
+
+    b, w = robots.shape[:2]
+    f = featurize(robots.reshape(b * w, -1), humans.reshape(b * w, *humans.shape[2:]))
+    with torch.no_grad():
+        q, _ = net.q_values(f.robot.reshape(b, w, -1), f.humans.reshape(b, w, *f.humans.shape[1:]))
+    return q[:, -1]
+
+
+def test_window_memory_sees_exactly_the_training_window():
+    policy = _mibe_window_policy(window=4)
+    robots, humans = _states(steps=6)
+    policy.reset(2)
+    for t in range(6):
+        policy.act(robots[:, t], humans[:, t])
+        first = np.repeat(robots[:, :1], 3, 1), np.repeat(humans[:, :1], 3, 1)  # left padding
+        window_r = np.concatenate([first[0], robots[:, : t + 1]], 1)[:, -4:]
+        window_h = np.concatenate([first[1], humans[:, : t + 1]], 1)[:, -4:]
+        expected = _window_q(policy.net, window_r, window_h)
+        torch.testing.assert_close(policy.last_plan.root_q, expected, atol=1e-5, rtol=1e-5)
+    assert policy.hidden is None  # nothing carried between steps
+
+
+def test_window_memory_restarts_at_reset_and_follows_live_rows():
+    robots, humans = _states(steps=5, b=3)
+    a, b = _mibe_window_policy(), _mibe_window_policy()
+    a.reset(3)
+    b.reset(3)
+    for t in range(3):
+        a.act(robots[:, t], humans[:, t])
+        b.act(robots[:, t], humans[:, t])
+    a.reset(3, indices=np.array([1]))  # row 1 starts a new episode at state 3
+    live = np.array([True, True, False])
+    a.act(robots[:, 3], humans[:, 3], live=live)
+    fresh = _mibe_window_policy()
+    fresh.reset(1)
+    fresh.act(robots[1:2, 3], humans[1:2, 3])
+    torch.testing.assert_close(a.last_plan.root_q[1], fresh.last_plan.root_q[0], atol=1e-5, rtol=1e-5)
+    b.act(robots[:, 3], humans[:, 3])
+    torch.testing.assert_close(a.last_plan.root_q[0], b.last_plan.root_q[0], atol=1e-5, rtol=1e-5)
+    np.testing.assert_allclose(a.past[0][2], robots[2, :3])  # a finished row keeps its window
+    with pytest.raises(ValueError, match="memory="):
+        QPlanningPolicy(a.net, a.predictor, a.env_config, RewardConfig(), PlanConfig(), gamma=0.9,
+                        memory="forever")
