@@ -27,7 +27,7 @@ test: $(STAMP)
 		--nbval-sanitize-with notebooks/sanitize.cfg notebooks
 
 lint: $(STAMP)
-	$(BIN)/ruff check mibe_lab tests benchmarks
+	$(BIN)/ruff check mibe_lab tests benchmarks notebooks
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_sim.py
