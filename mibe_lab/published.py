@@ -25,6 +25,3 @@ SARL_TABLE_CROWDNAV = {
     "sarl": {"success_rate": 1.00, "collision_rate": 0.00, "nav_time": 10.55},
 }
 """SARL paper, Table I (invisible robot): the methods we can run on ``crowdnav_classic``."""
-PAPER_RANKING = ("mibe", "sg_dqn", "rgl", "sarl", "lstm_rl", "cadrl", "orca")
-"""The paper's order on the general dense scene: MIBE-DRL best in success, time, safety, std;
-its discussion puts RGL / SG-DQN next, then SARL / LSTM-RL, then CADRL, ORCA last."""

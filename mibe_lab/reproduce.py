@@ -34,7 +34,8 @@ from mibe_lab import settings
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import EpisodeRecords, compute_metrics, format_table, run_episodes, save_metrics
 from mibe_lab.policies import METHODS, make_policy
-from mibe_lab.train.methods import ABLATIONS
+from mibe_lab.results import checkpoint_path
+from mibe_lab.train.methods import ABLATIONS, method_of
 
 SCENES = ("general_dense", "dense", "crowdnav_classic")
 CSV_FIELDS = ("method", "episodes", "success_rate", "success_rate_ci", "collision_rate",
@@ -81,8 +82,7 @@ class Job:
     @property
     def method(self) -> str:
         """The policy in the registry."""
-        base = self.name.split("_seed")[0]
-        return "mibe" if base in ABLATIONS else base
+        return method_of(self.name)
 
     @property
     def checkpoint(self) -> Path | None:
@@ -94,7 +94,7 @@ class Job:
 
 def shipped_checkpoint(scene: str, name: str) -> Path:
     """Where the trained checkpoint ``name`` for ``scene`` is shipped."""
-    return settings.DATA_DIR / "checkpoints" / scene / f"{name}.pt"
+    return checkpoint_path(scene, name)
 
 
 def available_methods(scene: str) -> list[str]:

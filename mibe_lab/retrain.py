@@ -20,7 +20,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from mibe_lab.train.methods import ABLATIONS, LEARNED_METHODS
+from mibe_lab.train.methods import ABLATIONS, LEARNED_METHODS, method_of, shipped_base
 
 DONE = "shipped.txt"
 """Marker written into a run folder once its checkpoint is shipped."""
@@ -40,14 +40,13 @@ class RunSpec:
     @property
     def method(self) -> str:
         """The learned method this run trains."""
-        base = self.name.split("_seed")[0]
-        return "mibe" if base in ABLATIONS else base
+        return method_of(self.name)
 
     def train_args(self, runs: Path) -> list[str]:
         """Arguments of ``mibe-lab train`` for this run (``--resume`` added when resuming)."""
         args = ["train", "--method", self.method, "--scenario", self.scene, "--seed", str(self.seed),
                 "--out", str(self.folder(runs)), "--max-minutes", str(self.minutes), "--no-progress"]
-        base = self.name.split("_seed")[0]
+        base = shipped_base(self.name)
         if base in ABLATIONS:
             multi_interaction, kind = ABLATIONS[base]
             if not multi_interaction:

@@ -51,6 +51,21 @@ reward.kind)``. With planning on or off at evaluation they give all 8 Network / 
 combinations; ``mibe`` itself is the full method."""
 
 
+def shipped_base(name: str) -> str:
+    """A shipped checkpoint name without its seed suffix (``mibe_seed2`` -> ``mibe``)."""
+    return name.split("_seed")[0]
+
+
+def method_of(name: str) -> str:
+    """The method a shipped checkpoint name belongs to.
+
+    Ablation networks and seed copies of MIBE-DRL are ``mibe``; ``sg_dqn_seed1`` is ``sg_dqn``; a
+    method's own name is itself.
+    """
+    base = shipped_base(name)
+    return "mibe" if base in ABLATIONS else base
+
+
 def ablation_name(multi_interaction: bool, reward_kind: str) -> str:
     """The shipped name of the ablation network with these switches."""
     for name, switches in ABLATIONS.items():

@@ -65,3 +65,11 @@ def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
     messages = []
     assert run_one(spec, tmp_path / "runs", log=messages.append, data_dir=data) == target
     assert messages and messages[0].startswith("skip")
+
+
+def test_method_of_shipped_names():
+    from mibe_lab.train.methods import method_of, shipped_base
+
+    assert [method_of(n) for n in ("mibe_plain_position", "mibe_seed2", "sg_dqn_seed1", "sarl")] == \
+        ["mibe", "mibe", "sg_dqn", "sarl"]
+    assert shipped_base("mibe_position_seed1") == "mibe_position"
