@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from mibe_lab import settings
-from mibe_lab.config import PRESETS, scenario_config
+from mibe_lab.config import PRESETS, apply_overrides, scenario_config
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -47,6 +47,9 @@ def _train(args: argparse.Namespace) -> int:
 
     overrides = {k: v for k, v in (("episodes", args.episodes), ("max_minutes", args.max_minutes),
                                    ("num_envs", args.num_envs)) if v is not None}
+    if args.resume and args.set:
+        raise ValueError(f"--set {' '.join(args.set)} with --resume: a resumed run keeps its config "
+                         "(only --episodes, --max-minutes and --num-envs may change)")
     if args.resume:
         # the run's own config, with only the budget flags given here changed
         from mibe_lab.train.checkpoint import checkpoint_config, load_checkpoint
@@ -61,6 +64,7 @@ def _train(args: argparse.Namespace) -> int:
         config = default_config(args.method, args.scenario, args.seed,
                                 multi_interaction=not args.no_multi_interaction,
                                 reward_kind=args.reward_kind, **overrides)
+        config = apply_overrides(config, args.set)
     trainer = Trainer(config, args.out, resume=args.resume, progress=not args.no_progress)
     summary = trainer.train()
     print(f"finished: {summary}")
@@ -133,6 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="mibe ablation: plain GAT over robot/human states (no APG, no GRU)")
     tr.add_argument("--reward-kind", choices=("mibe", "mibe_position"), default=None,
                     help="mibe ablation: mibe_position drops the direction reward (eq. 23 only)")
+    tr.add_argument("--set", nargs="+", default=[], metavar="SECTION.FIELD=VALUE",
+                    help="override config fields, e.g. --set reward.apf_distance=centre train.lr=3e-4")
     tr.set_defaults(func=_train)
 
     sp = sub.add_parser("ship", help="publish a finished run into data/ (small checkpoint + logs)")

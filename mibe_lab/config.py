@@ -15,6 +15,17 @@ from typing import Any
 SCENARIOS = ("general_dense", "dense", "crowdnav_classic")
 REWARD_KINDS = ("mibe", "mibe_position", "crowdnav", "sg_dqn")
 KINEMATICS = ("holonomic", "unicycle")
+APF_DISTANCES = ("surface", "centre")
+COLLISION_TERMS = ("tau_only", "literal")
+MEMORIES = ("window", "episode")
+LOSSES = ("mse", "huber")
+
+PHASE_SEEDS = {"train": 0, "val": 1_000_000, "test": 2_000_000}
+"""First crowd seed of each phase: training, validation and test crowds never overlap."""
+SEED_STRIDE = 100_000
+"""Crowd seeds per root seed within a phase: root seed ``S`` uses ``PHASE_SEEDS[p] + S * SEED_STRIDE + i``."""
+NUM_ROOT_SEEDS = PHASE_SEEDS["val"] // SEED_STRIDE
+"""Root seeds 0..9: a larger one would reach the next phase's crowds."""
 
 
 def _check(condition: bool, message: str) -> None:
@@ -144,6 +155,14 @@ class RewardConfig:
     """Collision penalty (eq. 20, paper)."""
     d_safe: float = 0.2
     """Social safety distance in m (eq. 22, paper)."""
+    apf_distance: str = "surface"
+    """How eq. 13/15 read ``d_i`` and ``d_huma`` (``APF_DISTANCES``): ``surface`` (surface to surface,
+    as eq. 20/22 use ``d_i``; ``d_huma`` = 3 m is then 3.6 m between centres) or ``centre`` (centre to
+    centre, as the angular pedestrian grid reads the same ``d_huma``)."""
+    collision_terms: str = "tau_only"
+    """What the position reward pays on a collision step (``COLLISION_TERMS``): ``tau_only`` (the
+    CrowdNav family: the penalty alone) or ``literal`` (eq. 19-23 as written: progress + tau +
+    safety, where the safety term reads the penetration depth)."""
     crowdnav_success: float = 1.0
     """CrowdNav: success reward."""
     crowdnav_collision: float = -0.25
@@ -165,6 +184,10 @@ class RewardConfig:
             _check(getattr(self, name) > 0, f"{name}={getattr(self, name)!r}; must be > 0")
         for name in ("delta", "phi", "zeta", "vartheta"):
             _check(getattr(self, name) >= 0, f"{name}={getattr(self, name)!r}; must be >= 0")
+        _check(self.apf_distance in APF_DISTANCES,
+               f"apf_distance={self.apf_distance!r}; allowed: {APF_DISTANCES}")
+        _check(self.collision_terms in COLLISION_TERMS,
+               f"collision_terms={self.collision_terms!r}; allowed: {COLLISION_TERMS}")
 
 
 @dataclass(frozen=True)
@@ -250,6 +273,15 @@ class TrainConfig:
     """Adam learning rate of the state predictor (environment model)."""
     plan_while_training: bool = False
     """Act with tree search while collecting (slower); otherwise greedy on Q, planning at test."""
+    validate_with_planning: bool = True
+    """Validate (and so pick ``best.pt``) with the tree search the method is tested with; False
+    validates greedily on Q (a cheaper proxy)."""
+    memory: str = "window"
+    """Recurrent networks' memory when acting, in collection, validation and test alike
+    (``MEMORIES``): ``window`` rebuilds it at every step from the last ``history`` states, exactly the
+    input the network trains on; ``episode`` carries it through the whole episode."""
+    loss: str = "mse"
+    """TD loss (``LOSSES``): ``mse`` (CrowdNav family) or ``huber`` (smooth L1, delta 1)."""
     max_minutes: float = 0.0
     """Stop after this much wall time (0 = no limit); the run stays resumable."""
 
@@ -262,6 +294,10 @@ class TrainConfig:
         _check(0 <= self.epsilon_end <= 1 and 0 <= self.epsilon_start <= 1,
                f"epsilon_start={self.epsilon_start!r}, epsilon_end={self.epsilon_end!r}; allowed 0..1")
         _check(self.updates_per_step >= 0, f"updates_per_step={self.updates_per_step!r}; must be >= 0")
+        _check(self.memory in MEMORIES, f"memory={self.memory!r}; allowed: {MEMORIES}")
+        _check(self.loss in LOSSES, f"loss={self.loss!r}; allowed: {LOSSES}")
+        _check(self.warmup_transitions >= 0,
+               f"warmup_transitions={self.warmup_transitions!r}; must be >= 0")
         _check(self.max_minutes >= 0, f"max_minutes={self.max_minutes!r}; must be >= 0")
 
 
@@ -279,6 +315,12 @@ class ExperimentConfig:
     plan: PlanConfig = field(default_factory=PlanConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
 
+    def __post_init__(self) -> None:
+        _check(isinstance(self.seed, int) and 0 <= self.seed < NUM_ROOT_SEEDS,
+               f"seed={self.seed!r}; allowed: an int in 0..{NUM_ROOT_SEEDS - 1} (root seed S trains on "
+               f"crowds {PHASE_SEEDS['train']} + S * {SEED_STRIDE} + i, so a larger one would reuse "
+               "validation or test crowds)")
+
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples become lists)."""
         return dataclasses.asdict(self)
@@ -295,7 +337,7 @@ class ExperimentConfig:
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
             if key in parts:
-                kwargs[key] = _build(parts[key], value)
+                kwargs[key] = _build(parts[key], {**LEGACY.get(key, {}), **value})
             elif key in ("method", "seed"):
                 kwargs[key] = value
             else:
@@ -308,6 +350,15 @@ class ExperimentConfig:
         return cls.from_dict(json.loads(text))
 
 
+LEGACY: dict[str, dict[str, Any]] = {
+    "reward": {"apf_distance": "surface", "collision_terms": "tau_only"},
+    "train": {"validate_with_planning": False, "memory": "window", "loss": "mse"},
+}
+"""What a stored config that predates a field meant by it: configs written before these switches
+existed are read with the behaviour they were trained and tested with (memory: their tests used the
+window), whatever the defaults are now."""
+
+
 def _build(kind: type, values: dict[str, Any]) -> Any:
     names = {f.name for f in dataclasses.fields(kind)}
     unknown = set(values) - names
@@ -315,3 +366,34 @@ def _build(kind: type, values: dict[str, Any]) -> Any:
         raise ValueError(f"unknown {kind.__name__} fields {sorted(unknown)}; allowed: {sorted(names)}")
     converted = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
     return kind(**converted)
+
+
+def apply_overrides(config: ExperimentConfig, items: list[str] | tuple[str, ...]) -> ExperimentConfig:
+    """``config`` with ``section.field=value`` items applied (``reward.apf_distance=centre``).
+
+    Values are read as JSON (numbers, ``true``/``false``, quoted or bare strings); each component
+    validates its new values as usual.
+
+    Raises:
+        ValueError: naming an item that is malformed or names an unknown section or field.
+    """
+    parts = {"env", "reward", "net", "plan", "train"}
+    changes: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        section, dot, name = key.strip().partition(".")
+        if not sep or not dot or section not in parts:
+            raise ValueError(f"override {item!r}; expected section.field=value with section in "
+                             f"{sorted(parts)}")
+        fields = {f.name for f in dataclasses.fields(getattr(config, section))}
+        if name not in fields:
+            raise ValueError(f"override {item!r}: {section} has no field {name!r}; allowed: "
+                             f"{sorted(fields)}")
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text.strip()
+        changes.setdefault(section, {})[name] = value
+    return dataclasses.replace(config, **{
+        section: dataclasses.replace(getattr(config, section), **values)
+        for section, values in changes.items()})

@@ -20,12 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from mibe_lab.config import EnvConfig
+from mibe_lab.config import NUM_ROOT_SEEDS, PHASE_SEEDS, SEED_STRIDE, EnvConfig
 from mibe_lab.policies.base import Policy
 from mibe_lab.sim.crowd import CrowdSim
 
-PHASE_SEEDS = {"train": 0, "val": 1_000_000, "test": 2_000_000}
-SEED_STRIDE = 100_000
 METRIC_KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std",
                "safe_rate")
 
@@ -36,8 +34,12 @@ def episode_seeds(phase: str, episodes: int, seed: int = 0) -> np.ndarray:
         raise ValueError(f"phase={phase!r}; allowed: {tuple(PHASE_SEEDS)}")
     if episodes < 1:
         raise ValueError(f"episodes={episodes!r}; must be >= 1")
-    if not 0 <= seed < 10:
-        raise ValueError(f"seed={seed!r}; allowed 0..9 (each offsets the seeds by {SEED_STRIDE})")
+    if not 0 <= seed < NUM_ROOT_SEEDS:
+        raise ValueError(f"seed={seed!r}; allowed 0..{NUM_ROOT_SEEDS - 1} (each offsets the seeds by "
+                         f"{SEED_STRIDE})")
+    if episodes > SEED_STRIDE:
+        raise ValueError(f"episodes={episodes!r}; at most {SEED_STRIDE} per phase and seed (more would "
+                         "reach the next seed's crowds)")
     return PHASE_SEEDS[phase] + seed * SEED_STRIDE + np.arange(episodes)
 
 

@@ -1,13 +1,15 @@
-"""Retrain every shipped checkpoint: the plan of training runs, run side by side, resumable.
+"""Retrain every shipped checkpoint under the equal-experience protocol: the plan, run side by side.
 
 ``mibe-lab reproduce --retrain`` (or ``python -m mibe_lab.retrain``) works through ``PLAN``: each
-run trains into ``runs/retrain/<scene>_<name>_s<seed>`` with a wall-time budget, then ships its best
-validation checkpoint as ``data/checkpoints/<scene>/<name>.pt``. Runs go ``jobs`` at a time (one
-torch thread each; on a 2-core laptop use 2). Interrupt it whenever: a rerun resumes each unfinished
-run from its ``last.pt`` (the wall-time budget counts across resumes) and skips runs marked done.
+run trains into ``runs/retrain/<scene>_<name>_s<seed>`` for a stated number of *episodes* (the same
+for every method, ``PROTOCOL_EPISODES``) with the package's one update ratio
+(``TrainConfig.updates_per_step`` over ``num_envs``), then ships its best validation checkpoint as
+``data/checkpoints/<scene>/<name>.pt``. Runs go ``jobs`` at a time (one torch thread each; on a
+2-core laptop use 2). Interrupt it whenever: a rerun resumes each unfinished run from its
+``last.pt`` and skips runs marked done.
 
 Names: a method (``cadrl`` ... ``mibe``), an ablation network (``train.methods.ABLATIONS``), or a
-seed copy ``<method>_seed<k>`` (the 3-seed spread of MIBE and SG-DQN on ``general_dense``).
+seed copy ``<name>_seed<k>``.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import argparse
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,34 +27,48 @@ from mibe_lab.train.methods import ABLATIONS, LEARNED_METHODS, method_of, shippe
 
 DONE = "shipped.txt"
 """Marker written into a run folder once its checkpoint is shipped."""
+PROTOCOL_EPISODES = 10_000
+"""Training episodes of every run of the plan (the CrowdNav family's number)."""
+SEEDS = (0, 1, 2)
+"""Training seeds of every method and ablation network."""
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One training run of the plan."""
+    """One training run of a plan."""
 
     scene: str
     name: str
-    """Shipped name: a method, an ablation network or ``<method>_seed<k>``."""
-    minutes: float
-    """Wall-time budget of the run (2 runs side by side on 2 cores)."""
+    """Shipped name: a method, an ablation network or ``<name>_seed<k>``."""
+    episodes: int = PROTOCOL_EPISODES
+    """Training episodes (the budget is experience, not wall time)."""
     seed: int = 0
+    overrides: tuple[str, ...] = ()
+    """``section.field=value`` config overrides (``mibe-lab train --set``), e.g. a recipe variant."""
+    learner: str = ""
+    """The method, where ``name`` does not say it (a recipe variant's run); "" = from ``name``."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.episodes, int) or self.episodes < 1:
+            raise ValueError(f"episodes={self.episodes!r}; must be an int >= 1")
 
     @property
     def method(self) -> str:
         """The learned method this run trains."""
-        return method_of(self.name)
+        return self.learner or method_of(self.name)
 
     def train_args(self, runs: Path) -> list[str]:
         """Arguments of ``mibe-lab train`` for this run (``--resume`` added when resuming)."""
         args = ["train", "--method", self.method, "--scenario", self.scene, "--seed", str(self.seed),
-                "--out", str(self.folder(runs)), "--max-minutes", str(self.minutes), "--no-progress"]
+                "--out", str(self.folder(runs)), "--episodes", str(self.episodes), "--no-progress"]
         base = shipped_base(self.name)
         if base in ABLATIONS:
             multi_interaction, kind = ABLATIONS[base]
             if not multi_interaction:
                 args.append("--no-multi-interaction")
             args += ["--reward-kind", kind]
+        if self.overrides:
+            args += ["--set", *self.overrides]
         return args
 
     def folder(self, runs: Path) -> Path:
@@ -59,28 +76,32 @@ class RunSpec:
         return runs / f"{self.scene}_{self.name}_s{self.seed}"
 
 
-BASELINE_MINUTES = 12.0
-MIBE_MINUTES = 15.0
-MIBE_DENSE_MINUTES = 25.0
-PLAN: tuple[RunSpec, ...] = (
-    *(RunSpec(scene, m, BASELINE_MINUTES)
-      for scene in ("general_dense", "dense") for m in LEARNED_METHODS if m != "mibe"),
-    RunSpec("general_dense", "mibe", MIBE_MINUTES),
-    RunSpec("dense", "mibe", MIBE_DENSE_MINUTES),
-    *(RunSpec(scene, name, MIBE_MINUTES if scene == "general_dense" else MIBE_DENSE_MINUTES)
-      for scene in ("general_dense", "dense") for name in ABLATIONS if name != "mibe"),
-    *(RunSpec("general_dense", f"{m}_seed{k}", MIBE_MINUTES if m == "mibe" else BASELINE_MINUTES,
-              seed=k) for m in ("mibe", "sg_dqn") for k in (1, 2)),
-)
-"""Every shipped checkpoint: 6 methods x 2 scenes, 3 ablation networks x 2 scenes, 2 extra seeds
-of MIBE and SG-DQN on general_dense (22 runs, ~5.5 h of training: ~2.8 h on 2 cores with
-``jobs=2``). The ablation networks train as long as MIBE-DRL on their scene."""
+def shipped_name(name: str, seed: int) -> str:
+    """The name a run ships under: ``name`` for seed 0, ``name_seed<k>`` otherwise."""
+    return name if seed == 0 else f"{name}_seed{seed}"
 
 
-def run_one(spec: RunSpec, runs: Path, log=print, data_dir: Path | None = None) -> Path:
-    """Train (or resume) ``spec`` and ship it into ``data_dir`` (default ``settings.DATA_DIR``)."""
+PLAN: tuple[RunSpec, ...] = tuple(
+    RunSpec(scene, shipped_name(name, seed), PROTOCOL_EPISODES, seed)
+    for seed in SEEDS
+    for scene in ("general_dense", "dense")
+    for name in (*LEARNED_METHODS, *(a for a in ABLATIONS if a != "mibe")))
+"""The equal-experience campaign: 6 methods and 3 ablation networks x 2 scenes x 3 seeds = 54 runs
+of ``PROTOCOL_EPISODES`` episodes each, seed 0 of everything first."""
+
+
+def _ship(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
     from mibe_lab.train.ship import ship_run
 
+    return ship_run(folder, spec.scene, spec.name, data_dir=data_dir)
+
+
+def run_one(spec: RunSpec, runs: Path, log=print, data_dir: Path | None = None,
+            finish: Callable[[RunSpec, Path, Path | None], Path] = _ship) -> Path:
+    """Train (or resume) ``spec``, then ``finish`` it (default: ship it into ``data_dir``).
+
+    ``finish(spec, folder, data_dir)`` returns the path recorded in the run's ``DONE`` marker.
+    """
     folder = spec.folder(runs)
     if (folder / DONE).exists():
         log(f"skip {folder.name}: already shipped")
@@ -96,7 +117,7 @@ def run_one(spec: RunSpec, runs: Path, log=print, data_dir: Path | None = None) 
                                stderr=subprocess.STDOUT)
     if code != 0:
         raise RuntimeError(f"training {folder.name} failed (exit {code}); see {folder / 'train.out'}")
-    target = ship_run(folder, spec.scene, spec.name, data_dir=data_dir)
+    target = finish(spec, folder, data_dir)
     (folder / DONE).write_text(f"{target}\n")
     log(f"done {folder.name} in {(time.perf_counter() - start) / 60:.1f} min -> {target}")
     return target
@@ -115,14 +136,28 @@ def select(plan: tuple[RunSpec, ...], runs: Path, only: list[str] | None) -> lis
 
 def retrain(runs: Path = Path("runs/retrain"), jobs: int = 2,
             plan: tuple[RunSpec, ...] = PLAN, only: list[str] | None = None,
-            data_dir: Path | None = None) -> list[Path]:
+            data_dir: Path | None = None,
+            finish: Callable[[RunSpec, Path, Path | None], Path] = _ship) -> list[Path]:
     """Run ``plan`` (or the named runs of it, in that order), ``jobs`` at a time."""
     if jobs < 1:
         raise ValueError(f"jobs={jobs!r}; must be >= 1")
     todo = select(plan, runs, only)
+    failures: list[str] = []
+
+    def one(spec: RunSpec) -> Path | None:
+        try:
+            return run_one(spec, runs, log=lambda m: print(m, flush=True), data_dir=data_dir,
+                           finish=finish)
+        except (RuntimeError, ValueError) as error:  # one failed run must not stop the others
+            print(f"failed {spec.folder(runs).name}: {error}", flush=True)
+            failures.append(spec.folder(runs).name)
+            return None
+
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        return list(pool.map(
-            lambda s: run_one(s, runs, log=lambda m: print(m, flush=True), data_dir=data_dir), todo))
+        done = list(pool.map(one, todo))
+    if failures:
+        raise RuntimeError(f"{len(failures)} run(s) failed: {failures}; rerun to resume them")
+    return [p for p in done if p is not None]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,13 +9,16 @@ angle between it and the direction the robot actually moved:
 How the paper's equations are read here (each choice is tested in
 ``tests/inductive_bias/test_apf.py``):
 
-* **d_i is the surface-to-surface distance** ``|p_0 - p_i| - r_0 - r_i`` (m). The paper uses the
+* **Two readings of d_i** (``RewardConfig.apf_distance``, the ``distance`` argument below).
+  ``surface``: the surface-to-surface distance ``|p_0 - p_i| - r_0 - r_i`` (m). The paper uses the
   same symbol ``d_i^t`` in eq. 20 (collision when ``d_i <= 0``) and eq. 22 (``d_i <= d_safe``),
-  which only make sense for surface distances, so eq. 13/15 are read the same way. The cut-off
-  ``d_huma`` = 3 m is then a surface distance too (3.6 m between centres for two 0.3 m agents). The
-  gradient ``nabla d_i`` with respect to the robot position is the unit vector from the human's
-  centre to the robot's, whichever distance is used, so the force points straight away from the
-  human.
+  which only make sense for surface distances; the cut-off ``d_huma`` = 3 m is then a surface
+  distance too (3.6 m between centres for two 0.3 m agents). ``centre``: the centre-to-centre
+  distance ``|p_0 - p_i|``, as the angular pedestrian grid (eq. 5-6) reads the same ``d_huma``.
+  The surface reading makes every force stronger (``1 / d_i^2`` with a smaller ``d_i``) and reach
+  further, so the resultant turns away from the goal far more often. The gradient ``nabla d_i``
+  with respect to the robot position is the unit vector from the human's centre to the robot's
+  under either reading, so the force points straight away from the human.
 * **Contact.** ``d_i`` is clamped at ``CONTACT_EPS`` = 1 cm inside the potential and force, so
   overlap (``d_i <= 0``) gives the 1 cm value (a huge but finite push, about 1e6) instead of a
   division by zero or a sign flip. Contact is a collision anyway, penalised by eq. 20; the APF only
@@ -47,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from mibe_lab.config import RewardConfig
+from mibe_lab.config import APF_DISTANCES, RewardConfig
 from mibe_lab.frames import _ops, check_state
 
 CONTACT_EPS = 1e-2
@@ -109,6 +112,7 @@ def repulsive_potential(
     phi: float = _DEFAULT.phi,
     d_huma: float = _DEFAULT.d_huma,
     mask: Any = None,
+    distance: str = _DEFAULT.apf_distance,
 ) -> Any:
     """Eq. 13: ``U_rep,i = phi/2 * (1/d_i - 1/d_huma)^2`` for ``d_i <= d_huma``, else 0.
 
@@ -116,15 +120,17 @@ def repulsive_potential(
         robot: ``(B, 9)`` robot state.
         humans: ``(B, N, 5)`` human states.
         phi: repulsive constant.
-        d_huma: influence radius of a human, m (surface distance).
+        d_huma: influence radius of a human, m (read like ``d_i``).
         mask: optional ``(B, N)`` bool, True for present humans.
+        distance: ``surface`` or ``centre``, the reading of ``d_i`` (module docstring).
 
     Returns:
         ``(B, N)`` potential of each human; ``d_i`` is clamped at ``CONTACT_EPS``.
     """
     validate_state(robot, humans, mask)
+    _check_reading(distance)
     xp = _ops(robot)
-    distance = _geometry(robot, humans)[1]
+    distance = _geometry(robot, humans, distance)[1]
     clamped = distance.clip(CONTACT_EPS, None)
     potential = 0.5 * phi * (1.0 / clamped - 1.0 / d_huma) ** 2
     return xp.where(_in_range(distance, d_huma, mask), potential, 0.0)
@@ -137,6 +143,7 @@ def repulsive_force(
     phi: float = _DEFAULT.phi,
     d_huma: float = _DEFAULT.d_huma,
     mask: Any = None,
+    distance: str = _DEFAULT.apf_distance,
 ) -> Any:
     """Eq. 15: ``F_rep,i = phi (1/d_i - 1/d_huma) / d_i^2 * grad d_i`` if ``d_i <= d_huma``, else 0.
 
@@ -146,14 +153,16 @@ def repulsive_force(
         robot: ``(B, 9)`` robot state.
         humans: ``(B, N, 5)`` human states.
         phi: repulsive constant.
-        d_huma: influence radius of a human, m (surface distance).
+        d_huma: influence radius of a human, m (read like ``d_i``).
         mask: optional ``(B, N)`` bool, True for present humans.
+        distance: ``surface`` or ``centre``, the reading of ``d_i`` (module docstring).
 
     Returns:
         ``(B, N, 2)`` force of each human on the robot (world axes).
     """
     validate_state(robot, humans, mask)
-    return _repulsive_force(robot, humans, phi, d_huma, mask)
+    _check_reading(distance)
+    return _repulsive_force(robot, humans, phi, d_huma, mask, distance)
 
 
 def resultant_force(
@@ -164,10 +173,12 @@ def resultant_force(
     phi: float = _DEFAULT.phi,
     d_huma: float = _DEFAULT.d_huma,
     mask: Any = None,
+    distance: str = _DEFAULT.apf_distance,
 ) -> Any:
-    """Eq. 16: ``F_resu = F_attr + sum_i F_rep,i``, ``(B, 2)`` (world axes)."""
+    """Eq. 16: ``F_resu = F_attr + sum_i F_rep,i``, ``(B, 2)`` (world axes; ``distance`` as eq. 15)."""
     validate_state(robot, humans, mask)
-    repulsion = _repulsive_force(robot, humans, phi, d_huma, mask).sum(-2)
+    _check_reading(distance)
+    repulsion = _repulsive_force(robot, humans, phi, d_huma, mask, distance).sum(-2)
     return attractive_force(robot, delta=delta) + repulsion
 
 
@@ -200,7 +211,7 @@ def direction_reward(
     """Eq. 17: ``r_dire = -zeta * |theta_resu - theta_0| / pi``, in ``[-zeta, 0]``.
 
     Args:
-        config: reward constants (``delta``, ``phi``, ``d_huma``, ``zeta``).
+        config: reward constants (``delta``, ``phi``, ``d_huma``, ``zeta``, ``apf_distance``).
         robot: ``(B, 9)`` robot state before the step (where the force is evaluated).
         humans: ``(B, N, 5)`` human states before the step.
         next_robot: ``(B, 9)`` robot state after the step (its velocity gives ``theta_0``).
@@ -214,7 +225,8 @@ def direction_reward(
         raise ValueError(f"next_robot has shape {tuple(next_robot.shape)}; "
                          f"expected {tuple(robot.shape)} like robot")
     xp = _ops(robot)
-    repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask).sum(-2)
+    repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask,
+                                 config.apf_distance).sum(-2)
     force = attractive_force(robot, delta=config.delta) + repulsion  # eq. 16
     theta_resu = xp.arctan2(force[:, 1], force[:, 0])
     gap = angle_difference(theta_resu, motion_direction(next_robot))
@@ -231,16 +243,22 @@ def _smallest(values: Any) -> float:
     return float(values.min().detach()) if values.numel() else math.inf
 
 
-def _geometry(robot: Any, humans: Any) -> tuple[Any, Any]:
-    """Unit vectors human -> robot ``(B, N, 2)`` and surface distances ``(B, N)``, m."""
+def _check_reading(distance: str) -> None:
+    if distance not in APF_DISTANCES:
+        raise ValueError(f"distance={distance!r}; allowed: {APF_DISTANCES}")
+
+
+def _geometry(robot: Any, humans: Any, distance: str = "surface") -> tuple[Any, Any]:
+    """Unit vectors human -> robot ``(B, N, 2)`` and distances ``(B, N)`` in m (``distance`` reading)."""
     xp = _ops(robot)
     offset = robot[:, None, 0:2] - humans[..., 0:2]
     centre = xp.sqrt((offset**2).sum(-1))
     # coincident centres have no direction: a zero "unit" vector makes that human exert no force
     safe = xp.where(centre > _TINY, centre, 1.0)
     unit = xp.where((centre > _TINY)[..., None], offset / safe[..., None], 0.0)
-    distance = centre - robot[:, None, 4] - humans[..., 4]
-    return unit, distance
+    if distance == "centre":
+        return unit, centre
+    return unit, centre - robot[:, None, 4] - humans[..., 4]
 
 
 def _in_range(distance: Any, d_huma: float, mask: Any) -> Any:
@@ -249,9 +267,10 @@ def _in_range(distance: Any, d_huma: float, mask: Any) -> Any:
     return active if mask is None else active & mask
 
 
-def _repulsive_force(robot: Any, humans: Any, phi: float, d_huma: float, mask: Any) -> Any:
+def _repulsive_force(robot: Any, humans: Any, phi: float, d_huma: float, mask: Any,
+                     distance: str = "surface") -> Any:
     xp = _ops(robot)
-    unit, distance = _geometry(robot, humans)
+    unit, distance = _geometry(robot, humans, distance)
     clamped = distance.clip(CONTACT_EPS, None)
     magnitude = phi * (1.0 / clamped - 1.0 / d_huma) / clamped**2
     magnitude = xp.where(_in_range(distance, d_huma, mask), magnitude, 0.0)

@@ -28,12 +28,14 @@ How eq. 18-23 are read (each choice is tested in ``tests/inductive_bias/test_rew
 * **Progress** (eq. 18): ``d_g^{t-1}`` is the robot-goal centre distance before the step and
   ``d_g^t`` is ``events.goal_distance`` after it. On success ``varsigma`` replaces the progress
   term.
-* **Collision steps score exactly ``tau``** in the position reward: the goal (progress) and safety
-  terms are 0 there. Eq. 19 literally sums ``r_coll + r_safe``, but on a collision step
-  ``d_i <= 0`` is a penetration depth of the straight-line interpolation, not a social distance,
-  and the CrowdNav family whose settings the paper follows penalises a collision with the constant
-  alone; so the paper's "penalty when a collision occurs" stays the reported -0.25. The direction
-  term (eq. 17) still applies: it judges the chosen direction, which every step has.
+* **Collision steps** (``RewardConfig.collision_terms``). ``tau_only``: the position reward is
+  exactly ``tau`` there, the goal (progress) and safety terms are 0. On a collision step ``d_i <= 0``
+  is a penetration depth of the straight-line interpolation, not a social distance, and the
+  CrowdNav family whose settings the paper follows penalises a collision with the constant alone,
+  so the paper's "penalty when a collision occurs" stays the reported -0.25. ``literal``: eq. 19-23
+  as written, ``r_goal + tau + r_safe`` on every step, the safety sum reading the penetration depth
+  (e.g. -0.44 instead of -0.25 for a 0.2 m overlap with progress 0.01). The direction term (eq. 17)
+  applies either way: it judges the chosen direction, which every step has.
 * **Safety** (eq. 21-22) sums ``d_i - d_safe`` over all humans with ``d_i <= d_safe`` (it applies
   on success steps too); the threshold is ``RewardConfig.d_safe`` for every kind.
 * **Timeout** has no reward of its own in any kind.
@@ -55,7 +57,10 @@ TERMS = ("direction", "goal", "collision", "safety", "position", "total")
 
 
 def goal_reward(config: RewardConfig, robot: Any, events: StepEvents) -> Any:
-    """Eq. 18: ``varsigma`` on arrival, else ``vartheta * (d_g^{t-1} - d_g^t)``; 0 on collision.
+    """Eq. 18: ``varsigma`` on arrival, else ``vartheta * (d_g^{t-1} - d_g^t)``.
+
+    On a collision step it is 0 (``collision_terms="tau_only"``) or the same progress/arrival term
+    (``"literal"``).
 
     Args:
         config: reward constants.
@@ -68,6 +73,8 @@ def goal_reward(config: RewardConfig, robot: Any, events: StepEvents) -> Any:
     xp = _ops(robot)
     progress = config.vartheta * (_goal_distance(robot) - events.goal_distance)
     value = xp.where(events.success, config.varsigma, progress)
+    if config.collision_terms == "literal":
+        return value
     return xp.where(events.collision, 0.0, value)
 
 
@@ -78,12 +85,15 @@ def collision_reward(config: RewardConfig, events: StepEvents) -> Any:
 
 
 def safety_reward(config: RewardConfig, events: StepEvents) -> Any:
-    """Eq. 21-22: ``sum_i (d_i - d_safe)`` over humans with ``d_i <= d_safe``; 0 on collision.
+    """Eq. 21-22: ``sum_i (d_i - d_safe)`` over humans with ``d_i <= d_safe``.
 
-    Returns ``(B,)``; ``d_i`` is ``events.separation``.
+    Returns ``(B,)``; ``d_i`` is ``events.separation``. On a collision step it is 0
+    (``collision_terms="tau_only"``) or the same sum over the penetration depths (``"literal"``).
     """
     xp = _ops(events.goal_distance)
     total = _close_sum(events.separation, config.d_safe, inclusive=True)
+    if config.collision_terms == "literal":
+        return total
     return xp.where(events.collision, 0.0, total)
 
 

@@ -157,6 +157,22 @@ class QNetwork(nn.Module):
         """Alias of ``q_values``."""
         return self.q_values(robot, humans, mask, hidden)
 
+    def final_q(self, robot: torch.Tensor, humans: torch.Tensor,
+                mask: torch.Tensor | None = None) -> torch.Tensor:
+        """Q ``(B, 81)`` at the last step of a window whose memory starts at its first step.
+
+        This is what the window memory acts on (``QPlanningPolicy(memory="window")``) and what
+        training regresses; a memoryless network only needs the last step.
+        """
+        q, _ = self.q_values(robot[:, -1:], humans[:, -1:], None if mask is None else mask[:, -1:])
+        return q[:, 0]
+
+    def memory_after(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
+                     hidden: torch.Tensor | None = None) -> torch.Tensor | None:
+        """The memory after a window ``(B, T, ...)`` (None for memoryless networks)."""
+        self._check_no_memory(hidden)
+        return None
+
     def _check_no_memory(self, hidden: torch.Tensor | None) -> None:
         """A memoryless network given a memory: the caller expects recurrence it does not have."""
         if hidden is not None:

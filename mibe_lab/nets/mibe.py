@@ -75,7 +75,7 @@ class MIBE(QNetwork):
         return extended.reshape(batch, steps, n, width + self.config.apg_sectors)
 
     def interactions(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None,
-                     hidden: torch.Tensor | None
+                     hidden: torch.Tensor | None, last_steps: int | None = None
                      ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
         """The three modules: node features, the memory after the window and attention weights.
 
@@ -84,9 +84,12 @@ class MIBE(QNetwork):
             humans: ``(B, T, N, 7)`` human features.
             mask: ``(B, T, N)`` True for present humans, or None.
             hidden: ``(B, N + 1, H)`` GRU memory before the window, or None (zeros).
+            last_steps: run the spatial module on the last ``last_steps`` steps only (the GRU still
+                reads the whole window); None = every step.
 
         Returns:
-            ``(h (B, T, N + 1, H), hidden (B, N + 1, H) or None, chi (B, T, layers, N + 1, N + 1))``.
+            ``(h (B, T', N + 1, H), hidden (B, N + 1, H) or None, chi (B, T', layers, N + 1, N + 1))``
+            with ``T' = T`` or ``last_steps``.
         """
         humans, mask = prepare_inputs(robot, humans, mask)
         if self.recurrent:
@@ -94,9 +97,28 @@ class MIBE(QNetwork):
             last = memory[:, -1]
         else:
             self._check_no_memory(hidden)
+            if last_steps is not None:  # memoryless: earlier steps are not needed at all
+                robot, humans = robot[:, -last_steps:], humans[:, -last_steps:]
             memory, last = self.embedding(robot, humans), None
+        if last_steps is not None:
+            memory = memory[:, -last_steps:]
+            mask = None if mask is None else mask[:, -last_steps:]
         features, attention = self.spatial(memory, node_mask(mask))
         return features, last, attention
+
+    def final_q(self, robot: torch.Tensor, humans: torch.Tensor,
+                mask: torch.Tensor | None = None) -> torch.Tensor:
+        """Q ``(B, 81)`` after the GRU has read the whole window from zero memory (see ``QNetwork``)."""
+        features, _, _ = self.interactions(robot, humans, mask, None, last_steps=1)
+        return self.head(features[:, 0, 0, :])
+
+    def memory_after(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
+                     hidden: torch.Tensor | None = None) -> torch.Tensor | None:
+        """The GRU memory ``(B, N + 1, H)`` after the window (eq. 7-8 only; None for the ablation)."""
+        if not self.recurrent:
+            return super().memory_after(robot, humans, mask, hidden)
+        humans, mask = prepare_inputs(robot, humans, mask)
+        return self.temporal.forward_window(robot, self.extended_humans(humans, mask), hidden)[:, -1]
 
     def q_values(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
                  hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:

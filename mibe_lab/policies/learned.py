@@ -283,8 +283,8 @@ class QPlanningPolicy(_EpsilonGreedy):
                           torch.as_tensor(past_h.reshape(b * k, *past_h.shape[2:]), dtype=torch.float32,
                                           device=self.device))
             with torch.no_grad():
-                _, hidden = self.net.q_values(f.robot.reshape(b, k, -1),
-                                              f.humans.reshape(b, k, *f.humans.shape[1:]))
+                hidden = self.net.memory_after(f.robot.reshape(b, k, -1),
+                                               f.humans.reshape(b, k, *f.humans.shape[1:]))
             self.past = (np.concatenate([past_r[:, 1:], robot[:, None]], 1),
                          np.concatenate([past_h[:, 1:], humans[:, None]], 1))
         return hidden

@@ -22,9 +22,11 @@ def policy_from_checkpoint(path: str | Path, env_config: EnvConfig | None = None
         planning_depth: override the tree-search depth d (Q methods).
         planning_width: override the tree-search width w (Q methods).
         planning: force tree search on or off (Q methods).
-        memory: ``window`` (default) or ``episode`` memory of a recurrent Q network
-            (``QPlanningPolicy``). ``window`` rebuilds the memory from the last
-            ``TrainConfig.history`` states, the input the network was trained on.
+        memory: ``window`` or ``episode`` memory of a recurrent Q network (``QPlanningPolicy``);
+            default: the run's ``TrainConfig.memory``, the memory it collected and validated with
+            (``window`` for runs that predate the switch, as they were always tested with it).
+            ``window`` rebuilds the memory from the last ``TrainConfig.history`` states, the
+            input the network was trained on.
 
     Raises:
         CheckpointError: if the file is missing, corrupt or holds another method.
@@ -52,4 +54,4 @@ def policy_from_checkpoint(path: str | Path, env_config: EnvConfig | None = None
         load_state(predictor, data["predictor"], "predictor", path)
     predictor.eval()
     return QPlanningPolicy(net, predictor, env, config.reward, plan, gamma=config.train.gamma,
-                           memory=memory or "window", window=config.train.history)
+                           memory=memory or config.train.memory, window=config.train.history)

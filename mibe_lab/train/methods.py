@@ -6,11 +6,14 @@
 | lstm_rl | value   | one-step lookahead              | crowdnav  | yes (CrowdNav)       |
 | sarl    | value   | one-step lookahead              | crowdnav  | yes (CrowdNav)       |
 | rgl     | Q       | tree search, w = 2, d = 2 (RGL) | crowdnav  | yes (RGL)            |
-| sg_dqn  | Q       | tree search, w = 2, d = 2       | sg_dqn    | no (SG-D3QN)         |
+| sg_dqn  | Q       | tree search, w = 10, d = 2 (SG) | sg_dqn    | no (SG-D3QN)         |
 | mibe    | Q       | tree search, w = 2, d = 5       | mibe      | no (paper is silent) |
 
-SG-D3QN's own default plans one level with width 10; we give it the same w = 2 and one level of
-look-ahead (d = 2) as RGL so that the planning ablation of the paper isolates depth. Ablations of
+Planning as the authors publish it, in our depth convention (d = 1 is argmax Q, d = 2 one level of
+look-ahead): RGL's planning preset (``mp_separate_dp``) expands 2 actions one level deep
+(its ``planning_depth = 2``); SG-D3QN's default expands the top 10 actions one level deep (its
+``planning_depth = 1``, whose blend ``(Q + r + gamma_bar max Q') / 2`` is eq. 25 at d = 2).
+Checkpoints keep the planning they were trained with in their config. Ablations of
 MIBE are switches on its config: ``net.multi_interaction`` (Network), ``reward.kind`` ``mibe`` vs
 ``mibe_position`` (Reward) and ``plan.enabled`` / ``width`` / ``depth`` (Action).
 """
@@ -36,7 +39,7 @@ REWARD_OF = {"cadrl": "crowdnav", "lstm_rl": "crowdnav", "sarl": "crowdnav", "rg
              "sg_dqn": "sg_dqn", "mibe": "mibe"}
 IMITATION = {"cadrl": True, "lstm_rl": True, "sarl": True, "rgl": True, "sg_dqn": False,
              "mibe": False}
-PLAN_OF = {"rgl": PlanConfig(width=2, depth=2), "sg_dqn": PlanConfig(width=2, depth=2),
+PLAN_OF = {"rgl": PlanConfig(width=2, depth=2), "sg_dqn": PlanConfig(width=10, depth=2),
            "mibe": PlanConfig(width=2, depth=5)}
 
 

@@ -50,7 +50,7 @@ from mibe_lab.train.checkpoint import (
     load_state,
     save_checkpoint,
 )
-from mibe_lab.train.imitation import collect_demonstrations
+from mibe_lab.train.imitation import DEMO_SEED_OFFSET, collect_demonstrations
 from mibe_lab.train.methods import uses_imitation
 from mibe_lab.train.replay import Batch, HistoryTracker, ReplayBuffer
 
@@ -150,10 +150,11 @@ class Trainer:
             return ValueLookaheadPolicy(self.net, c.env, c.reward, gamma=c.train.gamma, epsilon=epsilon,
                                         seed=seed)
         plan = c.plan if train_plan else PlanConfig(enabled=False, width=1, depth=1)
-        # collection and validation carry the memory through the episode, as every shipped run did
-        # (evaluation defaults to the training window instead, see QPlanningPolicy's ``memory``)
+        # collection, validation and test share one memory (TrainConfig.memory): with ``window`` the
+        # network acts on exactly the windows it is trained on
         return QPlanningPolicy(self.net, self.predictor, c.env, c.reward, plan, gamma=c.train.gamma,
-                               epsilon=epsilon, seed=seed, memory="episode", window=c.train.history)
+                               epsilon=epsilon, seed=seed, memory=c.train.memory,
+                               window=c.train.history)
 
     def epsilon(self) -> float:
         """Exploration rate at the current episode count."""
@@ -163,25 +164,27 @@ class Trainer:
 
     # ----------------------------------------------------------------------------- losses
     def td_loss(self, batch: Batch) -> torch.Tensor:
-        """The DQN / value TD loss of one minibatch."""
+        """The DQN / value TD loss of one minibatch (``TrainConfig.loss``)."""
         robot, humans = _window_features(batch.robot, batch.humans)
         reward = torch.as_tensor(batch.reward)
         not_terminal = torch.as_tensor(~batch.terminal, dtype=torch.float32)
+        loss = (torch.nn.functional.mse_loss if self.config.train.loss == "mse"
+                else torch.nn.functional.smooth_l1_loss)
         if not self.is_q:
             value = self.net.value(robot[:, :1], humans[:, :1])[:, 0]
             with torch.no_grad():
                 next_value = self.target.value(robot[:, 1:], humans[:, 1:])[:, 0]
                 target = reward + self.gamma_bar * not_terminal * next_value
-            return torch.nn.functional.mse_loss(value, target)
-        # one pass over the whole window serves both ends: step -2 is Q(s_t, .), step -1 the online
-        # Q(s_{t+1}, .) of double DQN (its memory has seen one more step, as when acting)
-        q, _ = self.net.q_values(robot, humans)
-        q_taken = q[:, -2].gather(1, torch.as_tensor(batch.action)[:, None])[:, 0]
+            return loss(value, target)
+        # Q(s_t, .) reads the ``history`` states up to s_t and Q(s_{t+1}, .) the ``history`` states up
+        # to s_{t+1}, each from zero memory: exactly the window memory the policy acts with
+        q_taken = self.net.final_q(robot[:, :-1], humans[:, :-1]).gather(
+            1, torch.as_tensor(batch.action)[:, None])[:, 0]
         with torch.no_grad():
-            best = q[:, -1].argmax(1, keepdim=True)
-            q_next, _ = self.target.q_values(robot, humans)
-            target = reward + self.gamma_bar * not_terminal * q_next[:, -1].gather(1, best)[:, 0]
-        return torch.nn.functional.mse_loss(q_taken, target)
+            best = self.net.final_q(robot[:, 1:], humans[:, 1:]).argmax(1, keepdim=True)
+            q_next = self.target.final_q(robot[:, 1:], humans[:, 1:]).gather(1, best)[:, 0]
+            target = reward + self.gamma_bar * not_terminal * q_next
+        return loss(q_taken, target)
 
     def predictor_loss(self, batch: Batch) -> torch.Tensor:
         """MSE of the state predictor on the last transition of each window."""
@@ -253,7 +256,12 @@ class Trainer:
 
     # ----------------------------------------------------------------------------- training
     def _new_seeds(self, count: int) -> np.ndarray:
-        base = PHASE_SEEDS["train"] + self.config.seed * SEED_STRIDE + self.counters["next_seed"]
+        """The next ``count`` training crowds of this run's stream (never validation or test ones)."""
+        first = self.counters["next_seed"]
+        if first + count > DEMO_SEED_OFFSET:
+            raise ValueError(f"training crowd {first + count} of seed {self.config.seed} would reach the "
+                             f"imitation crowds; at most {DEMO_SEED_OFFSET} training episodes per run")
+        base = PHASE_SEEDS["train"] + self.config.seed * SEED_STRIDE + first
         self.counters["next_seed"] += count
         return np.arange(base, base + count)
 
@@ -343,14 +351,19 @@ class Trainer:
                 "stopped_by_time": stopped_by_time}
 
     def greedy_policy(self):
-        """The trained policy without exploration (and without planning, for fast validation)."""
-        return self._make_policy(train_plan=False, seed=self.config.seed)
+        """The trained policy without exploration, acting as it is tested.
+
+        With its tree search when ``TrainConfig.validate_with_planning``, else greedily on Q (a cheaper
+        proxy).
+        """
+        return self._make_policy(train_plan=self.config.train.validate_with_planning,
+                                 seed=self.config.seed)
 
     def validate(self) -> dict[str, Any]:
         """Success etc. over ``val_episodes`` fixed validation episodes; keeps ``best.pt``."""
         c = self.config
         records = run_episodes(self.greedy_policy(), c.env, c.train.val_episodes, phase="val",
-                               seed=c.seed % 10)
+                               seed=c.seed)
         m = compute_metrics(records)
         row = {"episode": self.counters["episodes"], "env_steps": self.counters["env_steps"],
                "updates": self.counters["updates"], **{k: m[k] for k in VAL_FIELDS if k in m},

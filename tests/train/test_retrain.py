@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 
 from mibe_lab.config import REWARD_KINDS
-from mibe_lab.retrain import DONE, PLAN, RunSpec, run_one, select
+from mibe_lab.retrain import DONE, PLAN, PROTOCOL_EPISODES, RunSpec, run_one, select
 from mibe_lab.train.methods import ABLATIONS, ablation_name, default_config
 
 
@@ -24,25 +24,34 @@ def test_ablation_switches_are_checked():
     assert "crowdnav" in REWARD_KINDS  # a valid reward, but not one of MIBE's ablations
 
 
-def test_plan_covers_every_shipped_name_once():
+def test_plan_is_the_equal_experience_campaign():
     names = [(s.scene, s.name) for s in PLAN]
-    assert len(names) == len(set(names)) == 22
+    assert len(names) == len(set(names)) == 54
     for scene in ("general_dense", "dense"):
         for name in [*ABLATIONS, "cadrl", "lstm_rl", "sarl", "rgl", "sg_dqn"]:
-            assert (scene, name) in names
-    assert {n for s, n in names if "_seed" in n} == {"mibe_seed1", "mibe_seed2", "sg_dqn_seed1",
-                                                     "sg_dqn_seed2"}
+            for seed, shipped in ((0, name), (1, f"{name}_seed1"), (2, f"{name}_seed2")):
+                assert (scene, shipped) in names
+                assert next(s for s in PLAN if (s.scene, s.name) == (scene, shipped)).seed == seed
+    assert {s.episodes for s in PLAN} == {PROTOCOL_EPISODES} == {10_000}
+    assert all(s.seed == 0 for s in PLAN[:18])  # seed 0 of everything first
 
 
 def test_run_spec_arguments():
-    spec = RunSpec("dense", "mibe_plain_position", 15.0)
+    spec = RunSpec("dense", "mibe_plain_position", 4000)
     args = spec.train_args(Path("runs"))
     assert spec.method == "mibe"
     assert args[args.index("--reward-kind") + 1] == "mibe_position" and "--no-multi-interaction" in args
-    seed = RunSpec("general_dense", "sg_dqn_seed2", 12.0, seed=2)
+    assert args[args.index("--episodes") + 1] == "4000" and "--max-minutes" not in args
+    seed = RunSpec("general_dense", "sg_dqn_seed2", seed=2)
     seed_args = seed.train_args(Path("r"))
     assert seed.method == "sg_dqn" and seed_args[seed_args.index("--seed") + 1] == "2"
-    assert "--reward-kind" not in seed_args
+    assert "--reward-kind" not in seed_args and "--set" not in seed_args
+    variant = RunSpec("general_dense", "mibe_centre", 40, overrides=("reward.apf_distance=centre",),
+                      learner="mibe")
+    assert variant.method == "mibe" and variant.train_args(Path("r"))[-2:] == [
+        "--set", "reward.apf_distance=centre"]
+    with pytest.raises(ValueError, match="episodes=0"):
+        RunSpec("dense", "sarl", 0)
 
 
 def test_select_keeps_the_given_order_and_names_bad_runs():
@@ -55,7 +64,7 @@ def test_select_keeps_the_given_order_and_names_bad_runs():
 
 def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
     monkeypatch.setenv("MIBE_LAB_FAST", "1")  # the training subprocess runs the smoke budget
-    spec = RunSpec("general_dense", "mibe_plain_position", 0.5)
+    spec = RunSpec("general_dense", "mibe_plain_position", 30)
     data = tmp_path / "data"
     target = run_one(spec, tmp_path / "runs", log=lambda m: None, data_dir=data)
     assert target == data / "checkpoints/general_dense/mibe_plain_position.pt" and target.exists()

@@ -1,0 +1,250 @@
+"""MIBE-DRL's training recipe, decided on validation crowds: one factor at a time from the old default.
+
+Each variant changes one switch of ``BASE`` (the recipe every run before this study used) and trains
+MIBE-DRL for the same number of episodes on the same training crowds (seeds 0 and 1). Each run picks
+``best.pt`` on its own validation crowds (``val`` phase, offset = its seed) *with the tree search and
+memory it is tested with*, and is then scored on ``HELD_OUT`` validation crowds that no run chose on
+(``val`` phase, offset ``HELD_OUT_OFFSET``). Test crowds are never touched.
+
+``python -m mibe_lab.recipe_study [--jobs 2] [--only RUN ...]`` trains what is missing (resumable,
+like ``mibe_lab.retrain``), scores each finished run, ships its logs and score into
+``data/recipe_study/<run>/`` and rewrites ``data/results/recipe_study.md``;
+``--report`` only rewrites the report from what is shipped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mibe_lab import settings
+from mibe_lab.retrain import RunSpec, retrain
+
+BASE: dict[str, Any] = {
+    "reward.apf_distance": "surface", "reward.collision_terms": "tau_only",
+    "train.memory": "episode", "train.loss": "mse", "train.lr": 1e-3, "train.updates_per_step": 1.0,
+}
+"""The recipe of every run before the study, spelled out so that the study does not depend on the
+package defaults it decides (validation with planning is part of the protocol, not a variant)."""
+VARIANTS: dict[str, dict[str, Any]] = {
+    "base": {},
+    "centre": {"reward.apf_distance": "centre"},
+    "literal": {"reward.collision_terms": "literal"},
+    "window": {"train.memory": "window"},
+    "huber": {"train.loss": "huber"},
+    "lr3e-4": {"train.lr": 3e-4},
+    "updates2": {"train.updates_per_step": 2.0},
+}
+"""One factor at a time: each variant's change to ``BASE``."""
+STUDY_SEEDS = (0, 1)
+STUDY_EPISODES = 4000
+"""Episodes per run: the whole epsilon schedule (``TrainConfig.epsilon_decay_episodes``)."""
+HELD_OUT = 200
+"""Held-out validation crowds every finished run is scored on."""
+HELD_OUT_OFFSET = 9
+"""Their ``val`` seed offset: no study run (seeds 0, 1) selects its checkpoint on it."""
+RUNS = Path("runs/recipe")
+
+
+def recipe_overrides(changes: dict[str, Any]) -> tuple[str, ...]:
+    """``--set`` items of ``BASE`` with ``changes`` applied."""
+    unknown = set(changes) - set(BASE)
+    if unknown:
+        raise ValueError(f"unknown recipe factors {sorted(unknown)}; allowed: {sorted(BASE)}")
+    return tuple(f"{k}={json.dumps(v)}" for k, v in {**BASE, **changes}.items())
+
+
+def variant_spec(variant: str, scene: str = "general_dense", seed: int = 0,
+                 episodes: int = STUDY_EPISODES) -> RunSpec:
+    """The run of ``variant`` on ``scene`` with training seed ``seed``."""
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown variant {variant!r}; allowed: {list(VARIANTS)}")
+    return RunSpec(scene, f"mibe_{variant}" if seed == 0 else f"mibe_{variant}_seed{seed}", episodes,
+                   seed, recipe_overrides(VARIANTS[variant]), learner="mibe")
+
+
+DENSE_VARIANTS: tuple[str, ...] = ()
+"""The two best variants on general_dense plus ``base``, once general_dense is decided."""
+PLAN: tuple[RunSpec, ...] = (
+    *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in VARIANTS),
+    *(variant_spec(v, "dense", 0) for v in DENSE_VARIANTS),
+)
+
+
+def variant_of(spec_name: str) -> str:
+    """``mibe_centre_seed1`` -> ``centre``."""
+    return spec_name.removeprefix("mibe_").split("_seed")[0]
+
+
+def score_run(folder: Path, scene: str, episodes: int = HELD_OUT) -> dict[str, Any]:
+    """``best.pt`` of a finished run on the held-out validation crowds, as it is tested."""
+    from mibe_lab.config import scenario_config
+    from mibe_lab.evaluate import compute_metrics, run_episodes
+    from mibe_lab.policies.loading import policy_from_checkpoint
+
+    policy = policy_from_checkpoint(folder / "best.pt", scenario_config(scene))
+    records = run_episodes(policy, scenario_config(scene), episodes, phase="val", seed=HELD_OUT_OFFSET)
+    metrics = compute_metrics(records)
+    metrics["outcomes"] = records.outcome.tolist()
+    metrics["times"] = records.time.tolist()
+    return metrics
+
+
+def _thin(src: Path, dst: Path, every: int) -> None:
+    """Copy a CSV log keeping every ``every``-th data row (and the last)."""
+    with src.open(newline="") as handle:
+        rows = list(csv.reader(handle))
+    head, body = rows[0], rows[1:]
+    kept = [r for i, r in enumerate(body) if i % every == every - 1 or i == len(body) - 1]
+    with dst.open("w", newline="") as handle:
+        csv.writer(handle).writerows([head, *kept])
+
+
+def finish_run(spec: RunSpec, folder: Path, data_dir: Path | None = None) -> Path:
+    """Score a trained study run and ship its config, logs and score into ``data/recipe_study``."""
+    data = Path(data_dir or settings.DATA_DIR)
+    target = data / "recipe_study" / folder.name
+    target.mkdir(parents=True, exist_ok=True)
+    score = score_run(folder, spec.scene)
+    last = _last_row(folder / "train_log.csv")
+    score.update(scene=spec.scene, variant=variant_of(spec.name), seed=spec.seed,
+                 train_episodes=int(last["episode"]), env_steps=int(last["env_steps"]),
+                 updates=int(last["updates"]), wall_s=float(last["wall_s"]),
+                 best_val_success=_best_val(folder / "val_log.csv"))
+    tmp = target / "score.json.tmp"
+    tmp.write_text(json.dumps(score, indent=1, default=float))
+    tmp.replace(target / "score.json")
+    (target / "config.json").write_text((folder / "config.json").read_text())
+    (target / "val_log.csv").write_text((folder / "val_log.csv").read_text())
+    _thin(folder / "train_log.csv", target / "train_log.csv", every=10)
+    write_report(data)
+    return target
+
+
+def _last_row(path: Path) -> dict[str, str]:
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))[-1]
+
+
+def _best_val(path: Path) -> float:
+    with path.open(newline="") as handle:
+        return max(float(r["success_rate"]) for r in csv.DictReader(handle))
+
+
+def _wilson(k: int, n: int) -> tuple[float, float]:
+    from mibe_lab.evaluate import wilson_interval
+
+    return wilson_interval(k, n)
+
+
+def summarize(scores: list[dict[str, Any]]) -> dict[str, Any]:
+    """Pool a variant's runs: success with a Wilson interval, navigation time with a 95% interval."""
+    outcomes = np.concatenate([np.asarray(s["outcomes"]) for s in scores])
+    times = np.concatenate([np.asarray(s["times"]) for s in scores])
+    ok = outcomes == "success"
+    n, k = len(outcomes), int(ok.sum())
+    t = times[ok]
+    half = 1.959964 * t.std(ddof=1) / math.sqrt(len(t)) if len(t) > 1 else float("nan")
+    return {"runs": len(scores), "episodes": n, "success": k / n, "success_ci": _wilson(k, n),
+            "collision": float((outcomes == "collision").mean()),
+            "nav_time": float(t.mean()) if len(t) else float("nan"),
+            "nav_time_ci": (float(t.mean()) - half, float(t.mean()) + half) if len(t) > 1
+            else (float("nan"), float("nan")),
+            "safe_rate": float(np.mean([s["safe_rate"] for s in scores])),
+            "per_seed_success": [s["success_rate"] for s in scores],
+            "per_seed_time": [s["nav_time"] for s in scores],
+            "best_val_success": [s["best_val_success"] for s in scores],
+            "updates": [s["updates"] for s in scores], "wall_min": [s["wall_s"] / 60 for s in scores],
+            "train_episodes": [s["train_episodes"] for s in scores]}
+
+
+def rank(summary: dict[str, dict[str, Any]]) -> list[str]:
+    """Variants best first: pooled held-out success, then shorter navigation time."""
+    return sorted(summary, key=lambda v: (-summary[v]["success"], summary[v]["nav_time"]))
+
+
+def load_scores(data_dir: Path | None = None) -> dict[tuple[str, str], list[dict[str, Any]]]:
+    """Shipped scores grouped by ``(scene, variant)``."""
+    root = Path(data_dir or settings.DATA_DIR) / "recipe_study"
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for path in sorted(root.glob("*/score.json")):
+        score = json.loads(path.read_text())
+        groups.setdefault((score["scene"], score["variant"]), []).append(score)
+    return groups
+
+
+def report(data_dir: Path | None = None, plan: tuple[RunSpec, ...] = PLAN) -> str:
+    """The Markdown report of every shipped score, best variant first per scene."""
+    groups = load_scores(data_dir)
+    lines = ["# MIBE-DRL recipe study (validation crowds only)", "",
+             f"Each run: {STUDY_EPISODES} training episodes, `best.pt` chosen on its own 100 validation "
+             "crowds (offset = its seed) with tree search w = 2, d = 5 and the run's memory, then scored "
+             f"on {HELD_OUT} held-out validation crowds (offset {HELD_OUT_OFFSET}) in the same "
+             "configuration. Success pools the seeds (Wilson 95% interval); navigation time is the "
+             "mean over successes with a 95% interval. Test crowds were not used.", "",
+             "Base recipe: " + ", ".join(f"`{k}={v}`" for k, v in BASE.items()) + ".", ""]
+    for scene in ("general_dense", "dense"):
+        summary = {v: summarize(s) for (sc, v), s in groups.items() if sc == scene}
+        if not summary:
+            continue
+        lines += [f"## {scene}", "", "| rank | variant | change | runs | success | nav. time (s) | "
+                  "collision | safety rate | per-seed success | best val success (selection) | "
+                  "updates | wall (min) |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for i, v in enumerate(rank(summary), 1):
+            m = summary[v]
+            change = ", ".join(f"{k}={x}" for k, x in VARIANTS.get(v, {}).items()) or "none"
+            lo, hi = m["success_ci"]
+            tlo, thi = m["nav_time_ci"]
+            lines.append(
+                f"| {i} | {v} | {change} | {m['runs']} | {m['success']:.3f} [{lo:.3f}, {hi:.3f}] | "
+                f"{m['nav_time']:.2f} [{tlo:.2f}, {thi:.2f}] | {m['collision']:.3f} | "
+                f"{m['safe_rate']:.3f} | {', '.join(f'{x:.3f}' for x in m['per_seed_success'])} | "
+                f"{', '.join(f'{x:.2f}' for x in m['best_val_success'])} | "
+                f"{', '.join(str(x) for x in m['updates'])} | "
+                f"{', '.join(f'{x:.1f}' for x in m['wall_min'])} |")
+        lines.append("")
+    done = {(s["scene"], s["variant"], s["seed"]) for g in groups.values() for s in g}
+    pending = [s.folder(RUNS).name for s in plan
+               if (s.scene, variant_of(s.name), s.seed) not in done]
+    if pending:
+        lines += ["## Not finished yet", "", ", ".join(f"`{p}`" for p in pending), ""]
+    return "\n".join(lines)
+
+
+def write_report(data_dir: Path | None = None) -> Path:
+    """Rewrite ``data/results/recipe_study.md`` atomically."""
+    path = Path(data_dir or settings.DATA_DIR) / "results" / "recipe_study.md"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".md.{threading.get_ident()}.tmp")  # runs finish in several threads
+    tmp.write_text(report(data_dir))
+    tmp.replace(path)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mibe_lab.recipe_study [--jobs N] [--only RUN ...] [--report]``."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=RUNS)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--only", nargs="+", default=None, help="run folder names, in this order")
+    parser.add_argument("--report", action="store_true", help="only rewrite the report")
+    args = parser.parse_args(argv)
+    if not args.report:
+        try:
+            retrain(args.runs, args.jobs, plan=PLAN, only=args.only, finish=finish_run)
+        finally:
+            print(f"wrote {write_report()}")
+    else:
+        print(f"wrote {write_report()}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
