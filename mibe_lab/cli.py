@@ -81,6 +81,11 @@ def _ship(args: argparse.Namespace) -> int:
 def _reproduce(args: argparse.Namespace) -> int:
     from mibe_lab.reproduce import reproduce
 
+    if args.tables_only:
+        from mibe_lab.reproduce import rewrite_tables
+
+        rewrite_tables(Path(args.out))
+        return 0
     if args.retrain:
         from mibe_lab.retrain import retrain
 
@@ -156,8 +161,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="test episodes per scene (default 500; 50 in fast mode)")
     rp.add_argument("--jobs", type=int, default=2, help="processes side by side (default 2)")
     rp.add_argument("--retrain", action="store_true",
-                    help="first retrain every shipped checkpoint (mibe_lab.retrain.PLAN: ~5 h of "
-                         "training, ~2.5 h with --jobs 2; resumable), then evaluate")
+                    help="first train every run of the equal-experience plan (mibe_lab.retrain.PLAN: "
+                         "54 runs of 10,000 episodes; resumable), then evaluate")
+    rp.add_argument("--tables-only", action="store_true",
+                    help="rebuild the tables in --out from its stored metrics, without evaluating")
     rp.add_argument("--runs", type=Path, default=Path("runs/retrain"),
                     help="run folders of --retrain")
     rp.set_defaults(func=_reproduce)

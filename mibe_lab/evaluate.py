@@ -159,14 +159,18 @@ def compute_metrics(records: EpisodeRecords) -> dict[str, Any]:
     return metrics
 
 
-def format_table(rows: dict[str, dict[str, Any]], extra: tuple[str, ...] = ()) -> str:
+def format_table(rows: dict[str, dict[str, Any]], extra: tuple[str, ...] = (),
+                 trailing: tuple[str, ...] = ()) -> str:
     """A Markdown table of metrics, one row per method, 95% intervals in brackets.
 
-    ``extra`` names further columns taken from each row as they are (e.g. the ablation switches).
+    ``extra`` names further columns taken from each row as they are (e.g. the ablation switches),
+    after the method; ``trailing`` the same at the end (e.g. the training budget; ``-`` if absent).
     """
     names = "".join(f" {k} |" for k in extra)
+    tail = "".join(f" {k.replace('_', ' ')} |" for k in trailing)
     head = (f"| method |{names} success | collision | timeout | nav. time (s) | safety rate | "
-            f"time std |\n|---|{'---|' * len(extra)}---|---|---|---|---|---|")
+            f"time std |{tail}\n|---|{'---|' * len(extra)}---|---|---|---|---|---|"
+            f"{'---|' * len(trailing)}")
     lines = [head]
     for name, m in rows.items():
         def rate(key: str, m: dict[str, Any] = m) -> str:
@@ -174,9 +178,10 @@ def format_table(rows: dict[str, dict[str, Any]], extra: tuple[str, ...] = ()) -
             return f"{m[key]:.3f} [{lo:.3f}, {hi:.3f}]"
         lo, hi = m.get("nav_time_ci", (float("nan"), float("nan")))
         cells = "".join(f" {m[k]} |" for k in extra)
+        tail = "".join(f" {m.get(k, '-')} |" for k in trailing)
         lines.append(f"| {name} |{cells} {rate('success_rate')} | {rate('collision_rate')} | "
                      f"{rate('timeout_rate')} | {m['nav_time']:.2f} [{lo:.2f}, {hi:.2f}] | "
-                     f"{rate('safe_rate')} | {m['nav_time_std']:.3f} |")
+                     f"{rate('safe_rate')} | {m['nav_time_std']:.3f} |{tail}")
     return "\n".join(lines)
 
 

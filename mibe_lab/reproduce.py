@@ -24,7 +24,7 @@ from __future__ import annotations
 import csv
 import statistics
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from multiprocessing import get_context
 from pathlib import Path
@@ -34,7 +34,7 @@ from mibe_lab import settings
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import EpisodeRecords, compute_metrics, format_table, run_episodes, save_metrics
 from mibe_lab.policies import METHODS, make_policy
-from mibe_lab.results import checkpoint_path
+from mibe_lab.results import checkpoint_path, training_summary
 from mibe_lab.train.methods import ABLATIONS, method_of
 
 SCENES = ("general_dense", "dense", "crowdnav_classic")
@@ -43,6 +43,8 @@ CSV_FIELDS = ("method", "episodes", "success_rate", "success_rate_ci", "collisio
               "safe_rate", "safe_rate_ci", "nav_time_std", "min_separation",
               "discomfort_frequency")
 ABLATION_FIELDS = ("network", "reward", "action")
+BUDGET_FIELDS = ("train_episodes", "env_steps", "updates", "wall_min")
+"""How much experience and time each row's checkpoint was trained with (from its shipped log)."""
 FIGURE_CASE = 0
 """Index of the test episode drawn in each scene's figure."""
 BATCH = 25
@@ -132,6 +134,17 @@ def plan_jobs(scene: str) -> list[Job]:
     return list(dict.fromkeys(jobs))
 
 
+def run_budget(scene: str, label: str) -> dict[str, Any]:
+    """``BUDGET_FIELDS`` of a table row (``-`` for ORCA or a checkpoint without shipped logs)."""
+    name = label.split(" (")[0]
+    try:
+        summary = training_summary(TRANSFER_FROM.get(scene, scene), name)
+    except FileNotFoundError:
+        return dict.fromkeys(BUDGET_FIELDS, "-")
+    return {"train_episodes": summary["episodes"], "env_steps": summary["env_steps"],
+            "updates": summary["updates"], "wall_min": f"{summary['wall_min']:.1f}"}
+
+
 def evaluate_job(job: Job, episodes: int) -> tuple[Job, EpisodeRecords, dict[str, Any]]:
     """Run ``job``'s test episodes; records keep the trajectory of ``FIGURE_CASE`` only."""
     import torch
@@ -161,18 +174,40 @@ def _same_as(job: Job) -> Job | None:
     return None
 
 
-def run_jobs(jobs: list[Job], episodes: int, n_procs: int) -> dict[Job, tuple[EpisodeRecords, dict]]:
-    """Evaluate ``jobs`` (``n_procs`` processes; 1 runs here), reusing equivalent evaluations."""
+def run_jobs(jobs: list[Job], episodes: int, n_procs: int,
+             progress: bool = True) -> dict[Job, tuple[EpisodeRecords, dict]]:
+    """Evaluate ``jobs`` (``n_procs`` processes; 1 runs here), reusing equivalent evaluations.
+
+    A progress bar counts the evaluations (with its ETA) and prints one line per finished one.
+    """
+    from tqdm.auto import tqdm
+
     unique = [j for j in jobs if _same_as(j) not in jobs]
+    bar = tqdm(total=len(unique), desc="evaluations", unit="eval", disable=not progress,
+               dynamic_ncols=True)
+
+    def report(job: Job, metrics: dict[str, Any]) -> None:
+        nan = float("nan")
+        bar.write(f"{job.scene:15} {job.label:32} success {metrics.get('success_rate', nan):.3f}  "
+                  f"time {metrics.get('nav_time', nan):.2f} s  ({metrics.get('wall_s', nan):.0f} s)")
+        bar.update(1)
+
+    done = []
     if n_procs <= 1:
-        done = [evaluate_job(j, episodes) for j in unique]
+        for j in unique:
+            done.append(evaluate_job(j, episodes))
+            report(j, done[-1][2])
     else:
         # slowest first (tree search, then many humans) so the processes finish together
         order = sorted(unique, key=lambda j: (j.planning is False, j.method not in ("mibe", "sg_dqn",
                                               "rgl"), j.scene != "dense"))
         # spawn: forking a process that already runs torch threads can deadlock
         with ProcessPoolExecutor(max_workers=n_procs, mp_context=get_context("spawn")) as pool:
-            done = list(pool.map(evaluate_job, order, [episodes] * len(order)))
+            futures = [pool.submit(evaluate_job, j, episodes) for j in order]
+            for future in as_completed(futures):
+                done.append(future.result())
+                report(done[-1][0], done[-1][2])
+    bar.close()
     results = {job: (records, metrics) for job, records, metrics in done}
     for job in jobs:
         twin = _same_as(job)
@@ -186,12 +221,12 @@ def write_table(rows: dict[str, dict[str, Any]], stem: Path, extra: tuple[str, .
     """Write ``stem.csv`` and ``stem.md`` (atomically) for metrics rows keyed by row name."""
     stem.parent.mkdir(parents=True, exist_ok=True)
     tmp = stem.with_suffix(".csv.tmp")
-    fields = ("method", *extra, *CSV_FIELDS[1:])
+    fields = ("method", *extra, *CSV_FIELDS[1:], *BUDGET_FIELDS)
     with tmp.open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=fields)
         writer.writeheader()
         for method, m in rows.items():
-            row = {k: m.get(k) for k in fields}
+            row = {k: m.get(k, "-") if k in BUDGET_FIELDS else m.get(k) for k in fields}
             row["method"] = method
             for k in fields:
                 if isinstance(row[k], tuple):
@@ -201,7 +236,8 @@ def write_table(rows: dict[str, dict[str, Any]], stem: Path, extra: tuple[str, .
             writer.writerow(row)
     tmp.replace(stem.with_suffix(".csv"))
     md = stem.with_suffix(".md.tmp")
-    md.write_text(format_table(rows, extra=extra) + ("\n\n" + note if note else "") + "\n")
+    md.write_text(format_table(rows, extra=extra, trailing=BUDGET_FIELDS)
+                  + ("\n\n" + note if note else "") + "\n")
     md.replace(stem.with_suffix(".md"))
 
 
@@ -241,12 +277,12 @@ def _seed_markdown(summaries: dict[str, dict[str, float]]) -> str:
     return "\n".join(lines) + "\n\nmean ± sample standard deviation across training seeds"
 
 
-def _ablation_rows(results: dict[Job, tuple], scene: str) -> dict[str, dict[str, Any]]:
+def _ablation_rows(results: dict[str, dict[str, Any]], scene: str) -> dict[str, dict[str, Any]]:
     rows = {}
     for name in ablation_names(scene):
         multi_interaction, kind = ABLATIONS[name]
         for planning in (False, True):
-            metrics = dict(results[Job(scene, name, planning)][1])
+            metrics = dict(results[Job(scene, name, planning).label])
             metrics.update(network="yes" if multi_interaction else "-",
                            reward="yes" if kind == "mibe" else "-", action="yes" if planning else "-")
             label = Job(scene, name, planning).label
@@ -263,6 +299,61 @@ def _save_figure(fig: Any, path: Path) -> None:
     fig.savefig(tmp, dpi=110)
     plt.close(fig)
     tmp.replace(path)
+
+
+def write_scene_tables(out: Path, scene: str, metrics: dict[str, dict[str, Any]],
+                       episodes: int) -> dict[str, dict[str, dict[str, Any]]]:
+    """Write (and print) ``scene``'s main, seed and ablation tables from metrics keyed by row label.
+
+    Returns ``{scene: rows}`` plus ``{"<scene>/ablation": rows}`` when the scene has an ablation.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    rows = {n: metrics[Job(scene, n).label] for n in available_methods(scene)}
+    note = ("" if scene not in TRANSFER_FROM else
+            f"learned methods: checkpoints trained on {TRANSFER_FROM[scene]}, not retrained here")
+    write_table(rows, out / TABLE_NAMES[scene], note=note)
+    print(f"\n{scene}: {episodes} test episodes ({note or 'Tables 1-2'})")
+    print(format_table(rows))
+    tables = {scene: rows}
+    seeds = seed_names(scene)
+    if seeds:
+        seed_rows = {n: metrics[Job(scene, n).label] for names in seeds.values() for n in names}
+        summaries = {m: seed_summary(seed_rows, names) for m, names in seeds.items()}
+        write_table(seed_rows, out / SEED_TABLES[scene], note=_seed_markdown(summaries))
+        save_metrics(summaries, out / f"seeds_{scene}.json")
+        print(f"\n{scene}: training seeds\n{_seed_markdown(summaries)}")
+    ablation = _ablation_rows(metrics, scene)
+    if ablation:
+        write_table(ablation, out / ABLATION_TABLES[scene], extra=ABLATION_FIELDS)
+        print(f"\n{scene}: ablation (Network / Reward / Action)")
+        print(format_table(ablation, extra=ABLATION_FIELDS))
+        tables[f"{scene}/ablation"] = ablation
+    return tables
+
+
+def rewrite_tables(folder: Path, scenes: tuple[str, ...] = SCENES) -> None:
+    """Rebuild every table and ``claims.md`` in ``folder`` from its ``metrics_<scene>.json``.
+
+    No evaluation runs: the stored metrics (full precision) get the current table layout and the
+    training budgets of the shipped logs (``BUDGET_FIELDS``).
+    """
+    import json
+
+    for scene in scenes:
+        path = folder / f"metrics_{scene}.json"
+        if not path.exists():
+            raise FileNotFoundError(f"no {path}; `mibe-lab reproduce --out {folder}` writes it")
+        metrics = json.loads(path.read_text())
+        for label, m in metrics.items():
+            for key in [k for k, v in m.items() if k.endswith("_ci")]:
+                m[key] = tuple(m[key])
+            m.update(run_budget(scene, label))
+        write_scene_tables(folder, scene, metrics, int(next(iter(metrics.values()))["episodes"]))
+        save_metrics(metrics, path)
+    if "general_dense" in scenes:
+        from mibe_lab.comparison import claims_markdown
+
+        (folder / "claims.md").write_text(claims_markdown(folder) + "\n")
 
 
 def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
@@ -285,36 +376,22 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
     all_jobs = [job for scene in scenes for job in plan_jobs(scene)]
     start = time.perf_counter()
     results = run_jobs(all_jobs, episodes, jobs)
+    for job, (_, metrics) in results.items():
+        metrics.update(run_budget(job.scene, job.label))
     tables: dict[str, dict[str, dict[str, Any]]] = {}
     fig9: dict[str, tuple] = {}
     for scene in scenes:
         dt = scenario_config(scene).time_step
         main = {n: results[Job(scene, n)] for n in available_methods(scene)}
-        rows = {n: m for n, (_, m) in main.items()}
-        note = ("" if scene not in TRANSFER_FROM else
-                f"learned methods: checkpoints trained on {TRANSFER_FROM[scene]}, not retrained here")
-        write_table(rows, out / TABLE_NAMES[scene], note=note)
+        scene_tables = write_scene_tables(out, scene, {j.label: results[j][1] for j in all_jobs
+                                                       if j.scene == scene}, episodes)
+        tables.update(scene_tables)
         fig = plot_comparison({f"{n} ({r.outcome[FIGURE_CASE]})": episode_case(r, 0)
                                for n, (r, _) in main.items()},
                               ncols=min(4, len(main)), dt=dt)
         fig.suptitle(f"{scene}: test case {FIGURE_CASE}, every method")
         _save_figure(fig, out / f"{FIGURE_NAMES[scene]}.png")
-        print(f"\n{scene}: {episodes} test episodes ({note or 'Tables 1-2'})")
-        print(format_table(rows))
-        tables[scene] = rows
-        seeds = seed_names(scene)
-        if seeds:
-            seed_rows = {n: results[Job(scene, n)][1] for names in seeds.values() for n in names}
-            summaries = {m: seed_summary(seed_rows, names) for m, names in seeds.items()}
-            write_table(seed_rows, out / SEED_TABLES[scene], note=_seed_markdown(summaries))
-            save_metrics(summaries, out / f"seeds_{scene}.json")
-            print(f"\n{scene}: training seeds\n{_seed_markdown(summaries)}")
-        ablation = _ablation_rows(results, scene)
-        if ablation:
-            write_table(ablation, out / ABLATION_TABLES[scene], extra=ABLATION_FIELDS)
-            print(f"\n{scene}: ablation (Network / Reward / Action)")
-            print(format_table(ablation, extra=ABLATION_FIELDS))
-            tables[f"{scene}/ablation"] = ablation
+        if f"{scene}/ablation" in scene_tables:
             base, full = Job(scene, "mibe_plain_position", False), Job(scene, "mibe", True)
             if base in results and full in results:
                 for title, job in (("baseline", base), ("MIBE-DRL", full)):

@@ -29,7 +29,7 @@ def results_dir() -> Path:
 
 
 def _parse(key: str, value: str) -> Any:
-    if key in TEXT_FIELDS or value == "":
+    if key in TEXT_FIELDS or value in ("", "-"):  # "-": no training budget (ORCA)
         return value
     if key in INTERVAL_FIELDS:
         match = _INTERVAL.match(value)

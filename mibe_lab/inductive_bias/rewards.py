@@ -34,7 +34,8 @@ How eq. 18-23 are read (each choice is tested in ``tests/inductive_bias/test_rew
   CrowdNav family whose settings the paper follows penalises a collision with the constant alone,
   so the paper's "penalty when a collision occurs" stays the reported -0.25. ``literal``: eq. 19-23
   as written, ``r_goal + tau + r_safe`` on every step, the safety sum reading the penetration depth
-  (e.g. -0.44 instead of -0.25 for a 0.2 m overlap with progress 0.01). The direction term (eq. 17)
+  (e.g. ``0.05 - 0.25 + (-0.3 - 0.2) = -0.70`` instead of -0.25 for a 0.3 m penetration after 0.5 m
+  of progress). The direction term (eq. 17)
   applies either way: it judges the chosen direction, which every step has.
 * **Safety** (eq. 21-22) sums ``d_i - d_safe`` over all humans with ``d_i <= d_safe`` (it applies
   on success steps too); the threshold is ``RewardConfig.d_safe`` for every kind.
