@@ -236,6 +236,25 @@ def direction_reward(
     return xp.where(defined, penalty, 0.0)
 
 
+def goal_alignment(config: RewardConfig, robot: Any, humans: Any, *, mask: Any = None) -> Any:
+    """Cosine of the angle between the resultant force (eq. 16) and the direction to the goal, ``(B,)``.
+
+    Negative where the APF points away from the goal: there eq. 17 pays the robot for moving away
+    from its goal. How often that happens is what separates the two readings of ``d_i``
+    (``config.apf_distance``). 1 where the force vanishes (no preferred direction, nothing penalised).
+    """
+    validate_state(robot, humans, mask)
+    xp = _ops(robot)
+    repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask,
+                                 config.apf_distance).sum(-2)
+    goal = attractive_force(robot, delta=1.0)
+    force = attractive_force(robot, delta=config.delta) + repulsion
+    norms = xp.sqrt((force**2).sum(-1) * (goal**2).sum(-1))
+    defined = norms > FORCE_EPS
+    cosine = (force * goal).sum(-1) / xp.where(defined, norms, 1.0)
+    return xp.where(defined, cosine, 1.0)
+
+
 def _smallest(values: Any) -> float:
     """Smallest entry as a Python float (``inf`` when empty), detached from any autograd graph."""
     if _ops(values) is np:

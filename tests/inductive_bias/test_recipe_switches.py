@@ -81,3 +81,16 @@ def test_literal_equals_tau_only_without_collision():
     a = rewards.reward(RewardConfig(), robot, human, nxt, human, events, 0.25)
     b = rewards.reward(RewardConfig(collision_terms="literal"), robot, human, nxt, human, events, 0.25)
     np.testing.assert_array_equal(a, b)
+
+
+def test_goal_alignment_by_hand():
+    robot, human = _robot(), _human(0.0, 0.7)  # a human between the robot and its goal, 0.1 m apart
+    # surface: repulsion (1/0.1 - 1/3)/0.01 = 966.7 down, attraction 4 up: the force points away
+    surface = apf.goal_alignment(RewardConfig(apf_distance="surface"), robot, human)
+    # centre: (1/0.7 - 1/3)/0.49 = 2.23 down, the force still points at the goal
+    centre = apf.goal_alignment(RewardConfig(apf_distance="centre"), robot, human)
+    np.testing.assert_allclose([surface[0], centre[0]], [-1.0, 1.0], atol=1e-12)
+    far = _human(5.0, 0.0)
+    assert apf.goal_alignment(RewardConfig(), robot, far)[0] == pytest.approx(1.0)
+    at_goal = _robot(0.0, 4.0)
+    assert apf.goal_alignment(RewardConfig(), at_goal, far)[0] == 1.0  # no force: no direction
