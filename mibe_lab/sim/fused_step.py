@@ -15,12 +15,49 @@ the readable NumPy versions stay the definition and this file is only the fast r
 
 from __future__ import annotations
 
+import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
+from numba import config as numba_config
 from numba import njit
 
+from mibe_lab.sim import orca
 from mibe_lab.sim.orca import _orca_kernel
+
+
+def _drop_stale_cache(folders: set[Path] | None = None) -> None:
+    """Delete this module's numba cache when ``orca.py`` changed since it was written.
+
+    numba keys a cached function on its own file only, but ``advance`` compiles ORCA's kernel into
+    itself: after an edit of ``orca.py`` (or an update of the package) the cache would silently
+    keep running the old ORCA. A stamp of ``orca.py`` next to the cache detects that.
+    """
+    stamp = hashlib.sha256(Path(orca.__file__).read_bytes()).hexdigest()
+    if folders is None:
+        folders = _cache_folders()
+    for folder in folders:
+        marker = folder / "fused_step.orca-stamp"
+        if marker.exists() and marker.read_text() == stamp:
+            continue
+        try:  # a cache of unknown or older ORCA: let numba compile afresh
+            for path in folder.glob("fused_step.advance-*.nb[ic]"):
+                path.unlink(missing_ok=True)
+            folder.mkdir(parents=True, exist_ok=True)
+            marker.write_text(stamp)
+        except OSError:  # a read-only tree, where numba cannot cache either
+            pass
+
+
+def _cache_folders() -> set[Path]:
+    folders = {Path(__file__).resolve().parent / "__pycache__"}
+    if numba_config.CACHE_DIR:  # NUMBA_CACHE_DIR mirrors the source tree below it
+        folders |= {p.parent for p in Path(numba_config.CACHE_DIR).rglob("fused_step.advance-*.nbi")}
+    return folders
+
+
+_drop_stale_cache()
 
 
 @njit(cache=True)

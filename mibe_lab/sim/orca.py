@@ -2,26 +2,33 @@
 
 Each human takes the velocity closest to its preferred one inside its max-speed disc and on the
 permitted side of one ORCA half-plane per neighbour (van den Berg et al., 2011). We reproduce
-``Agent::computeNeighbors`` + ``Agent::computeNewVelocity`` of the C++ RVO2 library (agent-agent
-lines only, no obstacles) for a batch of scenes instead of driving one ``RVOSimulator`` per scene.
-``orca_half_planes`` shows one agent's lines, built by the kernel's own helpers.
+``KdTree::buildAgentTree`` + ``Agent::computeNeighbors`` + ``Agent::computeNewVelocity`` of the
+C++ RVO2 library 2.0.3 (agent-agent lines only, no obstacles) for a batch of scenes instead of
+driving one ``RVOSimulator`` per scene. ``orca_half_planes`` shows one agent's lines, built by the
+kernel's own helpers.
 
-Why float32 and odd-looking arithmetic: RVO2 computes in ``float``, and its ``Vector2 / s``
-multiplies by ``1.0f / s``. The infeasible branch (linearProgram3) is ill-conditioned, so a float64
-port drifts from the C++ by up to metres per second there; repeating every operation in float32,
-in RVO2's order, matches it bit for bit (``tests/sim/test_orca.py`` checks against ``pyrvo``).
+Exactness: every operation is repeated in float32 and in RVO2's order (its ``Vector2 / s``
+multiplies by ``1.0f / s``, ``normalize(v)`` is ``v / abs(v)``), so the result is RVO2's bit for
+bit, also on crowded, overlapping scenes (``tests/sim/test_orca.py`` checks against ``pyrvo``).
+That matters most in the infeasible branch (linearProgram3): it projects nearly parallel lines onto
+each other, which is ill-conditioned, so any other rounding drifts by up to metres per second. For
+the same reason RVO2, and therefore this port, can return a speed above ``max_speed`` there (seen:
+8.9 times the max speed in a scene of four overlapping agents); a feasible program stays in the
+max-speed disc up to float32 round-off. We reproduce that rather than clip it.
 
-Neighbour ties: RVO2 keeps the ``max_neighbors`` closest agents with ``distSq < neighborDist**2``,
-sorted by ``distSq``, equal distances in the order its kd-tree visits agents. We visit agents in
-index order, which *is* RVO2's order for up to 10 agents (its kd-tree is then a single leaf); in
-larger crowds exactly equal float32 distances may be ordered (or cut) differently.
+Neighbours: RVO2 keeps the ``max_neighbors`` closest agents with ``distSq < neighborDist**2``,
+sorted by ``distSq``; equal distances stay in the order its kd-tree query meets the agents. The
+kernel builds RVO2's tree (leaves of at most 10 agents, its split rule and in-place partition) over
+each scene's present agents in index order, as a fresh simulator fed by ``addAgent`` in that order
+has it, and queries it as RVO2 does. (A long-lived ``RVOSimulator`` rebuilds its tree from the
+previous step's agent order, so it can order exact ties differently; up to 10 agents there is one
+leaf and the order is the index order either way.)
 
-Deviations, only where RVO2 misbehaves: (1) float32 round-off in linearProgram3 can return a speed
-above ``max_speed`` (in dense random crowds ~1 % of agents by > 1e-5 relative, a few by several
-times); we rescale such results onto the max-speed circle. (2) For overlapping agents whose cutoff
-vector ``w`` is exactly zero (e.g. coincident, equal velocities) RVO2 divides 0 by 0 and returns
-NaN; we push the pair apart along x (lower index to +x). Any other line that would hold non-finite
-numbers (subnormal distances between zero-radius agents) is dropped.
+Overlapping agents whose cutoff vector ``w`` is exactly zero (e.g. coincident, equal velocities):
+RVO2's line is ``0 * inf`` = NaN, which none of its comparisons act on, so the pair ignore each
+other; we drop that line, which is the same. Deviation, only where RVO2 misbehaves: a line that
+would hold infinities, where RVO2 returns NaN, is dropped too (a nonzero ``w`` whose square
+underflows, e.g. agents 1e-32 m apart; subnormal distances between zero-radius agents).
 """
 
 from __future__ import annotations
@@ -37,7 +44,7 @@ _ZERO = _F(0.0)
 _HALF = _F(0.5)
 _ONE = _F(1.0)
 _EPS = _F(1e-5)  # RVO_EPSILON: below this |det| two lines count as parallel.
-_CLIP = _F(1.00001)  # speed**2 beyond max_speed**2 * _CLIP is round-off, not a decision: clip it.
+_LEAF = 10  # RVO_MAX_LEAF_SIZE: kd-tree nodes with at most this many agents are leaves.
 
 
 @njit(cache=True)
@@ -130,14 +137,91 @@ def _lp3(dx, dy, px, py, n, begin, radius, rx, ry, qdx, qdy, qpx, qpy):
     return rx, ry
 
 
-@njit(cache=True, inline="always")
-def _neighbors(pos, mask, b, i, range_sq, cap, nb_d, nb_j):
-    """RVO2's ``computeNeighbors`` for agent ``i`` of scene ``b``: the count kept in ``nb_j``.
+@njit(cache=True)
+def _build_tree(pos, mask, b, perm, node, box, stack):
+    """RVO2's ``KdTree::buildAgentTree`` over scene ``b``'s present agents; their count.
 
-    ``insertAgentNeighbor``'s sorted insertion (squared distances in ``nb_d``); once ``cap``
-    agents are kept, the range shrinks to the farthest of them.
+    ``perm`` gets the agents (indices into ``pos``) in the tree's order; row ``k`` of ``node`` holds
+    node ``k``'s ``begin, end, left, right`` and row ``k`` of ``box`` its ``minX, maxX, minY, maxY``
+    (float32, as RVO2 computes them). Agents join in index order, as ``addAgent`` calls would add
+    them to a fresh simulator. Up to ``_LEAF`` agents the root is a leaf: nothing to build.
+    """
+    n = 0
+    for j in range(mask.shape[1]):
+        if mask[b, j]:
+            perm[n] = j
+            n += 1
+    node[0, 0], node[0, 1] = 0, n
+    if n <= _LEAF:  # the root is the only leaf
+        return n
+    top = 0
+    stack[0, 0], stack[0, 1], stack[0, 2] = 0, n, 0
+    while top >= 0:
+        begin, end, k = stack[top, 0], stack[top, 1], stack[top, 2]
+        top -= 1
+        node[k, 0], node[k, 1] = begin, end
+        a = perm[begin]
+        min_x = max_x = pos[b, a, 0]
+        min_y = max_y = pos[b, a, 1]
+        for q in range(begin + 1, end):  # std::max / std::min, operand order as in RVO2
+            x, y = pos[b, perm[q], 0], pos[b, perm[q], 1]
+            max_x = x if max_x < x else max_x
+            min_x = x if x < min_x else min_x
+            max_y = y if max_y < y else max_y
+            min_y = y if y < min_y else min_y
+        box[k, 0], box[k, 1], box[k, 2], box[k, 3] = min_x, max_x, min_y, max_y
+        if end - begin <= _LEAF:
+            continue
+        vertical = max_x - min_x > max_y - min_y
+        axis = 0 if vertical else 1
+        split = _HALF * ((max_x + min_x) if vertical else (max_y + min_y))
+        left, right = begin, end
+        while left < right:  # RVO2's in-place partition: the agents' order depends on it
+            while left < right and pos[b, perm[left], axis] < split:
+                left += 1
+            while right > left and pos[b, perm[right - 1], axis] >= split:
+                right -= 1
+            if left < right:
+                perm[left], perm[right - 1] = perm[right - 1], perm[left]
+                left += 1
+                right -= 1
+        if left == begin:
+            left += 1
+        node[k, 2], node[k, 3] = k + 1, k + 2 * (left - begin)
+        stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = left, end, node[k, 3]
+        stack[top + 2, 0], stack[top + 2, 1], stack[top + 2, 2] = begin, left, node[k, 2]
+        top += 2
+    return n
+
+
+@njit(cache=True, inline="always")
+def _box_dist_sq(box, k, px, py):
+    """Squared distance from ``(px, py)`` to node ``k``'s bounding box, in RVO2's float32 order."""
+    a = box[k, 0] - px
+    a = a if _ZERO < a else _ZERO
+    c = px - box[k, 1]
+    c = c if _ZERO < c else _ZERO
+    e = box[k, 2] - py
+    e = e if _ZERO < e else _ZERO
+    f = py - box[k, 3]
+    f = f if _ZERO < f else _ZERO
+    return a * a + c * c + e * e + f * f
+
+
+@njit(cache=True, inline="always")
+def _neighbors_by_index(pos, mask, b, i, range_sq, cap, nb_d, nb_j):
+    """RVO2's ``computeNeighbors`` for agent ``i`` of scene ``b``, meeting the agents in index order.
+
+    ``Agent::insertAgentNeighbor``'s sorted insertion: the ``cap`` closest agents with
+    ``distSq < range_sq`` (squared distances in ``nb_d``, agents in ``nb_j``), closest first; once
+    ``cap`` are kept the range shrinks to the farthest of them. Returns the count kept, negated
+    and minus one (``-count - 1``) if an exact distance tie among the kept agents, or with the
+    one cut at the end of a full list, makes the order of meeting matter. RVO2's kd-tree meets
+    agents in index order when it is a single leaf (up to ``_LEAF`` agents); else ``_neighbors``
+    redoes the search in its order. Without such a tie every order gives the same list.
     """
     cnt = 0
+    tie = False
     pix, piy = pos[b, i, 0], pos[b, i, 1]
     for j in range(pos.shape[1] if cap > 0 else 0):
         if j == i or not mask[b, j]:
@@ -152,20 +236,74 @@ def _neighbors(pos, mask, b, i, range_sq, cap, nb_d, nb_j):
                 nb_d[k], nb_j[k] = nb_d[k - 1], nb_j[k - 1]
                 k -= 1
             nb_d[k], nb_j[k] = d2, j
+            if k != 0 and nb_d[k - 1] == d2:  # equal distances are contiguous: only k - 1 can be
+                tie = True
             if cnt == cap:
                 range_sq = nb_d[cnt - 1]
+        elif cnt == cap and d2 == range_sq:  # cut only for coming after an equal distance
+            tie = True
+    return -cnt - 1 if tie else cnt
+
+
+@njit(cache=True)
+def _neighbors(pos, b, i, range_sq, cap, nb_d, nb_j, perm, node, box, stack):
+    """:func:`_neighbors_by_index`, meeting the agents in the order RVO2's kd-tree query does.
+
+    ``queryAgentTreeRecursive``: ``perm``'s order inside a leaf, the child whose box is nearer
+    first (the right one on equal box distances), subtrees whose box is out of range skipped.
+    ``perm``, ``node`` and ``box`` come from ``_build_tree``. Returns the count kept.
+    """
+    cnt = 0
+    if cap <= 0:
+        return 0
+    pix, piy = pos[b, i, 0], pos[b, i, 1]
+    # Depth first with an explicit stack. A child is tested against the range when it is popped:
+    # the recursion, too, tests the second child only after the first one's subtree (the range
+    # may have shrunk meanwhile). The root (node 0) is always visited.
+    top = 0
+    stack[0, 0] = 0
+    while top >= 0:
+        k = stack[top, 0]
+        top -= 1
+        if k != 0 and _box_dist_sq(box, k, pix, piy) >= range_sq:
+            continue
+        if node[k, 1] - node[k, 0] <= _LEAF:
+            for q in range(node[k, 0], node[k, 1]):
+                j = perm[q]
+                if j == i:
+                    continue
+                ddx, ddy = pix - pos[b, j, 0], piy - pos[b, j, 1]
+                d2 = ddx * ddx + ddy * ddy
+                if d2 < range_sq:  # as in _neighbors_by_index
+                    if cnt < cap:
+                        cnt += 1
+                    m = cnt - 1
+                    while m != 0 and d2 < nb_d[m - 1]:
+                        nb_d[m], nb_j[m] = nb_d[m - 1], nb_j[m - 1]
+                        m -= 1
+                    nb_d[m], nb_j[m] = d2, j
+                    if cnt == cap:
+                        range_sq = nb_d[cnt - 1]
+            continue
+        left, right = node[k, 2], node[k, 3]
+        if _box_dist_sq(box, left, pix, piy) < _box_dist_sq(box, right, pix, piy):
+            near, far = left, right
+        else:
+            near, far = right, left
+        stack[top + 1, 0], stack[top + 2, 0] = far, near
+        top += 2
     return cnt
 
 
 @njit(cache=True, inline="always")
-def _orca_line(pix, piy, vix, viy, ri, pjx, pjy, vjx, vjy, rj, i_first, inv_th, inv_dt):
+def _orca_line(pix, piy, vix, viy, ri, pjx, pjy, vjx, vjy, rj, inv_th, inv_dt):
     """Agent i's ORCA half-plane for neighbour j: ``(ok, direction x, y, point x, y)``.
 
     ``u`` is the smallest change of the relative velocity ``v_i - v_j`` that leaves the velocity
     obstacle (truncated at the time horizon, or at one step if the two overlap); the line passes
-    through ``v_i + u / 2``, permitted side left of its unit direction. ``i_first`` (i has the lower
-    index) breaks the tie of coincident agents; callers drop lines with ``ok`` False (non-finite,
-    see module docstring). Scalars in: inlined helpers taking the arrays slowed the kernel ~25 %.
+    through ``v_i + u / 2``, permitted side left of its unit direction. Callers drop lines with
+    ``ok`` False: those RVO2 would fill with NaN or inf (see module docstring). Scalars in: inlined
+    helpers taking the arrays slowed the kernel ~25 %.
     """
     rpx, rpy = pjx - pix, pjy - piy
     rvx, rvy = vix - vjx, viy - vjy
@@ -198,11 +336,10 @@ def _orca_line(pix, piy, vix, viy, ri, pjx, pjy, vjx, vjy, rj, i_first, inv_th, 
     else:  # already overlapping: resolve within one time step
         wx, wy = rvx - inv_dt * rpx, rvy - inv_dt * rpy
         w_len = math.sqrt(wx * wx + wy * wy)
-        if w_len > _ZERO:
-            inv = _ONE / w_len
-            ux, uy = wx * inv, wy * inv
-        else:  # RVO2 would divide 0 by 0 here; see module docstring.
-            ux, uy = (_ONE if i_first else -_ONE), _ZERO
+        if w_len == _ZERO:  # RVO2's line is 0 * inf = NaN here, which its LPs never act on
+            return False, _ZERO, _ZERO, _ZERO, _ZERO
+        inv = _ONE / w_len
+        ux, uy = wx * inv, wy * inv
         ldx, ldy = uy, -ux
         s = cr * inv_dt - w_len
         ux, uy = s * ux, s * uy
@@ -212,13 +349,25 @@ def _orca_line(pix, piy, vix, viy, ri, pjx, pjy, vjx, vjy, rj, i_first, inv_th, 
 
 @njit(cache=True)
 def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt, out, used_lp3):
+    """New velocities of every present agent into ``out`` (zeros elsewhere); no input checks.
+
+    Float32 C-contiguous ``pos, vel, pref`` ``(B, N, 2)``, ``rad, vmax`` ``(B, N)``, bool ``mask``
+    ``(B, N)``; the float32 constants ``range_sq0 = neighbor_dist**2``, ``inv_th = 1 / time_horizon``,
+    ``inv_dt = 1 / dt`` and ``cap = min(max_neighbors, N - 1)`` as ``_kernel_constants`` makes them.
+    ``used_lp3`` marks the agents whose linear program was infeasible (linearProgram3 decided).
+    """
     n_b, n_a = mask.shape
     nb_d, nb_j = np.empty(cap, np.float32), np.empty(cap, np.int64)
     dx, dy = np.empty(cap, np.float32), np.empty(cap, np.float32)
     px, py = np.empty(cap, np.float32), np.empty(cap, np.float32)
     qdx, qdy = np.empty(cap, np.float32), np.empty(cap, np.float32)
     qpx, qpy = np.empty(cap, np.float32), np.empty(cap, np.float32)
+    perm = np.empty(n_a, np.int64)
+    node = np.empty((max(2 * n_a - 1, 1), 4), np.int64)
+    box = np.empty((max(2 * n_a - 1, 1), 4), np.float32)
+    stack = np.empty((2 * n_a + 2, 3), np.int64)
     for b in range(n_b):
+        n_tree = -1  # scene b's kd-tree: built when a tie first needs it, then its agent count
         for i in range(n_a):
             out[b, i, 0] = _ZERO
             out[b, i, 1] = _ZERO
@@ -228,11 +377,19 @@ def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt
             pix, piy, vix, viy = pos[b, i, 0], pos[b, i, 1], vel[b, i, 0], vel[b, i, 1]
             # One ORCA half-plane (point p, direction d; allowed side is left of d) per neighbour.
             n_lines = 0
-            for k in range(_neighbors(pos, mask, b, i, range_sq0, cap, nb_d, nb_j)):
+            n_nb = _neighbors_by_index(pos, mask, b, i, range_sq0, cap, nb_d, nb_j)
+            if n_nb < 0:  # an exact tie: RVO2's kd-tree order decides
+                n_nb = -n_nb - 1
+                if n_tree < 0:
+                    n_tree = _build_tree(pos, mask, b, perm, node, box, stack)
+                if n_tree > _LEAF:
+                    n_nb = _neighbors(pos, b, i, range_sq0, cap, nb_d, nb_j, perm, node, box,
+                                      stack)
+            for k in range(n_nb):
                 j = nb_j[k]
                 ok, ldx, ldy, lpx, lpy = _orca_line(
                     pix, piy, vix, viy, rad[b, i], pos[b, j, 0], pos[b, j, 1], vel[b, j, 0],
-                    vel[b, j, 1], rad[b, j], i < j, inv_th, inv_dt)
+                    vel[b, j, 1], rad[b, j], inv_th, inv_dt)
                 if ok:
                     dx[n_lines], dy[n_lines], px[n_lines], py[n_lines] = ldx, ldy, lpx, lpy
                     n_lines += 1
@@ -241,75 +398,129 @@ def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt
             if fail < n_lines:
                 used_lp3[b, i] = True
                 rx, ry = _lp3(dx, dy, px, py, n_lines, fail, ms, rx, ry, qdx, qdy, qpx, qpy)
-            sp_sq = rx * rx + ry * ry
-            if sp_sq > ms * ms * _CLIP:  # see module docstring: RVO2 can overshoot here
-                inv = _ONE / math.sqrt(sp_sq)
-                rx, ry = rx * inv * ms, ry * inv * ms
             out[b, i, 0] = rx
             out[b, i, 1] = ry
 
 
+_F32_ROUNDS_TO_INF = 2.0**128 - 2.0**103  # float32(x) is inf from here on (FLT_MAX + half an ulp)
+
+
 def _as_scalar(name, value, allow_zero):
-    with np.errstate(over="ignore"):  # float32 overflow becomes inf, reported below
-        x = _F(value)
-    if not np.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
+    """``value`` as a float32 after checking it is finite and > 0 (>= 0 with ``allow_zero``)."""
+    try:  # plain Python arithmetic: numpy's errstate and scalar ufuncs cost microseconds a call
+        v = float(value) if isinstance(value, (float, int)) or np.ndim(value) == 0 else math.nan
+    except (TypeError, ValueError):  # not a number at all
+        v = math.nan
+    x = _F(v) if abs(v) < _F32_ROUNDS_TO_INF else _F(math.inf)  # NaN lands here too
+    if not (x > 0 or (allow_zero and x == 0)) or x == math.inf:
         allowed = ">= 0" if allow_zero else "> 0"
         raise ValueError(f"{name} must be finite and {allowed} (in float32); got {value!r}")
     return x
 
 
+def _kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents):
+    """The kernel's float32 constants ``(range_sq, cap, inv_th, inv_dt)``, unchecked.
+
+    ``range_sq`` and the inverses are RVO2's ``neighborDist_ * neighborDist_``,
+    ``1.0f / timeHorizon_`` and ``1.0f / timeStep``. Keeping ``cap = min(max_neighbors, N - 1)``
+    neighbours is the same as RVO2's list of ``max_neighbors``: it can never hold more.
+    """
+    nd = _F(neighbor_dist)
+    cap = min(int(max_neighbors), max(int(num_agents) - 1, 0))
+    return nd * nd, cap, _ONE / _F(time_horizon), _ONE / _F(dt)
+
+
 def _constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents):
-    """The kernel's float32 constants ``(range_sq, cap, inv_th, inv_dt)``, checked."""
-    nd = _as_scalar("neighbor_dist", neighbor_dist, allow_zero=True)
-    th = _as_scalar("time_horizon", time_horizon, allow_zero=False)
-    step = _as_scalar("dt", dt, allow_zero=False)
+    """:func:`_kernel_constants` after checking the parameters (ValueError naming the bad one)."""
+    _as_scalar("neighbor_dist", neighbor_dist, allow_zero=True)
+    _as_scalar("time_horizon", time_horizon, allow_zero=False)
+    _as_scalar("dt", dt, allow_zero=False)
     if isinstance(max_neighbors, bool) or not isinstance(max_neighbors, numbers.Integral) \
             or max_neighbors < 0:
         raise ValueError(f"max_neighbors must be an integer >= 0; got {max_neighbors!r}")
-    # Keeping min(max_neighbors, N - 1) is the same as RVO2's list: it can never hold more.
-    cap = int(min(int(max_neighbors), max(num_agents - 1, 0)))
-    return nd * nd, cap, _ONE / th, _ONE / step
+    return _kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents)
 
 
 def _validate(positions, velocities, pref_velocities, radii, max_speeds, mask):
-    """Float32 C-contiguous copies; only present agents' entries are checked (padding is free)."""
+    """Float32 C-contiguous copies and the bool mask, checked.
+
+    Only present agents' entries are checked (padding is free). A bad entry raises a ValueError
+    naming the array, what is allowed, the offending value and its index.
+    """
     pos = np.asarray(positions)
     if pos.ndim != 3 or pos.shape[2] != 2:
         raise ValueError(f"positions must have shape (B, N, 2); got {pos.shape}")
     bn = pos.shape[:2]
-    m = np.ones(bn, np.bool_) if mask is None else np.ascontiguousarray(mask)
-    if m.shape != bn or m.dtype != np.bool_:
-        raise ValueError(f"mask must be a bool array of shape {bn}; got {m.dtype} {m.shape}")
+    if mask is None:
+        m = None
+    else:
+        m = np.asarray(mask)
+        if m.shape != bn or m.dtype != np.bool_:
+            raise ValueError(f"mask must be a bool array of shape {bn}; got {m.dtype} {m.shape}")
+        m = np.ascontiguousarray(m)
     arrays = []
-    for name, val, shape in (("positions", pos, bn + (2,)), ("velocities", velocities, bn + (2,)),
-                             ("pref_velocities", pref_velocities, bn + (2,)),
-                             ("radii", radii, bn), ("max_speeds", max_speeds, bn)):
-        val = np.asarray(val)
-        if val.shape != shape:
-            raise ValueError(f"{name} must have shape {shape}; got {val.shape}")
-        with np.errstate(over="ignore"):
+    with np.errstate(over="ignore"):  # float32 overflow becomes inf, reported below
+        for name, val, shape in (("positions", pos, bn + (2,)),
+                                 ("velocities", velocities, bn + (2,)),
+                                 ("pref_velocities", pref_velocities, bn + (2,)),
+                                 ("radii", radii, bn), ("max_speeds", max_speeds, bn)):
+            val = np.asarray(val)
+            if val.shape != shape:
+                raise ValueError(f"{name} must have shape {shape}; got {val.shape}")
             arr = np.ascontiguousarray(val, dtype=np.float32)
-        sel = arr[m]
-        if not np.all(np.isfinite(sel)):
-            raise ValueError(f"{name} must be finite and within float32 range for present "
-                             f"agents; got {val[m][~np.isfinite(sel)][0]}")
-        if len(shape) == 2 and np.any(sel < 0):
-            raise ValueError(f"{name} must be >= 0 for present agents; got {sel[sel < 0][0]}")
-        arrays.append(arr)
-    return (*arrays, m)
+            sel = arr if m is None else arr[m]
+            if not np.isfinite(sel).all():
+                _raise_bad(name, "finite and within float32 range", val, ~np.isfinite(arr), m)
+            if len(shape) == 2 and (sel < 0).any():
+                _raise_bad(name, ">= 0", val, arr < 0, m)
+            arrays.append(arr)
+    return (*arrays, np.ones(bn, np.bool_) if m is None else m)
+
+
+def _raise_bad(name, allowed, val, bad, mask):
+    if mask is not None:
+        bad &= mask if bad.ndim == 2 else mask[..., None]
+    index = tuple(int(k) for k in np.argwhere(bad)[0])
+    raise ValueError(f"{name} must be {allowed} for present agents; got {val[index]} at index "
+                     f"{index}")
+
+
+def _run(pos, vel, pref, rad, vmax, mask, constants):
+    """The kernel on prepared float32 arrays: float32 ``(B, N, 2)`` velocities, LP3 flags."""
+    n_b, n_a = mask.shape
+    out = np.empty((n_b, n_a, 2), np.float32)
+    used = np.empty((n_b, n_a), np.bool_)
+    _orca_kernel(pos, vel, pref, rad, vmax, mask, *constants, out, used)
+    return out, used
 
 
 def _orca_with_flags(positions, velocities, pref_velocities, radii, max_speeds, *,
                      neighbor_dist=10.0, max_neighbors=10, time_horizon=5.0, dt=0.25, mask=None):
     """:func:`orca_velocities` plus a ``(B, N)`` bool array: who hit the infeasible LP3 branch."""
-    pos, vel, pref, rad, vmax, m = _validate(positions, velocities, pref_velocities, radii,
-                                             max_speeds, mask)
-    n_b, n_a = m.shape
-    constants = _constants(neighbor_dist, max_neighbors, time_horizon, dt, n_a)
-    out = np.empty((n_b, n_a, 2), np.float32)
-    used = np.empty((n_b, n_a), np.bool_)
-    _orca_kernel(pos, vel, pref, rad, vmax, m, *constants, out, used)
+    *arrays, m = _validate(positions, velocities, pref_velocities, radii, max_speeds, mask)
+    constants = _constants(neighbor_dist, max_neighbors, time_horizon, dt, m.shape[1])
+    out, used = _run(*arrays, m, constants)
     return out.astype(np.float64), used
+
+
+def _orca_velocities_unchecked(positions, velocities, pref_velocities, radii, max_speeds, *,
+                               neighbor_dist=10.0, max_neighbors=10, time_horizon=5.0, dt=0.25,
+                               mask=None):
+    """:func:`orca_velocities` without any input checks, for callers that checked already.
+
+    Same arguments and, for valid inputs, bit-identical results; invalid inputs (wrong shapes,
+    NaN, negative radii, ``dt <= 0``, ...) are not detected and give undefined results or errors
+    from deep inside. For package code whose inputs are valid by construction (the simulator, the
+    ORCA policy); everything else should call :func:`orca_velocities`.
+    """
+    f32 = np.float32
+    pos = np.ascontiguousarray(positions, f32)
+    m = np.ones(pos.shape[:2], np.bool_) if mask is None else np.ascontiguousarray(mask, np.bool_)
+    constants = _kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, m.shape[1])
+    out, _ = _run(pos, np.ascontiguousarray(velocities, f32),
+                  np.ascontiguousarray(pref_velocities, f32), np.ascontiguousarray(radii, f32),
+                  np.ascontiguousarray(max_speeds, f32), m, constants)
+    return out.astype(np.float64)
 
 
 def orca_velocities(positions, velocities, pref_velocities, radii, max_speeds, *,
@@ -317,7 +528,10 @@ def orca_velocities(positions, velocities, pref_velocities, radii, max_speeds, *
     """New ORCA velocities for every agent of a batch of scenes (RVO2 semantics, no obstacles).
 
     All agents decide from the *old* velocities, as in ``RVOSimulator::doStep``; positions are not
-    advanced (do ``positions += new_velocities * dt`` yourself). Arithmetic is float32 like RVO2.
+    advanced (do ``positions += new_velocities * dt`` yourself). Arithmetic is float32 and the
+    results are those of RVO2 2.0.3 (see the module docstring). Every call checks its inputs;
+    package code whose inputs are valid by construction can skip that with
+    ``_orca_velocities_unchecked`` (same arguments, same results).
 
     Args:
         positions: ``(B, N, 2)`` agent centres, m.
@@ -333,10 +547,13 @@ def orca_velocities(positions, velocities, pref_velocities, radii, max_speeds, *
             agents are ignored as neighbours, get velocity 0, and their entries may hold anything.
 
     Returns:
-        ``(B, N, 2)`` float64 array of new velocities, m/s (values are float32-exact).
+        ``(B, N, 2)`` float64 array of new velocities, m/s (values are float32-exact). Where an
+        agent's linear program is infeasible, RVO2's linearProgram3 (and so this function) can
+        return more than its max speed.
 
     Raises:
-        ValueError: on wrong shapes, non-finite (or float32-overflowing) inputs, negative radii or
+        ValueError: naming the offending value (and, for arrays, its index): on wrong shapes,
+            non-finite (or float32-overflowing) inputs, negative radii or
             max speeds, ``dt`` or ``time_horizon`` <= 0, ``neighbor_dist`` < 0 or
             ``max_neighbors`` not an integer >= 0.
     """
@@ -349,10 +566,12 @@ def orca_half_planes(positions, velocities, radii, agent, *, neighbor_dist=10.0,
                      time_horizon=5.0, dt=0.25):
     """The ORCA half-planes one agent of one scene must respect, as :func:`orca_velocities` builds.
 
-    Built by the kernel's own helpers (``_neighbors``, ``_orca_line``): exactly the constraints of
-    the agent's linear program. Line ``k`` permits ``v`` with ``det(directions[k], v - points[k])
-    >= 0`` (left of the direction, as in RVO2); ``points[k] = v_agent + u / 2``, ``u`` the smallest
-    change of the relative velocity that clears neighbour ``neighbors[k]``'s velocity obstacle.
+    Built by the kernel's own helpers (``_neighbors_by_index`` / ``_neighbors``, ``_orca_line``):
+    exactly the constraints of the agent's linear program (a neighbour whose line RVO2 fills with
+    NaN, e.g. a coincident one with the same velocity, constrains nothing and is left out). Line
+    ``k`` permits ``v`` with ``det(directions[k], v - points[k]) >= 0`` (left of the direction, as
+    in RVO2); ``points[k] = v_agent + u / 2``, ``u`` the smallest change of the relative velocity
+    that clears neighbour ``neighbors[k]``'s velocity obstacle.
 
     Args:
         positions: ``(N, 2)`` agent centres, m.
@@ -385,13 +604,21 @@ def orca_half_planes(positions, velocities, radii, agent, *, neighbor_dist=10.0,
     pos, vel, _, rad, _, mask = _validate(pos[None], vel[None], np.zeros((1, n_a, 2)), rad[None],
                                           np.ones((1, n_a)), None)
     range_sq, cap, inv_th, inv_dt = _constants(neighbor_dist, max_neighbors, time_horizon, dt, n_a)
-    nb_j = np.empty(cap, np.int64)
-    count = _neighbors(pos, mask, 0, agent, range_sq, cap, np.empty(cap, np.float32), nb_j)
+    perm = np.empty(n_a, np.int64)
+    node = np.empty((max(2 * n_a - 1, 1), 4), np.int64)
+    box = np.empty((max(2 * n_a - 1, 1), 4), np.float32)
+    stack = np.empty((2 * n_a + 2, 3), np.int64)
+    nb_d, nb_j = np.empty(cap, np.float32), np.empty(cap, np.int64)
+    count = _neighbors_by_index(pos, mask, 0, agent, range_sq, cap, nb_d, nb_j)
+    if count < 0:  # as the kernel does
+        count = -count - 1
+        if _build_tree(pos, mask, 0, perm, node, box, stack) > _LEAF:
+            count = _neighbors(pos, 0, agent, range_sq, cap, nb_d, nb_j, perm, node, box, stack)
     (pix, piy), (vix, viy), ri = pos[0, agent], vel[0, agent], rad[0, agent]
     neighbors, lines = [], []
     for j in nb_j[:count]:
         ok, *line = _orca_line(pix, piy, vix, viy, ri, pos[0, j, 0], pos[0, j, 1], vel[0, j, 0],
-                               vel[0, j, 1], rad[0, j], bool(agent < j), inv_th, inv_dt)
+                               vel[0, j, 1], rad[0, j], inv_th, inv_dt)
         if ok:
             neighbors.append(int(j))
             lines.append(line)

@@ -39,3 +39,20 @@ def test_step_matches_reference_pipeline(config):
             np.testing.assert_array_equal(getattr(events, name)[live], getattr(ref, name)[live])
             assert not getattr(events, name)[done].any()
         np.testing.assert_array_equal(sim.humans[done], humans[done])  # finished ones frozen
+
+
+def test_a_cache_compiled_against_another_orca_is_dropped(tmp_path):
+    from mibe_lab.sim import fused_step
+
+    stale = tmp_path / "fused_step.advance-26.py311.1.nbc"
+    index = tmp_path / "fused_step.advance-26.py311.nbi"
+    other = tmp_path / "orca._lp1-48.py311.nbi"
+    for path in (stale, index, other):
+        path.write_text("compiled")
+    (tmp_path / "fused_step.orca-stamp").write_text("an older orca.py")
+    fused_step._drop_stale_cache({tmp_path})
+    assert not stale.exists() and not index.exists() and other.exists()
+    # the stamp now matches: a fresh cache is kept
+    stale.write_text("compiled")
+    fused_step._drop_stale_cache({tmp_path})
+    assert stale.exists()
