@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/bench_orca.py``. Prints microseconds per call for the robot's scene
 (the robot plus 5 or 10 humans, batch 1 and 16) through ``orca_velocities`` (validates every
-call), ``_orca_velocities_unchecked`` (the same result, no checks), the validation alone and the
+call), ``orca_velocities_unchecked`` (the same result, no checks), the validation alone and the
 numba kernel alone; plus a crowded 30-agent scene, where the kernel walks RVO2's kd-tree.
 Numbers are only comparable within one run on an otherwise idle machine.
 """
@@ -46,7 +46,7 @@ def main() -> None:
         out = np.empty((batch, agents, 2), np.float32)
         used = np.empty((batch, agents), np.bool_)
         times = (_timeit(lambda: orca.orca_velocities(*args, **kw)),  # noqa: B023
-                 _timeit(lambda: orca._orca_velocities_unchecked(*args, **kw)),  # noqa: B023
+                 _timeit(lambda: orca.orca_velocities_unchecked(*args, **kw)),  # noqa: B023
                  _timeit(lambda: orca._validate(*args, None)),  # noqa: B023
                  _timeit(lambda: orca._orca_kernel(*arrays, mask, *constants, out, used)))  # noqa: B023
         label = f"B={batch} N={agents} ({side:g} m)"

@@ -224,6 +224,12 @@ def direction_reward(
     if tuple(next_robot.shape) != tuple(robot.shape):
         raise ValueError(f"next_robot has shape {tuple(next_robot.shape)}; "
                          f"expected {tuple(robot.shape)} like robot")
+    return direction_term(config, robot, humans, next_robot, mask)
+
+
+def direction_term(config: RewardConfig, robot: Any, humans: Any, next_robot: Any,
+                   mask: Any = None) -> Any:
+    """``direction_reward`` without its input checks, for states the caller has checked."""
     xp = _ops(robot)
     repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask,
                                  config.apf_distance).sum(-2)

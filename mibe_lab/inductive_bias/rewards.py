@@ -50,7 +50,7 @@ import numpy as np
 
 from mibe_lab.config import REWARD_KINDS, RewardConfig
 from mibe_lab.frames import _ops
-from mibe_lab.inductive_bias.apf import direction_reward, validate_state
+from mibe_lab.inductive_bias.apf import direction_reward, direction_term, validate_state
 from mibe_lab.sim.events import StepEvents, step_events
 
 TERMS = ("direction", "goal", "collision", "safety", "position", "total")
@@ -114,6 +114,7 @@ def reward_terms(
     dt: float,
     *,
     mask: Any = None,
+    validate: bool = True,
 ) -> dict[str, Any]:
     """Every term of the selected reward, ``(B,)`` each, keyed by ``TERMS``.
 
@@ -127,12 +128,16 @@ def reward_terms(
         dt: step length, s (only CrowdNav's discomfort term uses it).
         mask: optional ``(B, N)`` bool, True for present humans (direction term only); by default
             those with finite ``events.separation`` (``step_events`` marks padded ones ``inf``).
+        validate: check shapes and radii first (the public boundary). The simulator and the
+            planners pass ``False`` for states they built themselves, which saves the checks and
+            their host syncs on every step.
 
     Returns:
         ``{"direction", "goal", "collision", "safety", "position", "total"}``; terms a kind does not
         use are 0, and ``total = direction + position``, ``position = goal + collision + safety``.
     """
-    _validate(config, robot, humans, next_robot, next_humans, events, dt, mask)
+    if validate:
+        _validate(config, robot, humans, next_robot, next_humans, events, dt, mask)
     xp = _ops(robot)
     zero = xp.zeros_like(events.goal_distance)
     if config.kind in ("mibe", "mibe_position"):
@@ -157,7 +162,8 @@ def reward_terms(
     if config.kind == "mibe":
         if mask is None:
             mask = xp.isfinite(events.separation)
-        direction = direction_reward(config, robot, humans, next_robot, mask=mask)
+        direction = (direction_reward(config, robot, humans, next_robot, mask=mask) if validate
+                     else direction_term(config, robot, humans, next_robot, mask))
     else:
         direction = zero
     position = goal + collision + safety
@@ -212,9 +218,11 @@ def reward(
     dt: float,
     *,
     mask: Any = None,
+    validate: bool = True,
 ) -> Any:
     """The reward of one step, ``(B,)``: ``reward_terms(...)["total"]`` (arguments as there)."""
-    terms = reward_terms(config, robot, humans, next_robot, next_humans, events, dt, mask=mask)
+    terms = reward_terms(config, robot, humans, next_robot, next_humans, events, dt, mask=mask,
+                         validate=validate)
     return terms["total"]
 
 

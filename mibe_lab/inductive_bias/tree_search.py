@@ -149,7 +149,7 @@ def environment_reward_fn(reward_config: RewardConfig, env_config: EnvConfig) ->
         events = step_events(robot, humans, next_robot, next_humans,
                              d_safe=env_config.discomfort_dist, mask=mask)
         r = reward(reward_config, robot, humans, next_robot, next_humans, events,
-                   env_config.time_step, mask=mask)
+                   env_config.time_step, mask=mask, validate=False)  # states of the planner's own
         return r, events.collision | events.success
 
     return reward_fn

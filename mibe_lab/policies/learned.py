@@ -136,7 +136,7 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
         next_r = self._next_robot(r).reshape(rows, -1)
         events = step_events(rep_r, rep_h, next_r, rep_next_h, d_safe=self.env_config.discomfort_dist)
         rew = reward(self.reward_config, rep_r, rep_h, next_r, rep_next_h, events,
-                     self.env_config.time_step)
+                     self.env_config.time_step, validate=False)  # checked once above
         f = featurize(next_r, rep_next_h)
         v = self.net.value(f.robot.unsqueeze(1), f.humans.unsqueeze(1), None)[:, -1]
         terminal = events.collision | events.success

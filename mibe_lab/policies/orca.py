@@ -15,7 +15,7 @@ from mibe_lab.config import EnvConfig
 from mibe_lab.frames import check_state
 from mibe_lab.policies.base import on_live_rows
 from mibe_lab.sim.crowd import preferred_velocity
-from mibe_lab.sim.orca import orca_velocities
+from mibe_lab.sim.orca import orca_velocities_unchecked
 
 
 class OrcaPolicy:
@@ -38,6 +38,12 @@ class OrcaPolicy:
 
     def _act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
         check_state(robot, humans)
+        for name, state in (("robot", robot), ("human", humans)):
+            if not np.isfinite(state).all():
+                raise ValueError(f"{name} state holds a non-finite value; states must be finite")
+        if (robot[:, 4] <= 0).any() or (humans[..., 4] <= 0).any():
+            raise ValueError(f"radii must be > 0 (robot {robot[:, 4].min()!r}, humans "
+                             f"{humans[..., 4].min() if humans.size else None!r})")
         c = self.config
         pad = c.orca_radius_padding + self.safety_space
         positions = np.concatenate([robot[:, None, :2], humans[..., :2]], 1)
@@ -46,8 +52,9 @@ class OrcaPolicy:
         pref[:, 0] = preferred_velocity(robot[:, :2], robot[:, 5:7], c.v_pref)
         radii = np.concatenate([robot[:, None, 4], humans[..., 4]], 1) + pad
         max_speeds = np.concatenate([robot[:, None, 7], np.full(humans.shape[:2], c.v_pref)], 1)
-        new = orca_velocities(positions, velocities, pref, radii, max_speeds,
-                              neighbor_dist=c.orca_neighbor_dist,
-                              max_neighbors=c.orca_max_neighbors,
-                              time_horizon=c.orca_time_horizon, dt=c.time_step)
+        # the state was checked above and every array here is built from it: skip ORCA's own checks
+        new = orca_velocities_unchecked(positions, velocities, pref, radii, max_speeds,
+                                        neighbor_dist=c.orca_neighbor_dist,
+                                        max_neighbors=c.orca_max_neighbors,
+                                        time_horizon=c.orca_time_horizon, dt=c.time_step)
         return np.asarray(new[:, 0], dtype=float)

@@ -503,7 +503,7 @@ def _orca_with_flags(positions, velocities, pref_velocities, radii, max_speeds, 
     return out.astype(np.float64), used
 
 
-def _orca_velocities_unchecked(positions, velocities, pref_velocities, radii, max_speeds, *,
+def orca_velocities_unchecked(positions, velocities, pref_velocities, radii, max_speeds, *,
                                neighbor_dist=10.0, max_neighbors=10, time_horizon=5.0, dt=0.25,
                                mask=None):
     """:func:`orca_velocities` without any input checks, for callers that checked already.
@@ -531,7 +531,7 @@ def orca_velocities(positions, velocities, pref_velocities, radii, max_speeds, *
     advanced (do ``positions += new_velocities * dt`` yourself). Arithmetic is float32 and the
     results are those of RVO2 2.0.3 (see the module docstring). Every call checks its inputs;
     package code whose inputs are valid by construction can skip that with
-    ``_orca_velocities_unchecked`` (same arguments, same results).
+    ``orca_velocities_unchecked`` (same arguments, same results).
 
     Args:
         positions: ``(B, N, 2)`` agent centres, m.

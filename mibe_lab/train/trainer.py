@@ -300,7 +300,7 @@ class Trainer:
             actions = np.asarray(self.policy.last_actions)
             events = sim.step(velocity)
             rewards = np.asarray(reward_fn(c.reward, robot, humans, sim.robot, sim.humans, events,
-                                           c.env.time_step))
+                                           c.env.time_step, validate=False))  # the simulator's own
             robot_w, humans_w = tracker.windows(sim.robot, sim.humans)
             terminal = events.collision | events.success
             self.replay.add(robot_w, humans_w, actions, rewards, terminal)

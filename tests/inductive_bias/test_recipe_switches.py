@@ -94,3 +94,39 @@ def test_goal_alignment_by_hand():
     assert apf.goal_alignment(RewardConfig(), robot, far)[0] == pytest.approx(1.0)
     at_goal = _robot(0.0, 4.0)
     assert apf.goal_alignment(RewardConfig(), at_goal, far)[0] == 1.0  # no force: no direction
+
+
+def test_unvalidated_reward_is_the_same_number():
+    from mibe_lab.config import scenario_config
+    from mibe_lab.policies import make_policy
+    from mibe_lab.sim.crowd import CrowdSim
+
+    env = scenario_config("general_dense")
+    sim, orca = CrowdSim(env, 8), make_policy("orca", env)
+    sim.reset(np.arange(8))
+    for _ in range(6):
+        robot, humans = sim.robot.copy(), sim.humans.copy()
+        events = sim.step(orca.act(sim.robot, sim.humans))
+        for kind in ("mibe", "mibe_position", "crowdnav", "sg_dqn"):
+            cfg = RewardConfig(kind=kind)
+            checked = rewards.reward(cfg, robot, humans, sim.robot, sim.humans, events, 0.25)
+            unchecked = rewards.reward(cfg, robot, humans, sim.robot, sim.humans, events, 0.25,
+                                       validate=False)
+            np.testing.assert_array_equal(checked, unchecked)
+
+
+def test_orca_policy_still_names_bad_states():
+    from mibe_lab.config import scenario_config
+    from mibe_lab.policies import make_policy
+
+    orca = make_policy("orca", scenario_config("general_dense"))
+    robot, humans = _robot(), _human(1.0, 0.0)
+    assert np.isfinite(orca.act(robot, humans)).all()
+    bad = robot.copy()
+    bad[0, 0] = np.nan
+    with pytest.raises(ValueError, match="robot state holds a non-finite"):
+        orca.act(bad, humans)
+    thin = humans.copy()
+    thin[..., 4] = -0.1
+    with pytest.raises(ValueError, match="radii must be > 0"):
+        orca.act(robot, thin)

@@ -407,11 +407,11 @@ def test_speed_limit_finite_and_masking(kw):
 @settings(max_examples=100, deadline=None)
 @given(crowds())
 def test_unchecked_entry_is_the_checked_one(kw):
-    np.testing.assert_array_equal(orca._orca_velocities_unchecked(**kw), orca_velocities(**kw))
+    np.testing.assert_array_equal(orca.orca_velocities_unchecked(**kw), orca_velocities(**kw))
     # Any float dtype and memory layout: it converts like the checked entry does.
     views = {k: (np.asfortranarray(v) if isinstance(v, np.ndarray) and k != "mask" else v)
              for k, v in kw.items()}
-    np.testing.assert_array_equal(orca._orca_velocities_unchecked(**views), orca_velocities(**kw))
+    np.testing.assert_array_equal(orca.orca_velocities_unchecked(**views), orca_velocities(**kw))
 
 
 def test_unchecked_entry_defaults_and_padding():
@@ -419,10 +419,10 @@ def test_unchecked_entry_defaults_and_padding():
     pos, vel, pref, radii, vmax, mask = random_scenes(rng, 20, 12)
     for m in (None, mask):
         np.testing.assert_array_equal(
-            orca._orca_velocities_unchecked(pos, vel, pref, radii, vmax, mask=m),
+            orca.orca_velocities_unchecked(pos, vel, pref, radii, vmax, mask=m),
             orca_velocities(pos, vel, pref, radii, vmax, mask=m))
         np.testing.assert_array_equal(
-            orca._orca_velocities_unchecked(pos, vel, pref, radii, vmax, neighbor_dist=2.0,
+            orca.orca_velocities_unchecked(pos, vel, pref, radii, vmax, neighbor_dist=2.0,
                                             max_neighbors=3, time_horizon=1.5, dt=0.1, mask=m),
             orca_velocities(pos, vel, pref, radii, vmax, neighbor_dist=2.0, max_neighbors=3,
                             time_horizon=1.5, dt=0.1, mask=m))
