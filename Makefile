@@ -5,6 +5,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.mibe_lab_installed
+CLUSTER_STAMP := $(VENV)/.mibe_lab_cluster_installed
 TORCH_SPEC ?= torch==2.13.0
 OUT ?= out/reproduce
 
@@ -18,10 +19,15 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q --no-deps pyrvo==0.4.3
 	touch $(STAMP)
 
+# the Ray backend's tests need the optional extra; `make reproduce` does not install it
+$(CLUSTER_STAMP): $(STAMP)
+	$(BIN)/python -m pip install -q -e ".[test,cluster]"
+	touch $(CLUSTER_STAMP)
+
 reproduce: $(STAMP)
 	$(BIN)/mibe-lab reproduce --out $(OUT)
 
-test: $(STAMP)
+test: $(CLUSTER_STAMP)
 	$(BIN)/python -m pytest -q -m "not slow" tests
 	$(BIN)/python -m pytest -q --nbval-lax --nbval-current-env \
 		--nbval-sanitize-with notebooks/sanitize.cfg notebooks

@@ -28,9 +28,21 @@ def _evaluate(args: argparse.Namespace) -> int:
                          "(e.g. data/checkpoints/<scene>/<method>.pt or runs/NAME/best.pt)")
     else:
         policy = make_policy(args.method, config)
+    if not args.shield and (args.shield_horizon is not None or args.shield_margin is not None):
+        raise ValueError("--shield-horizon and --shield-margin need --shield")
+    if args.shield:
+        from mibe_lab.config import ShieldConfig
+        from mibe_lab.policies.shield import Shielded
+
+        shield = {k: v for k, v in (("horizon_steps", args.shield_horizon),
+                                    ("margin", args.shield_margin)) if v is not None}
+        policy = Shielded(policy, config, ShieldConfig(**shield))
     records = run_episodes(policy, config, args.episodes, phase=args.phase, seed=args.seed)
     metrics = compute_metrics(records)
     metrics.update(method=args.method, scenario=args.scenario, phase=args.phase, seed=args.seed)
+    if args.shield:
+        metrics.update(shield=vars(policy.config).copy(), shield_stats=policy.stats())
+        print(f"shield {policy.config}: {policy.stats()}")
     print(f"{args.method} on {args.scenario}, {args.episodes} {args.phase} episodes (seed {args.seed})")
     print(format_table({args.method: metrics}))
     if args.json:
@@ -86,12 +98,19 @@ def _reproduce(args: argparse.Namespace) -> int:
 
         rewrite_tables(Path(args.out))
         return 0
-    if args.retrain:
-        from mibe_lab.retrain import retrain
+    if args.address is not None and args.backend != "ray":
+        raise ValueError(f"--address {args.address} needs --backend ray")
+    try:
+        if args.retrain:
+            from mibe_lab.retrain import retrain
 
-        retrain(args.runs, jobs=args.jobs)
-    episodes = args.episodes or settings.fast_or(500, 50)
-    reproduce(Path(args.out), episodes=episodes, jobs=args.jobs)
+            retrain(args.runs, jobs=args.jobs, backend=args.backend, address=args.address)
+        episodes = args.episodes or settings.fast_or(500, 50)
+        reproduce(Path(args.out), episodes=episodes, jobs=args.jobs, backend=args.backend,
+                  address=args.address)
+    except ConnectionError as error:  # an unreachable --address
+        print(f"mibe-lab: error: {error}", file=sys.stderr)
+        return 2
     return 0
 
 
@@ -124,6 +143,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--memory", choices=("window", "episode"), default="window",
                     help="recurrent networks: rebuild the memory from the training window at every "
                          "step (default) or carry it through the episode")
+    ev.add_argument("--shield", action="store_true",
+                    help="wrap the policy in the safety shield (mibe_lab.policies.shield)")
+    ev.add_argument("--shield-horizon", type=int, default=None,
+                    help="shield look-ahead in time steps (default: ShieldConfig)")
+    ev.add_argument("--shield-margin", type=float, default=None,
+                    help="shield extra clearance in m (default: ShieldConfig)")
     ev.set_defaults(func=_evaluate)
 
     tr = sub.add_parser("train", help="train a learned method (checkpoints; --resume continues)")
@@ -167,6 +192,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="rebuild the tables in --out from its stored metrics, without evaluating")
     rp.add_argument("--runs", type=Path, default=Path("runs/retrain"),
                     help="run folders of --retrain")
+    rp.add_argument("--backend", choices=("local", "ray"), default="local",
+                    help="local: processes on this machine (default); ray: one Ray task per run and "
+                         "per evaluation (pip install -e '.[cluster]'; see environment.md)")
+    rp.add_argument("--address", default=None,
+                    help="with --backend ray: the cluster to join (auto, HOST:PORT or ray://HOST:PORT); "
+                         "default: start a local Ray with --jobs CPUs")
     rp.set_defaults(func=_reproduce)
 
     bn = sub.add_parser("bench", help="simulator throughput benchmark")

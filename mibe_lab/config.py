@@ -397,3 +397,32 @@ def apply_overrides(config: ExperimentConfig, items: list[str] | tuple[str, ...]
     return dataclasses.replace(config, **{
         section: dataclasses.replace(getattr(config, section), **values)
         for section, values in changes.items()})
+
+
+SHIELD_PREDICTIONS = ("constant_velocity", "learned")
+
+
+@dataclass(frozen=True)
+class ShieldConfig:
+    """The safety shield around a policy (``mibe_lab.policies.shield``); ours, not the paper's.
+
+    The defaults were chosen on validation crowds (notebook 13 shows the sweep), never on test crowds.
+    """
+
+    horizon_steps: int = 4
+    """Look-ahead in time steps (x dt = 1 s at dt 0.25): how long the robot is assumed to hold a
+    candidate velocity while the predicted humans walk on."""
+    margin: float = 0.0
+    """Extra clearance in m on both tests: a sweep is rejected if it comes closer than
+    ``discomfort_dist + margin`` (first test) or ``margin`` (second, contact) to a predicted human."""
+    prediction: str = "constant_velocity"
+    """How humans are predicted over the horizon: ``constant_velocity`` or ``learned`` (the wrapped
+    Q policy's state predictor, or one passed to the shield; one network call per step)."""
+
+    def __post_init__(self) -> None:
+        _check(isinstance(self.horizon_steps, int) and not isinstance(self.horizon_steps, bool)
+               and self.horizon_steps >= 1,
+               f"shield horizon_steps={self.horizon_steps!r}; must be an int >= 1")
+        _check(self.margin >= 0, f"shield margin={self.margin!r}; must be >= 0")
+        _check(self.prediction in SHIELD_PREDICTIONS,
+               f"shield prediction={self.prediction!r}; allowed: {SHIELD_PREDICTIONS}")

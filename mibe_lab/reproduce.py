@@ -174,14 +174,21 @@ def _same_as(job: Job) -> Job | None:
     return None
 
 
-def run_jobs(jobs: list[Job], episodes: int, n_procs: int,
-             progress: bool = True) -> dict[Job, tuple[EpisodeRecords, dict]]:
+def run_jobs(jobs: list[Job], episodes: int, n_procs: int, progress: bool = True,
+             backend: str = "local",
+             address: str | None = None) -> dict[Job, tuple[EpisodeRecords, dict]]:
     """Evaluate ``jobs`` (``n_procs`` processes; 1 runs here), reusing equivalent evaluations.
 
     A progress bar counts the evaluations (with its ETA) and prints one line per finished one.
+    ``backend="ray"`` makes each evaluation a Ray task (``mibe_lab.cluster``) on the cluster at
+    ``address``, or on a local Ray with ``n_procs`` CPUs when ``address`` is None.
     """
     from tqdm.auto import tqdm
 
+    if backend not in ("local", "ray"):
+        raise ValueError(f"backend={backend!r}; allowed: ('local', 'ray')")
+    if address is not None and backend != "ray":
+        raise ValueError(f"address={address!r} needs backend='ray' (got {backend!r})")
     unique = [j for j in jobs if _same_as(j) not in jobs]
     bar = tqdm(total=len(unique), desc="evaluations", unit="eval", disable=not progress,
                dynamic_ncols=True)
@@ -193,14 +200,21 @@ def run_jobs(jobs: list[Job], episodes: int, n_procs: int,
         bar.update(1)
 
     done = []
-    if n_procs <= 1:
+    # slowest first (tree search, then many humans) so the processes finish together
+    order = sorted(unique, key=lambda j: (j.planning is False, j.method not in ("mibe", "sg_dqn",
+                                          "rgl"), j.scene != "dense"))
+    if backend == "ray":
+        from mibe_lab.cluster import map_unordered
+
+        for result in map_unordered(evaluate_job, [(j, episodes) for j in order], address=address,
+                                    num_cpus=n_procs):
+            done.append(result)
+            report(result[0], result[2])
+    elif n_procs <= 1:
         for j in unique:
             done.append(evaluate_job(j, episodes))
             report(j, done[-1][2])
     else:
-        # slowest first (tree search, then many humans) so the processes finish together
-        order = sorted(unique, key=lambda j: (j.planning is False, j.method not in ("mibe", "sg_dqn",
-                                              "rgl"), j.scene != "dense"))
         # spawn: forking a process that already runs torch threads can deadlock
         with ProcessPoolExecutor(max_workers=n_procs, mp_context=get_context("spawn")) as pool:
             futures = [pool.submit(evaluate_job, j, episodes) for j in order]
@@ -357,7 +371,7 @@ def rewrite_tables(folder: Path, scenes: tuple[str, ...] = SCENES) -> None:
 
 
 def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
-              jobs: int = 1) -> dict:
+              jobs: int = 1, backend: str = "local", address: str | None = None) -> dict:
     """Evaluate every shipped checkpoint on ``scenes``; print and write the tables and figures.
 
     Returns ``{scene: {row: metrics}}`` for the main tables and ``{"<scene>/ablation": ...}``
@@ -375,7 +389,7 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
     out.mkdir(parents=True, exist_ok=True)
     all_jobs = [job for scene in scenes for job in plan_jobs(scene)]
     start = time.perf_counter()
-    results = run_jobs(all_jobs, episodes, jobs)
+    results = run_jobs(all_jobs, episodes, jobs, backend=backend, address=address)
     for job, (_, metrics) in results.items():
         metrics.update(run_budget(job.scene, job.label))
     tables: dict[str, dict[str, dict[str, Any]]] = {}

@@ -6,7 +6,8 @@ for every method, ``PROTOCOL_EPISODES``) with the package's one update ratio
 (``TrainConfig.updates_per_step`` over ``num_envs``), then ships its best validation checkpoint as
 ``data/checkpoints/<scene>/<name>.pt``. Runs go ``jobs`` at a time (one torch thread each; on a
 2-core laptop use 2). Interrupt it whenever: a rerun resumes each unfinished run from its
-``last.pt`` and skips runs marked done.
+``last.pt`` and skips runs marked done. ``--backend ray`` runs them as Ray tasks instead, on a
+cluster or a local Ray (``mibe_lab.cluster``; the ``cluster`` extra), with the same resume rules.
 
 Names: a method (``cadrl`` ... ``mibe``), an ablation network (``train.methods.ABLATIONS``), or a
 seed copy ``<name>_seed<k>``.
@@ -31,6 +32,8 @@ PROTOCOL_EPISODES = 10_000
 """Training episodes of every run of the plan (the CrowdNav family's number)."""
 SEEDS = (0, 1, 2)
 """Training seeds of every method and ablation network."""
+BACKENDS = ("local", "ray")
+"""Where runs go: a pool of subprocesses on this machine, or Ray tasks (the ``cluster`` extra)."""
 
 
 @dataclass(frozen=True)
@@ -57,8 +60,12 @@ class RunSpec:
         """The learned method this run trains."""
         return self.learner or method_of(self.name)
 
-    def train_args(self, runs: Path) -> list[str]:
-        """Arguments of ``mibe-lab train`` for this run (``--resume`` added when resuming)."""
+    def train_args(self, runs: Path, resume: bool = False) -> list[str]:
+        """Arguments of ``mibe-lab train`` for this run.
+
+        ``resume=True`` adds ``--resume`` and leaves the ``--set`` overrides out: a resumed run keeps
+        the config stored in its ``last.pt``.
+        """
         args = ["train", "--method", self.method, "--scenario", self.scene, "--seed", str(self.seed),
                 "--out", str(self.folder(runs)), "--episodes", str(self.episodes), "--no-progress"]
         base = shipped_base(self.name)
@@ -67,7 +74,9 @@ class RunSpec:
             if not multi_interaction:
                 args.append("--no-multi-interaction")
             args += ["--reward-kind", kind]
-        if self.overrides:
+        if resume:
+            args.append("--resume")
+        elif self.overrides:
             args += ["--set", *self.overrides]
         return args
 
@@ -96,6 +105,40 @@ def _ship(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
     return ship_run(folder, spec.scene, spec.name, data_dir=data_dir)
 
 
+def train_run(spec: RunSpec, runs: Path, log=print,
+              preexec_fn: Callable[[], object] | None = None) -> float:
+    """Train ``spec`` into its run folder, resuming from its ``last.pt`` if it has one.
+
+    Runs ``mibe-lab train`` in a subprocess (output appended to ``train.out``, after a line naming
+    the command; ``preexec_fn`` runs in it before it starts). Returns the wall time in s.
+
+    Raises:
+        RuntimeError: the training exited with an error.
+    """
+    folder = spec.folder(runs)
+    args = spec.train_args(runs, resume=(folder / "last.pt").exists())
+    folder.mkdir(parents=True, exist_ok=True)
+    log(f"start {folder.name}: mibe-lab {' '.join(args)}")
+    start = time.perf_counter()
+    with (folder / "train.out").open("a") as out:
+        out.write(f"$ mibe-lab {' '.join(args)}\n")
+        out.flush()
+        code = subprocess.call([sys.executable, "-m", "mibe_lab.cli", *args], stdout=out,
+                               stderr=subprocess.STDOUT, preexec_fn=preexec_fn)
+    if code != 0:
+        raise RuntimeError(f"training {folder.name} failed (exit {code}); see {folder / 'train.out'}")
+    return time.perf_counter() - start
+
+
+def ship(spec: RunSpec, runs: Path, data_dir: Path | None = None,
+         finish: Callable[[RunSpec, Path, Path | None], Path] = _ship) -> Path:
+    """``finish`` a trained run (default: ship it into ``data_dir``), then mark it ``DONE``."""
+    folder = spec.folder(runs)
+    target = finish(spec, folder, data_dir)
+    (folder / DONE).write_text(f"{target}\n")
+    return target
+
+
 def run_one(spec: RunSpec, runs: Path, log=print, data_dir: Path | None = None,
             finish: Callable[[RunSpec, Path, Path | None], Path] = _ship) -> Path:
     """Train (or resume) ``spec``, then ``finish`` it (default: ship it into ``data_dir``).
@@ -106,20 +149,9 @@ def run_one(spec: RunSpec, runs: Path, log=print, data_dir: Path | None = None,
     if (folder / DONE).exists():
         log(f"skip {folder.name}: already shipped")
         return Path((folder / DONE).read_text().strip())
-    args = spec.train_args(runs)
-    if (folder / "last.pt").exists():
-        args.append("--resume")
-    folder.mkdir(parents=True, exist_ok=True)
-    log(f"start {folder.name}: mibe-lab {' '.join(args)}")
-    start = time.perf_counter()
-    with (folder / "train.out").open("a") as out:
-        code = subprocess.call([sys.executable, "-m", "mibe_lab.cli", *args], stdout=out,
-                               stderr=subprocess.STDOUT)
-    if code != 0:
-        raise RuntimeError(f"training {folder.name} failed (exit {code}); see {folder / 'train.out'}")
-    target = finish(spec, folder, data_dir)
-    (folder / DONE).write_text(f"{target}\n")
-    log(f"done {folder.name} in {(time.perf_counter() - start) / 60:.1f} min -> {target}")
+    wall_s = train_run(spec, runs, log)
+    target = ship(spec, runs, data_dir, finish)
+    log(f"done {folder.name} in {wall_s / 60:.1f} min -> {target}")
     return target
 
 
@@ -137,11 +169,25 @@ def select(plan: tuple[RunSpec, ...], runs: Path, only: list[str] | None) -> lis
 def retrain(runs: Path = Path("runs/retrain"), jobs: int = 2,
             plan: tuple[RunSpec, ...] = PLAN, only: list[str] | None = None,
             data_dir: Path | None = None,
-            finish: Callable[[RunSpec, Path, Path | None], Path] = _ship) -> list[Path]:
-    """Run ``plan`` (or the named runs of it, in that order), ``jobs`` at a time."""
+            finish: Callable[[RunSpec, Path, Path | None], Path] = _ship, backend: str = "local",
+            address: str | None = None) -> list[Path]:
+    """Run ``plan`` (or the named runs of it, in that order), ``jobs`` at a time.
+
+    ``backend="ray"`` runs each as a Ray task instead (``mibe_lab.cluster.retrain_on_ray``): on the
+    cluster at ``address``, or on a local Ray with ``jobs`` CPUs when ``address`` is None.
+    """
     if jobs < 1:
         raise ValueError(f"jobs={jobs!r}; must be >= 1")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend={backend!r}; allowed: {BACKENDS}")
+    if address is not None and backend != "ray":
+        raise ValueError(f"address={address!r} needs backend='ray' (got {backend!r})")
     todo = select(plan, runs, only)
+    if backend == "ray":
+        from mibe_lab.cluster import retrain_on_ray
+
+        return retrain_on_ray(todo, runs, data_dir=data_dir, finish=finish, address=address,
+                              num_cpus=jobs)
     failures: list[str] = []
 
     def one(spec: RunSpec) -> Path | None:
@@ -161,14 +207,26 @@ def retrain(runs: Path = Path("runs/retrain"), jobs: int = 2,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mibe_lab.retrain [--runs DIR] [--jobs N] [--only RUN ...]``."""
+    """``python -m mibe_lab.retrain [--runs DIR] [--jobs N] [--only RUN ...] [--backend ray]``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("runs/retrain"))
-    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--jobs", type=int, default=2,
+                        help="runs side by side (with --backend ray and no --address: Ray's CPUs)")
     parser.add_argument("--only", nargs="+", default=None,
                         help="run folder names to run, in this order (default: the whole plan)")
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help="local: subprocesses on this machine; ray: one Ray task per run")
+    parser.add_argument("--address", default=None,
+                        help="with --backend ray: the cluster (auto, HOST:PORT or ray://HOST:PORT); "
+                             "default: start a local Ray")
     args = parser.parse_args(argv)
-    retrain(args.runs, args.jobs, only=args.only)
+    if args.address is not None and args.backend != "ray":
+        parser.error(f"--address {args.address} needs --backend ray")
+    try:
+        retrain(args.runs, args.jobs, only=args.only, backend=args.backend, address=args.address)
+    except ConnectionError as error:
+        print(f"retrain: error: {error}", file=sys.stderr)
+        return 2
     return 0
 
 

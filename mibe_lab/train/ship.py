@@ -44,9 +44,16 @@ def ship_run(run: str | Path, scene: str, method: str, data_dir: Path | None = N
     for src, dst in (("config.json", f"{method}.json"), ("train_log.csv", f"{method}_train_log.csv"),
                      ("val_log.csv", f"{method}_val_log.csv")):
         if (run / src).exists():
-            (_copy_log if src.endswith(".csv") else shutil.copyfile)(run / src, folder / dst)
+            (_copy_log if src.endswith(".csv") else _copy)(run / src, folder / dst)
     if (run / "learning_curve.png").exists():
         curves = data / "figures" / "learning_curves"
         curves.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(run / "learning_curve.png", curves / f"{scene}_{method}.png")
+        _copy(run / "learning_curve.png", curves / f"{scene}_{method}.png")
     return target
+
+
+def _copy(src: Path, dst: Path) -> None:
+    """Copy a file atomically (temp file + rename): a reader never sees half of it."""
+    tmp = dst.with_name(dst.name + ".tmp")
+    shutil.copyfile(src, tmp)
+    tmp.replace(dst)

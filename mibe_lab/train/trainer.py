@@ -121,6 +121,9 @@ class Trainer:
         elif (self.out / "last.pt").exists():
             raise ValueError(f"{self.out} already holds a run; pass resume=True (--resume) to continue "
                              "it or choose another --out")
+        else:  # logs without a checkpoint: a run stopped before its first last.pt starts over
+            for name in ("train_log.csv", "val_log.csv"):
+                (self.out / name).unlink(missing_ok=True)
         self.config, self.progress = config, progress
         env, train = config.env, config.train
         seed_everything(config.seed)

@@ -146,3 +146,14 @@ def test_huber_loss_is_used(tmp_path):
         losses[loss] = float(trainer.td_loss(trainer.replay.sample(8, np.random.default_rng(0))).detach())
     # rewards of 50 make every TD error far above 1: Huber is linear there, MSE quadratic
     assert losses["huber"] < losses["mse"] / 10
+
+
+def test_a_run_stopped_before_its_first_checkpoint_starts_its_logs_over(tmp_path):
+    tmp_path.joinpath("train_log.csv").write_text("episode,env_steps\n1,40\n2,80\n")
+    tmp_path.joinpath("val_log.csv").write_text("episode,success_rate\n")
+    trainer = Trainer(default_config("sg_dqn", episodes=2, num_envs=2, warmup_transitions=8,
+                                     batch_size=8, eval_interval=10, val_episodes=2), tmp_path,
+                      progress=False)
+    trainer.train()
+    rows = tmp_path.joinpath("train_log.csv").read_text().splitlines()
+    assert rows[0].startswith("episode,env_steps,updates") and len(rows) == 1 + trainer.counters["episodes"]

@@ -1,0 +1,269 @@
+"""A safety shield for any policy: veto the actions whose short sweep meets a predicted human.
+
+The paper's stated limitation is that its robot "still has a probability of collision"; every learned
+method here collides too. ``Shielded`` wraps any policy and checks, at every step, the velocity the
+policy chose against a prediction of the crowd over ``T = horizon_steps * dt``:
+
+1. **Candidates** ``k = 0 .. 81``: the policy's own velocity (k = 0), then the policy's 81 actions
+   (k = a + 1), ranked by the policy itself: value-lookahead policies by ``r + gamma_bar V(s')``
+   (``lookahead_values``, world-frame action indices), Q policies by the planner's Q
+   (``last_plan.q``, robot-centric indices), ORCA and any other policy by nearness to its velocity.
+2. **Prediction**: humans walk at constant velocity, or by a learned state predictor one step at a
+   time; the robot holds the candidate velocity for the whole horizon (its sweep).
+3. **Clearance** ``c_ki``: the smallest surface-to-surface distance between robot and human ``i``
+   over the horizon, by the simulator's closest approach of linear motions on each predicted step.
+4. **Tests**: candidate ``k`` passes at distance ``m`` if ``c_ki >= min(m, c_i(0))`` for every human,
+   where ``c_i(0)`` is the distance now: a robot already closer than ``m`` may hold or open the gap,
+   never close it. First ``m = d_safe + margin`` (discomfort), then ``m = margin`` (contact).
+5. **Choice**: the best-ranked candidate passing the first test, else the second, else the
+   candidate with the largest ``min_i c_ki`` (ties to the better ranked).
+
+The ranking is only needed where the policy's own velocity fails the first test, so a value policy
+pays its second lookahead there alone. Nothing is trained; the shield adds no memory of its own.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import torch
+
+from mibe_lab.config import EnvConfig, ShieldConfig
+from mibe_lab.frames import check_state, goal_heading
+from mibe_lab.policies.base import Policy
+from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
+from mibe_lab.sim.actions import NUM_ACTIONS, action_table, action_velocities
+from mibe_lab.sim.events import closest_approach
+
+TIERS = ("discomfort", "contact", "fallback")
+"""What picked the action, ``last_tier`` 1, 2 and 3."""
+TOLERANCE = 1e-9
+"""m; a robot that holds its distance exactly must not fail the test on rounding."""
+
+
+def predict_humans(humans: np.ndarray, steps: int, dt: float, predictor: Any = None) -> np.ndarray:
+    """Predicted human positions at the knots of the sweep.
+
+    Args:
+        humans: ``(B, N, 5)`` world human states.
+        steps: horizon in time steps.
+        dt: time step, s.
+        predictor: None for constant velocity, or a state predictor ``(B, N, 5) -> (B, N, 5)``
+            (``mibe_lab.nets.state_predictor``, torch), rolled out ``steps`` times.
+
+    Returns:
+        ``(B, S + 1, N, 2)`` positions, m, at ``S + 1`` evenly spaced times from now to the horizon:
+        ``S = 1`` (one straight segment) for constant velocity, ``S = steps`` for a predictor.
+    """
+    if predictor is None:
+        start = humans[..., :2]
+        return np.stack([start, start + humans[..., 2:4] * (steps * dt)], 1)
+    h = torch.as_tensor(humans, dtype=torch.float32)
+    knots = [h[..., :2]]
+    with torch.no_grad():
+        for _ in range(steps):
+            h = predictor(h, None)
+            knots.append(h[..., :2])
+    return torch.stack(knots, 1).double().numpy()
+
+
+def sweep_clearance(robot: np.ndarray, velocities: np.ndarray, human_knots: np.ndarray,
+                    human_radius: np.ndarray, horizon: float) -> np.ndarray:
+    """Smallest surface distance between the robot disc, held at each velocity, and each human.
+
+    Args:
+        robot: ``(B, 9)`` world robot states (position and radius are used).
+        velocities: ``(B, K, 2)`` candidate velocities, m/s, each held for the whole horizon.
+        human_knots: ``(B, S + 1, N, 2)`` human positions at ``S + 1`` evenly spaced times from now
+            to ``horizon`` (``predict_humans``); humans move linearly between knots.
+        human_radius: ``(B, N)`` human radii, m.
+        horizon: length of the sweep, s.
+
+    Returns:
+        ``(B, K, N)`` clearance, m: negative means the discs overlap at some time in the sweep.
+    """
+    b, k = velocities.shape[:2]
+    segments, n = human_knots.shape[1] - 1, human_knots.shape[2]
+    step = horizon / segments
+    start = robot[:, None, :2]
+    centre = np.full((b, k, n), np.inf)
+    for s in range(segments):
+        r0 = (start + velocities * (s * step)).reshape(b * k, 2)
+        r1 = (start + velocities * ((s + 1) * step)).reshape(b * k, 2)
+        h0, h1 = (np.repeat(human_knots[:, j], k, 0) for j in (s, s + 1))
+        centre = np.minimum(centre, closest_approach(r0, r1, h0, h1).reshape(b, k, n))
+    return centre - robot[:, None, None, 4] - human_radius[:, None, :]
+
+
+def choose(clearance: np.ndarray, current: np.ndarray, ranking: np.ndarray,
+           distances: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The shield's choice among candidates (steps 4 and 5 of the module docstring).
+
+    Args:
+        clearance: ``(B, K, N)`` swept clearance of every candidate to every human, m.
+        current: ``(B, N)`` clearance now, m.
+        ranking: ``(B, K)`` the policy's preference, larger is better (``inf`` for its own pick).
+        distances: the tests in order, m (``(d_safe + margin, margin)``).
+
+    Returns:
+        ``(choice (B,), tier (B,))``: candidate index, and 1-based index of the test that picked
+        it (``len(distances) + 1`` where every candidate failed and the widest sweep won).
+    """
+    b = clearance.shape[0]
+    clearance = np.where(np.isnan(clearance), -np.inf, clearance)  # a NaN velocity never passes
+    big = np.finfo(float).max
+    ranking = np.nan_to_num(ranking, nan=-big, posinf=big, neginf=-big)
+    choice, tier = np.zeros(b, dtype=np.int64), np.zeros(b, dtype=np.int64)
+    open_rows = np.ones(b, dtype=bool)
+    for t, distance in enumerate(distances, 1):
+        need = np.minimum(distance, current)[:, None, :] - TOLERANCE
+        passes = (clearance >= need).all(-1) & open_rows[:, None]
+        found = passes.any(-1)
+        choice[found] = np.where(passes, ranking, -np.inf)[found].argmax(-1)
+        tier[found] = t
+        open_rows &= ~found
+    if open_rows.any():
+        worst = clearance[open_rows].min(-1)  # (R, K)
+        widest = worst >= worst.max(-1, keepdims=True) - TOLERANCE
+        choice[open_rows] = np.where(widest, ranking[open_rows], -np.inf).argmax(-1)
+        tier[open_rows] = len(distances) + 1
+    return choice, tier
+
+
+class Shielded:
+    """Any policy behind the safety shield (batched like every policy; no training).
+
+    Args:
+        policy: the wrapped policy (``OrcaPolicy``, ``ValueLookaheadPolicy``, ``QPlanningPolicy`` or
+            any other ``Policy``; those without a ranking are ranked by nearness to their velocity).
+        env_config: the scene (time step, discomfort distance, kinematics of value policies).
+        config: horizon, margin and prediction (default ``ShieldConfig()``).
+        predictor: state predictor for ``prediction="learned"`` (default: the wrapped Q policy's).
+
+    After ``act``: ``last_choice`` ``(B,)`` (0 = the policy's own velocity kept, ``a + 1`` = its
+    action ``a``; -1 for rows not live), ``last_tier`` ``(B,)`` (1..3, see ``TIERS``; 0 not live),
+    ``last_clearance`` ``(B, 82)`` (``min_i c_ki``, m). ``stats`` counts decisions and overrides.
+    """
+
+    def __init__(self, policy: Policy, env_config: EnvConfig, config: ShieldConfig | None = None,
+                 *, predictor: Any = None) -> None:
+        config = config or ShieldConfig()
+        self.policy, self.env_config, self.config = policy, env_config, config
+        self.name = f"shielded_{policy.name}"
+        if config.prediction == "learned" and predictor is None:
+            predictor = policy.predictor if isinstance(policy, QPlanningPolicy) else None
+            if predictor is None:
+                raise ValueError(f"shield prediction='learned' needs a predictor: pass predictor= or "
+                                 f"wrap a QPlanningPolicy (got {type(policy).__name__})")
+        self.predictor = predictor if config.prediction == "learned" else None
+        self._unit_speed, self._angle = action_table(1.0).T
+        self._world_table = action_velocities(np.arange(NUM_ACTIONS), np.zeros(NUM_ACTIONS),
+                                              env_config.v_pref)[0]
+        self.last_choice = np.zeros(0, dtype=np.int64)
+        self.last_tier = np.zeros(0, dtype=np.int64)
+        self.last_clearance = np.zeros((0, NUM_ACTIONS + 1))
+        self.reset_stats()
+
+    def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
+        """Reset the wrapped policy's memory (the shield keeps none; ``stats`` run on)."""
+        self.policy.reset(batch_size, indices)
+
+    def reset_stats(self) -> None:
+        """Zero the counters of ``stats``."""
+        self._calls, self._seconds = 0, 0.0
+        self._decisions, self._overrides = 0, 0
+        self._tiers = np.zeros(len(TIERS) + 1, dtype=np.int64)
+
+    def stats(self) -> dict[str, Any]:
+        """Decisions, overrides (the shield changed the policy's velocity) and the shield's own time.
+
+        Returns:
+            ``decisions``, ``overrides``, ``override_fraction``, a count per ``TIERS`` entry,
+            ``calls`` (``act`` calls) and ``ms_per_call`` (time spent in the shield, wrapped
+            policy excluded, per call).
+        """
+        d = self._decisions
+        out: dict[str, Any] = {"decisions": d, "overrides": self._overrides,
+                               "override_fraction": self._overrides / d if d else float("nan")}
+        out.update({name: int(self._tiers[t]) for t, name in enumerate(TIERS, 1)})
+        out.update(calls=self._calls,
+                   ms_per_call=1e3 * self._seconds / self._calls if self._calls else float("nan"))
+        return out
+
+    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
+        """The wrapped policy's velocities ``(B, 2)`` where they pass, the shield's choice elsewhere.
+
+        Every velocity returned is at most v_pref fast (the policy's own is capped there: float32
+        ORCA may overshoot it by ~1e-8 m/s).
+        """
+        velocity = np.asarray(self.policy.act(robot, humans, live=live), dtype=float)
+        start = time.perf_counter()
+        check_state(robot, humans)
+        b = len(robot)
+        idx = np.arange(b) if live is None else np.nonzero(live)[0]
+        self.last_choice, self.last_tier = np.full(b, -1), np.zeros(b, dtype=np.int64)
+        self.last_clearance = np.full((b, NUM_ACTIONS + 1), np.nan)
+        if len(idx):
+            out = velocity.copy()
+            out[idx] = self._shield(robot[idx], humans[idx], velocity[idx], idx)
+            velocity = out
+        self._calls += 1
+        self._seconds += time.perf_counter() - start
+        return velocity
+
+    def _shield(self, robot: np.ndarray, humans: np.ndarray, own: np.ndarray,
+                idx: np.ndarray) -> np.ndarray:
+        c, e = self.config, self.env_config
+        speed, v_pref = np.sqrt((own**2).sum(-1, keepdims=True)), robot[:, 7:8]
+        own = np.where(speed > v_pref + TOLERANCE, own * v_pref / np.maximum(speed, 1e-12), own)
+        candidates = np.concatenate([own[:, None], self._action_velocities(robot)], 1)  # (L, 82, 2)
+        knots = predict_humans(humans, c.horizon_steps, e.time_step, self.predictor)
+        clearance = sweep_clearance(robot, candidates, knots, humans[..., 4],
+                                    c.horizon_steps * e.time_step)
+        current = np.sqrt(((humans[..., :2] - robot[:, None, :2]) ** 2).sum(-1)) \
+            - humans[..., 4] - robot[:, None, 4]
+        distances = (e.discomfort_dist + c.margin, c.margin)
+        ranking = np.full(candidates.shape[:2], -np.inf)
+        ranking[:, 0] = np.inf
+        first = (clearance[:, 0] >= np.minimum(distances[0], current) - TOLERANCE).all(-1)
+        first &= np.isfinite(own).all(-1)
+        need = np.nonzero(~first)[0]
+        if len(need):
+            ranking[need, 1:] = self._ranking(robot, humans, own, need)
+        choice, tier = choose(clearance, current, ranking, distances)
+        self.last_choice[idx], self.last_tier[idx] = choice, tier
+        self.last_clearance[idx] = clearance.min(-1) if clearance.shape[-1] else np.inf
+        self._decisions += len(idx)
+        self._overrides += int((choice != 0).sum())
+        self._tiers += np.bincount(tier, minlength=len(TIERS) + 1)
+        return candidates[np.arange(len(choice)), choice]
+
+    def _action_velocities(self, robot: np.ndarray) -> np.ndarray:
+        """``(L, 81, 2)`` world velocities of the wrapped policy's 81 actions, in its own index frame."""
+        if isinstance(self.policy, ValueLookaheadPolicy):
+            e = self.env_config
+            if e.kinematics == "holonomic":  # world-frame headings: the same table at every state
+                return np.broadcast_to(self._world_table, (len(robot), NUM_ACTIONS, 2))
+            actions = np.tile(np.arange(NUM_ACTIONS), len(robot))
+            theta = np.repeat(robot[:, 8], NUM_ACTIONS)
+            velocity, _ = action_velocities(actions, theta, e.v_pref, e.kinematics)
+            return velocity.reshape(len(robot), NUM_ACTIONS, 2)
+        speed = self._unit_speed[None] * robot[:, 7:8]
+        angle = self._angle[None] + (goal_heading(robot)[:, None] if isinstance(
+            self.policy, QPlanningPolicy) else 0.0)  # Q networks index from the goal direction
+        return np.stack([speed * np.cos(angle), speed * np.sin(angle)], -1)
+
+    def _ranking(self, robot: np.ndarray, humans: np.ndarray, own: np.ndarray,
+                 rows: np.ndarray) -> np.ndarray:
+        """``(R, 81)`` the policy's preference over its actions on ``rows`` (larger is better)."""
+        if isinstance(self.policy, ValueLookaheadPolicy):
+            return self.policy.lookahead_values(robot[rows], humans[rows]).cpu().double().numpy()
+        if isinstance(self.policy, QPlanningPolicy) and self.policy.last_plan is not None:
+            q = self.policy.last_plan.q.detach().cpu().double().numpy()
+            if len(q) == len(robot):  # the plan covers the live rows, in order
+                return q[rows]
+        # no ranking of its own (ORCA and others): the nearer to its velocity, the better
+        actions = self._action_velocities(robot[rows])
+        return -np.sqrt(((actions - own[rows, None]) ** 2).sum(-1))
