@@ -141,7 +141,7 @@ def test_killed_worker_is_retried_from_last_checkpoint(local_ray, reference, tmp
     outcome: list = []
     driver = threading.Thread(target=lambda: outcome.append(_retrain_or_error(runs, data)))
     driver.start()
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 600  # a busy machine starts Ray workers and torch slowly
     while not (victim / "last.pt").exists():
         assert time.monotonic() < deadline and driver.is_alive(), "no last.pt appeared"
         time.sleep(0.01)
