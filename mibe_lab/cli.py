@@ -107,7 +107,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             retrain(args.runs, jobs=args.jobs, backend=args.backend, address=args.address)
         episodes = args.episodes or settings.fast_or(500, 50)
         reproduce(Path(args.out), episodes=episodes, jobs=args.jobs, backend=args.backend,
-                  address=args.address)
+                  address=args.address, shield=args.shield)
     except ConnectionError as error:  # an unreachable --address
         print(f"mibe-lab: error: {error}", file=sys.stderr)
         return 2
@@ -188,6 +188,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--retrain", action="store_true",
                     help="first train every run of the equal-experience plan (mibe_lab.retrain.PLAN: "
                          "54 runs of 10,000 episodes; resumable), then evaluate")
+    rp.add_argument("--shield", action="store_true",
+                    help="also evaluate every method of both scenes inside the safety shield "
+                         "(table_shield_<scene>)")
     rp.add_argument("--tables-only", action="store_true",
                     help="rebuild the tables in --out from its stored metrics, without evaluating")
     rp.add_argument("--runs", type=Path, default=Path("runs/retrain"),

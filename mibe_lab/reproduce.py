@@ -54,6 +54,10 @@ TABLE_NAMES = {"general_dense": "table1_general_dense", "dense": "table2_dense",
                "crowdnav_classic": "table_crowdnav_classic"}
 ABLATION_TABLES = {"general_dense": "table3_ablation_general_dense", "dense": "table4_ablation_dense"}
 SEED_TABLES = {"general_dense": "table1_seeds_general_dense"}
+SHIELD_TABLES = {"general_dense": "table_shield_general_dense", "dense": "table_shield_dense"}
+SHIELD_FIELDS = ("override_fraction", "shield_ms_per_call")
+"""Extra columns of the shield tables: steps the shield changed the action, its time per batched act
+(``BATCH`` episodes)."""
 FIGURE_NAMES = {"general_dense": "fig7_general_dense", "dense": "fig8_dense",
                 "crowdnav_classic": "fig_crowdnav_classic"}
 TRANSFER_FROM = {"crowdnav_classic": "general_dense"}
@@ -73,13 +77,16 @@ class Job:
     """``orca`` or a shipped checkpoint name (method, ablation network or seed copy)."""
     planning: bool | None = None
     """Tree search forced on / off; ``None`` acts as the checkpoint was trained to."""
+    shield: bool = False
+    """Wrapped in the safety shield (``mibe_lab.policies.shield``, default ``ShieldConfig``)."""
 
     @property
     def label(self) -> str:
         """Row name in the tables and the per-episode CSV."""
-        if self.planning is None:
-            return self.name
-        return f"{self.name} ({'tree search' if self.planning else 'greedy'})"
+        label = self.name
+        if self.planning is not None:
+            label += f" ({'tree search' if self.planning else 'greedy'})"
+        return label + (" (shield)" if self.shield else "")
 
     @property
     def method(self) -> str:
@@ -125,9 +132,11 @@ def ablation_names(scene: str) -> list[str]:
     return [n for n in ABLATIONS if shipped_checkpoint(scene, n).exists()]
 
 
-def plan_jobs(scene: str) -> list[Job]:
-    """Every evaluation ``scene`` needs, without repeats."""
+def plan_jobs(scene: str, shield: bool = False) -> list[Job]:
+    """Every evaluation ``scene`` needs, without repeats (and each main row shielded if asked)."""
     jobs = [Job(scene, name) for name in available_methods(scene)]
+    if shield and scene in SHIELD_TABLES:
+        jobs += [Job(scene, name, shield=True) for name in available_methods(scene)]
     jobs += [Job(scene, n) for names in seed_names(scene).values() for n in names[1:]]
     for name in ablation_names(scene):
         jobs += [Job(scene, name, planning=False), Job(scene, name, planning=True)]
@@ -158,9 +167,17 @@ def evaluate_job(job: Job, episodes: int) -> tuple[Job, EpisodeRecords, dict[str
         if job.planning is not None:
             kwargs["planning"] = job.planning
     policy = make_policy(job.method, config, **kwargs)
+    if job.shield:
+        from mibe_lab.policies.shield import Shielded
+
+        policy = Shielded(policy, config)
     records = run_episodes(policy, config, episodes, record=True, batch_size=BATCH)
     metrics = compute_metrics(records)
     metrics["wall_s"] = time.perf_counter() - start
+    if job.shield:
+        stats = policy.stats()
+        metrics.update(override_fraction=f"{stats['override_fraction']:.3f}",
+                       shield_ms_per_call=f"{stats['ms_per_call']:.2f}")
     keep = slice(FIGURE_CASE, FIGURE_CASE + 1)
     records = replace(records, robot_path=records.robot_path[keep],
                       human_path=records.human_path[keep], turning_points=records.turning_points[keep])
@@ -336,6 +353,15 @@ def write_scene_tables(out: Path, scene: str, metrics: dict[str, dict[str, Any]]
         write_table(seed_rows, out / SEED_TABLES[scene], note=_seed_markdown(summaries))
         save_metrics(summaries, out / f"seeds_{scene}.json")
         print(f"\n{scene}: training seeds\n{_seed_markdown(summaries)}")
+    shielded = {n: metrics[Job(scene, n, shield=True).label] for n in available_methods(scene)
+                if Job(scene, n, shield=True).label in metrics}
+    if shielded:
+        write_table(shielded, out / SHIELD_TABLES[scene], extra=SHIELD_FIELDS,
+                    note="every method wrapped in the safety shield (mibe_lab.policies.shield, default "
+                         "ShieldConfig); compare with the table without it")
+        print(f"\n{scene}: with the safety shield")
+        print(format_table(shielded, extra=SHIELD_FIELDS))
+        tables[f"{scene}/shield"] = shielded
     ablation = _ablation_rows(metrics, scene)
     if ablation:
         write_table(ablation, out / ABLATION_TABLES[scene], extra=ABLATION_FIELDS)
@@ -371,7 +397,8 @@ def rewrite_tables(folder: Path, scenes: tuple[str, ...] = SCENES) -> None:
 
 
 def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
-              jobs: int = 1, backend: str = "local", address: str | None = None) -> dict:
+              jobs: int = 1, backend: str = "local", address: str | None = None,
+              shield: bool = False) -> dict:
     """Evaluate every shipped checkpoint on ``scenes``; print and write the tables and figures.
 
     Returns ``{scene: {row: metrics}}`` for the main tables and ``{"<scene>/ablation": ...}``
@@ -387,7 +414,7 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
     if unknown:
         raise ValueError(f"unknown scenes {unknown}; allowed: {SCENES}")
     out.mkdir(parents=True, exist_ok=True)
-    all_jobs = [job for scene in scenes for job in plan_jobs(scene)]
+    all_jobs = [job for scene in scenes for job in plan_jobs(scene, shield)]
     start = time.perf_counter()
     results = run_jobs(all_jobs, episodes, jobs, backend=backend, address=address)
     for job, (_, metrics) in results.items():

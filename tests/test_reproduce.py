@@ -83,3 +83,14 @@ def test_shipped_tables_agree_with_shipped_episodes():
         outcomes.setdefault(r["method"], []).append(r["outcome"])
     for method, row in table.items():
         assert row["success_rate"] == pytest.approx(outcomes[method].count("success") / len(outcomes[method]))
+
+
+def test_shielded_rows_are_opt_in_and_report_the_shield(tmp_path):
+    plain = plan_jobs("general_dense")
+    both = plan_jobs("general_dense", shield=True)
+    assert not any(j.shield for j in plain)
+    assert {j.label for j in both} - {j.label for j in plain} == {
+        f"{n} (shield)" for n in available_methods("general_dense")}
+    job, records, metrics = evaluate_job(Job("general_dense", "orca", shield=True), 3)
+    assert job.label == "orca (shield)" and len(records.outcome) == 3
+    assert 0.0 <= float(metrics["override_fraction"]) <= 1.0 and float(metrics["shield_ms_per_call"]) > 0
