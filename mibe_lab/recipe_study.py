@@ -41,8 +41,15 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "huber": {"train.loss": "huber"},
     "lr3e-4": {"train.lr": 3e-4},
     "updates2": {"train.updates_per_step": 2.0},
+    "window+lr3e-4": {"train.memory": "window", "train.lr": 3e-4},
 }
-"""One factor at a time: each variant's change to ``BASE``."""
+"""One factor at a time: each variant's change to ``BASE``; then the combination the single factors
+point to (``COMBINED``)."""
+SINGLE = ("base", "centre", "literal", "window", "huber", "lr3e-4", "updates2")
+"""The one-factor variants, the first stage on general_dense."""
+COMBINED = ("window+lr3e-4",)
+"""Second stage: the memory the train/act consistency requires (``window``, which also beat the
+episode memory of ``base``) with the best-ranked other factor of the first stage (``lr3e-4``)."""
 STUDY_SEEDS = (0, 1)
 STUDY_EPISODES = 4000
 """Episodes per run: the whole epsilon schedule (``TrainConfig.epsilon_decay_episodes``)."""
@@ -70,10 +77,11 @@ def variant_spec(variant: str, scene: str = "general_dense", seed: int = 0,
                    seed, recipe_overrides(VARIANTS[variant]), learner="mibe")
 
 
-DENSE_VARIANTS: tuple[str, ...] = ()
-"""The two best variants on general_dense plus ``base``, once general_dense is decided."""
+DENSE_VARIANTS: tuple[str, ...] = ("base", "lr3e-4", "updates2", "window+lr3e-4")
+"""The two best one-factor variants on general_dense, ``base`` and the combination."""
 PLAN: tuple[RunSpec, ...] = (
-    *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in VARIANTS),
+    *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in SINGLE),
+    *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in COMBINED),
     *(variant_spec(v, "dense", 0) for v in DENSE_VARIANTS),
 )
 
