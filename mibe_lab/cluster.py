@@ -37,7 +37,7 @@ try:
 except ImportError as error:  # the core package runs without it
     raise ImportError("the ray backend needs the cluster extra: pip install -e '.[cluster]'") from error
 
-from mibe_lab.retrain import DONE, RunSpec, _ship, ship, train_run
+from mibe_lab.retrain import RunSpec, _ship, _shipped_checkpoint, already_shipped, ship, train_run
 
 MAX_RETRIES = 3
 """Times Ray reruns a task whose worker died (killed, out of memory, node lost)."""
@@ -161,7 +161,9 @@ def _reason(error: Exception) -> Exception:
 def retrain_on_ray(todo: Sequence[RunSpec], runs: Path, data_dir: Path | None = None,
                    finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
                    address: str | None = None, num_cpus: int | None = None,
-                   progress: bool = True) -> list[Path]:
+                   progress: bool = True,
+                   find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint
+                   ) -> list[Path]:
     """Train the runs ``todo`` as Ray tasks and ``finish`` each on the driver as it returns.
 
     A progress bar counts the runs; a line per finished run gives its episodes, wall time and
@@ -179,8 +181,9 @@ def retrain_on_ray(todo: Sequence[RunSpec], runs: Path, data_dir: Path | None = 
         raise ValueError(f"runs {repeated} are listed twice; each run folder is trained by one task")
     shipped: dict[RunSpec, Path] = {}
     for spec in todo:
-        if (spec.folder(runs) / DONE).exists():
-            shipped[spec] = Path((spec.folder(runs) / DONE).read_text().strip())
+        found = already_shipped(spec, runs, data_dir, find_shipped)
+        if found is not None:
+            shipped[spec] = found
             print(f"skip {spec.folder(runs).name}: already shipped", flush=True)
     failures: list[str] = []
     left = [spec for spec in todo if spec not in shipped]

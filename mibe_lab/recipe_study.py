@@ -136,6 +136,12 @@ def finish_run(spec: RunSpec, folder: Path, data_dir: Path | None = None) -> Pat
     return target
 
 
+def shipped_score(spec: RunSpec, data_dir: Path | None = None) -> Path | None:
+    """The shipped score folder of a study run (so a new checkout does not train it again)."""
+    target = Path(data_dir or settings.DATA_DIR) / "recipe_study" / spec.folder(RUNS).name
+    return target if (target / "score.json").exists() else None
+
+
 def _last_row(path: Path) -> dict[str, str]:
     with path.open(newline="") as handle:
         return list(csv.DictReader(handle))[-1]
@@ -246,7 +252,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.report:
         try:
-            retrain(args.runs, args.jobs, plan=PLAN, only=args.only, finish=finish_run)
+            retrain(args.runs, args.jobs, plan=PLAN, only=args.only, finish=finish_run,
+                    find_shipped=shipped_score)
         finally:
             print(f"wrote {write_report()}")
     else:

@@ -99,10 +99,50 @@ PLAN: tuple[RunSpec, ...] = tuple(
 of ``PROTOCOL_EPISODES`` episodes each, seed 0 of everything first."""
 
 
+def plan_stamp(spec: RunSpec) -> dict:
+    """What a shipped checkpoint records of the plan entry that trained it."""
+    return {"episodes": spec.episodes, "seed": spec.seed, "overrides": list(spec.overrides)}
+
+
 def _ship(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
+    import json
+
     from mibe_lab.train.ship import ship_run
 
-    return ship_run(folder, spec.scene, spec.name, data_dir=data_dir)
+    target = ship_run(folder, spec.scene, spec.name, data_dir=data_dir)
+    meta = target.with_suffix(".json")
+    stamped = {**json.loads(meta.read_text()), "plan": plan_stamp(spec)}
+    tmp = meta.with_name(meta.name + ".tmp")
+    tmp.write_text(json.dumps(stamped, indent=2))
+    tmp.replace(meta)
+    return target
+
+
+def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
+    """The checkpoint this plan entry already shipped into ``data/`` (its ``plan`` stamp matches).
+
+    Run folders are local; ``data/`` is what a checkout keeps, so a new checkout skips what an
+    earlier one shipped. Checkpoints shipped before the plan (no stamp) do not count.
+    """
+    import json
+
+    from mibe_lab import settings
+
+    path = Path(data_dir or settings.DATA_DIR) / "checkpoints" / spec.scene / f"{spec.name}.pt"
+    meta = path.with_suffix(".json")
+    if not (path.exists() and meta.exists()):
+        return None
+    return path if json.loads(meta.read_text()).get("plan") == plan_stamp(spec) else None
+
+
+def already_shipped(spec: RunSpec, runs: Path, data_dir: Path | None,
+                    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint
+                    ) -> Path | None:
+    """Where ``spec`` was shipped: its run folder's marker, else ``find_shipped`` (in ``data/``)."""
+    marker = spec.folder(runs) / DONE
+    if marker.exists():
+        return Path(marker.read_text().strip())
+    return find_shipped(spec, data_dir)
 
 
 def train_run(spec: RunSpec, runs: Path, log=print,
@@ -140,15 +180,19 @@ def ship(spec: RunSpec, runs: Path, data_dir: Path | None = None,
 
 
 def run_one(spec: RunSpec, runs: Path, log=print, data_dir: Path | None = None,
-            finish: Callable[[RunSpec, Path, Path | None], Path] = _ship) -> Path:
+            finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
+            find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint
+            ) -> Path:
     """Train (or resume) ``spec``, then ``finish`` it (default: ship it into ``data_dir``).
 
-    ``finish(spec, folder, data_dir)`` returns the path recorded in the run's ``DONE`` marker.
+    ``finish(spec, folder, data_dir)`` returns the path recorded in the run's ``DONE`` marker;
+    ``find_shipped(spec, data_dir)`` finds what an earlier checkout shipped (then nothing runs).
     """
     folder = spec.folder(runs)
-    if (folder / DONE).exists():
+    done = already_shipped(spec, runs, data_dir, find_shipped)
+    if done is not None:
         log(f"skip {folder.name}: already shipped")
-        return Path((folder / DONE).read_text().strip())
+        return done
     wall_s = train_run(spec, runs, log)
     target = ship(spec, runs, data_dir, finish)
     log(f"done {folder.name} in {wall_s / 60:.1f} min -> {target}")
@@ -170,7 +214,9 @@ def retrain(runs: Path = Path("runs/retrain"), jobs: int = 2,
             plan: tuple[RunSpec, ...] = PLAN, only: list[str] | None = None,
             data_dir: Path | None = None,
             finish: Callable[[RunSpec, Path, Path | None], Path] = _ship, backend: str = "local",
-            address: str | None = None) -> list[Path]:
+            address: str | None = None,
+            find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint
+            ) -> list[Path]:
     """Run ``plan`` (or the named runs of it, in that order), ``jobs`` at a time.
 
     ``backend="ray"`` runs each as a Ray task instead (``mibe_lab.cluster.retrain_on_ray``): on the
@@ -187,13 +233,13 @@ def retrain(runs: Path = Path("runs/retrain"), jobs: int = 2,
         from mibe_lab.cluster import retrain_on_ray
 
         return retrain_on_ray(todo, runs, data_dir=data_dir, finish=finish, address=address,
-                              num_cpus=jobs)
+                              num_cpus=jobs, find_shipped=find_shipped)
     failures: list[str] = []
 
     def one(spec: RunSpec) -> Path | None:
         try:
             return run_one(spec, runs, log=lambda m: print(m, flush=True), data_dir=data_dir,
-                           finish=finish)
+                           finish=finish, find_shipped=find_shipped)
         except (RuntimeError, ValueError) as error:  # one failed run must not stop the others
             print(f"failed {spec.folder(runs).name}: {error}", flush=True)
             failures.append(spec.folder(runs).name)

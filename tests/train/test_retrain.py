@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 
 from mibe_lab.config import REWARD_KINDS
-from mibe_lab.retrain import DONE, PLAN, PROTOCOL_EPISODES, RunSpec, run_one, select
+from mibe_lab.retrain import DONE, PLAN, PROTOCOL_EPISODES, RunSpec, _shipped_checkpoint, run_one, select
 from mibe_lab.train.methods import ABLATIONS, ablation_name, default_config
 
 
@@ -74,6 +74,17 @@ def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
     messages = []
     assert run_one(spec, tmp_path / "runs", log=messages.append, data_dir=data) == target
     assert messages and messages[0].startswith("skip")
+    # a new checkout has no run folders, only data/: the plan stamp says the run is shipped
+    assert shipped["plan"] == {"episodes": 30, "seed": 0, "overrides": []}
+    messages = []
+    assert run_one(spec, tmp_path / "fresh_runs", log=messages.append, data_dir=data) == target
+    assert messages[0].startswith("skip") and not (tmp_path / "fresh_runs").exists()
+    # an entry of another budget is not the shipped one
+    assert _shipped_checkpoint(RunSpec("general_dense", "mibe_plain_position", 40), data) is None
+    # nor is a checkpoint shipped before the plan stamped its entries
+    old = data / "checkpoints/general_dense/mibe_plain_position.json"
+    old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items() if k != "plan"}))
+    assert _shipped_checkpoint(spec, data) is None
 
 
 def test_method_of_shipped_names():
