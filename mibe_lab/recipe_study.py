@@ -77,8 +77,10 @@ def variant_spec(variant: str, scene: str = "general_dense", seed: int = 0,
                    seed, recipe_overrides(VARIANTS[variant]), learner="mibe")
 
 
-DENSE_VARIANTS: tuple[str, ...] = ("base", "lr3e-4", "updates2", "window+lr3e-4")
-"""The two best one-factor variants on general_dense, ``base`` and the combination."""
+DENSE_VARIANTS: tuple[str, ...] = ("base", "window", "lr3e-4", "updates2")
+"""On dense: the old recipe, the package default (``window``: the best recipe whose network acts with
+the memory it trains on; the combination with ``lr3e-4`` did worse on general_dense) and the two
+best-ranked one-factor variants of general_dense."""
 PLAN: tuple[RunSpec, ...] = (
     *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in SINGLE),
     *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in COMBINED),
@@ -202,7 +204,9 @@ def report(data_dir: Path | None = None, plan: tuple[RunSpec, ...] = PLAN) -> st
              "crowds (offset = its seed) with tree search w = 2, d = 5 and the run's memory, then scored "
              f"on {HELD_OUT} held-out validation crowds (offset {HELD_OUT_OFFSET}) in the same "
              "configuration. Success pools the seeds (Wilson 95% interval); navigation time is the "
-             "mean over successes with a 95% interval. Test crowds were not used.", "",
+             "mean over successes with a 95% interval. Test crowds were not used. The intervals count "
+             "crowds only: the per-seed column shows the spread between training seeds, which can be "
+             "as large as the gaps between variants.", "",
              "Base recipe: " + ", ".join(f"`{k}={v}`" for k, v in BASE.items()) + ".", ""]
     for scene in ("general_dense", "dense"):
         summary = {v: summarize(s) for (sc, v), s in groups.items() if sc == scene}
