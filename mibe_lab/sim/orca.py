@@ -209,6 +209,22 @@ def _box_dist_sq(box, k, px, py):
 
 
 @njit(cache=True, inline="always")
+def _insert_neighbor(nb_d, nb_j, cnt, cap, d2, j):
+    """RVO2's ``insertAgentNeighbor``: agent ``j`` at squared distance ``d2`` into the sorted list.
+
+    The farthest is dropped when the list holds ``cap``. Returns the new count and ``j``'s slot.
+    """
+    if cnt < cap:
+        cnt += 1
+    k = cnt - 1
+    while k != 0 and d2 < nb_d[k - 1]:
+        nb_d[k], nb_j[k] = nb_d[k - 1], nb_j[k - 1]
+        k -= 1
+    nb_d[k], nb_j[k] = d2, j
+    return cnt, k
+
+
+@njit(cache=True, inline="always")
 def _neighbors_by_index(pos, mask, b, i, range_sq, cap, nb_d, nb_j):
     """RVO2's ``computeNeighbors`` for agent ``i`` of scene ``b``, meeting the agents in index order.
 
@@ -229,13 +245,7 @@ def _neighbors_by_index(pos, mask, b, i, range_sq, cap, nb_d, nb_j):
         ddx, ddy = pix - pos[b, j, 0], piy - pos[b, j, 1]
         d2 = ddx * ddx + ddy * ddy
         if d2 < range_sq:
-            if cnt < cap:
-                cnt += 1
-            k = cnt - 1
-            while k != 0 and d2 < nb_d[k - 1]:
-                nb_d[k], nb_j[k] = nb_d[k - 1], nb_j[k - 1]
-                k -= 1
-            nb_d[k], nb_j[k] = d2, j
+            cnt, k = _insert_neighbor(nb_d, nb_j, cnt, cap, d2, j)
             if k != 0 and nb_d[k - 1] == d2:  # equal distances are contiguous: only k - 1 can be
                 tie = True
             if cnt == cap:
@@ -275,13 +285,7 @@ def _neighbors(pos, b, i, range_sq, cap, nb_d, nb_j, perm, node, box, stack):
                 ddx, ddy = pix - pos[b, j, 0], piy - pos[b, j, 1]
                 d2 = ddx * ddx + ddy * ddy
                 if d2 < range_sq:  # as in _neighbors_by_index
-                    if cnt < cap:
-                        cnt += 1
-                    m = cnt - 1
-                    while m != 0 and d2 < nb_d[m - 1]:
-                        nb_d[m], nb_j[m] = nb_d[m - 1], nb_j[m - 1]
-                        m -= 1
-                    nb_d[m], nb_j[m] = d2, j
+                    cnt, _ = _insert_neighbor(nb_d, nb_j, cnt, cap, d2, j)
                     if cnt == cap:
                         range_sq = nb_d[cnt - 1]
             continue
