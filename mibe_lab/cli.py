@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -64,22 +65,23 @@ def _train(args: argparse.Namespace) -> int:
                          "(only --episodes, --max-minutes and --num-envs may change)")
     if args.resume:
         # the run's own config, with only the budget flags given here changed
-        from mibe_lab.train.checkpoint import checkpoint_config, load_checkpoint
+        from mibe_lab.checkpoint import checkpoint_config, load_checkpoint
 
         stored = checkpoint_config(load_checkpoint(args.out / "last.pt", method=args.method))
         config = dataclasses.replace(stored, train=dataclasses.replace(stored.train, **overrides))
     else:
         if settings.FAST:
-            overrides.setdefault("episodes", 40)
-            overrides.update(imitation_episodes=20, imitation_epochs=1, warmup_transitions=100,
-                             eval_interval=20, val_episodes=10, checkpoint_interval=10, batch_size=32)
+            overrides = {**settings.FAST_TRAIN, **overrides}
         config = default_config(args.method, args.scenario, args.seed,
                                 multi_interaction=not args.no_multi_interaction,
                                 reward_kind=args.reward_kind, **overrides)
         config = apply_overrides(config, args.set)
     trainer = Trainer(config, args.out, resume=args.resume, progress=not args.no_progress)
     summary = trainer.train()
-    print(f"finished: {summary}")
+    from mibe_lab.viz.curves import plot_learning_curve
+
+    curve = plot_learning_curve(args.out)
+    print(f"finished: {summary}" + (f"; learning curve {curve}" if curve else ""))
     return 0
 
 
@@ -105,6 +107,9 @@ def _reproduce(args: argparse.Namespace) -> int:
             from mibe_lab.retrain import retrain
 
             retrain(args.runs, jobs=args.jobs, backend=args.backend, address=args.address)
+            # evaluate what the campaign shipped (its own data root), here and in every worker
+            os.environ["MIBE_LAB_DATA"] = str(settings.CAMPAIGN_DIR)
+            settings.DATA_DIR = settings.CAMPAIGN_DIR
         episodes = args.episodes or settings.fast_or(500, 50)
         reproduce(Path(args.out), episodes=episodes, jobs=args.jobs, backend=args.backend,
                   address=args.address, shield=args.shield)
@@ -187,7 +192,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--jobs", type=int, default=2, help="processes side by side (default 2)")
     rp.add_argument("--retrain", action="store_true",
                     help="first train every run of the equal-experience plan (mibe_lab.retrain.PLAN: "
-                         "54 runs of 10,000 episodes; resumable), then evaluate")
+                         "54 runs of 10,000 episodes; resumable) into data/campaign, then "
+                         "evaluate those checkpoints")
     rp.add_argument("--shield", action="store_true",
                     help="also evaluate every method of both scenes inside the safety shield "
                          "(table_shield_<scene>)")

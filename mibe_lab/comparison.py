@@ -28,8 +28,16 @@ from mibe_lab.published import (
     MIBE_GENERAL_DENSE,
     SARL_TABLE_CROWDNAV,
 )
-from mibe_lab.reproduce import ABLATION_TABLES, CUMULATIVE, FIGURE_CASE, TABLE_NAMES, Job
-from mibe_lab.results import read_episodes, read_table, results_dir
+from mibe_lab.results import (
+    ABLATION_TABLES,
+    CUMULATIVE,
+    FIGURE_CASE,
+    TABLE_NAMES,
+    Job,
+    read_episodes,
+    read_table,
+    results_dir,
+)
 
 BOOTSTRAP = 2000
 """Bootstrap resamples."""

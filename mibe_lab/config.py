@@ -13,6 +13,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 SCENARIOS = ("general_dense", "dense", "crowdnav_classic")
+"""Every scene preset (``PRESETS``), by name."""
+VALUE_METHODS = ("cadrl", "lstm_rl", "sarl")
+"""Learned methods that learn V(s) and act by one-step lookahead (CrowdNav)."""
+Q_METHODS = ("rgl", "sg_dqn", "mibe")
+"""Learned methods that learn Q(s, a) and act by tree search (eq. 25)."""
+LEARNED_METHODS = VALUE_METHODS + Q_METHODS
+METHODS = ("orca", *LEARNED_METHODS)
+"""Every method the package compares, in table order: ORCA and the learned ones."""
 REWARD_KINDS = ("mibe", "mibe_position", "crowdnav", "sg_dqn")
 KINEMATICS = ("holonomic", "unicycle")
 APF_DISTANCES = ("surface", "centre")
@@ -301,6 +309,15 @@ class TrainConfig:
         _check(self.max_minutes >= 0, f"max_minutes={self.max_minutes!r}; must be >= 0")
 
 
+def discount_per_step(gamma: float, env: EnvConfig) -> float:
+    """Eq. 4's per-step discount, ``gamma_bar = gamma ** (dt * v_pref)``.
+
+    CrowdNav's normalisation: ``gamma`` discounts per metre at the preferred speed, whatever the
+    time step.
+    """
+    return gamma ** (env.time_step * env.v_pref)
+
+
 @dataclass(frozen=True)
 class ExperimentConfig:
     """Everything a run needs: method, seed and the component configs."""
@@ -320,6 +337,11 @@ class ExperimentConfig:
                f"seed={self.seed!r}; allowed: an int in 0..{NUM_ROOT_SEEDS - 1} (root seed S trains on "
                f"crowds {PHASE_SEEDS['train']} + S * {SEED_STRIDE} + i, so a larger one would reuse "
                "validation or test crowds)")
+
+    @property
+    def gamma_bar(self) -> float:
+        """The per-step discount of this run (``discount_per_step``, eq. 4)."""
+        return discount_per_step(self.train.gamma, self.env)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples become lists)."""

@@ -26,8 +26,12 @@ ROBOT_DIM = len(ROBOT_FIELDS)
 HUMAN_DIM = len(HUMAN_FIELDS)
 
 
-def _ops(array: Any) -> Any:
-    """The array module (numpy or torch) that owns ``array``."""
+def array_module(array: Any) -> Any:
+    """The array module (numpy or torch) that owns ``array``.
+
+    Every equation module is written once against this ``xp`` (``xp.sqrt``, ``xp.where`` ...), so the
+    same code runs on NumPy arrays in the simulator and on torch tensors in training and planning.
+    """
     if isinstance(array, (np.ndarray, np.generic, float, int)):
         return np
     import torch
@@ -49,7 +53,7 @@ def check_state(robot: Any, humans: Any) -> None:
 
 def goal_heading(robot: Any) -> Any:
     """Angle of the robot-to-goal vector in the world frame, ``(B,)`` in rad."""
-    xp = _ops(robot)
+    xp = array_module(robot)
     return xp.arctan2(robot[:, 6] - robot[:, 1], robot[:, 5] - robot[:, 0]) if xp is np else \
         xp.atan2(robot[:, 6] - robot[:, 1], robot[:, 5] - robot[:, 0])
 
@@ -76,7 +80,7 @@ def robot_centric(robot: Any, humans: Any) -> tuple[Any, Any]:
         the x-axis towards the goal; see ``ROBOT_FEATURES`` and ``HUMAN_FEATURES``.
     """
     check_state(robot, humans)
-    xp = _ops(robot)
+    xp = array_module(robot)
     angle = goal_heading(robot)
     cos, sin = xp.cos(angle), xp.sin(angle)
     dg = xp.sqrt((robot[:, 5] - robot[:, 0]) ** 2 + (robot[:, 6] - robot[:, 1]) ** 2)

@@ -25,7 +25,7 @@ import csv
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -34,82 +34,35 @@ from mibe_lab import settings
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import EpisodeRecords, compute_metrics, format_table, run_episodes, save_metrics
 from mibe_lab.policies import METHODS, make_policy
-from mibe_lab.results import checkpoint_path, training_summary
-from mibe_lab.train.methods import ABLATIONS, method_of
+from mibe_lab.results import (
+    ABLATION_FIELDS,
+    ABLATION_TABLES,
+    BUDGET_FIELDS,
+    CSV_FIELDS,
+    CUMULATIVE,
+    FIGURE_CASE,
+    FIGURE_NAMES,
+    SCENES,
+    SEED_TABLES,
+    SEEDS,
+    SHIELD_FIELDS,
+    SHIELD_TABLES,
+    TABLE_NAMES,
+    TRANSFER_FROM,
+    Job,
+    checkpoint_path,
+    training_summary,
+)
+from mibe_lab.train.methods import ABLATIONS
 
-SCENES = ("general_dense", "dense", "crowdnav_classic")
-CSV_FIELDS = ("method", "episodes", "success_rate", "success_rate_ci", "collision_rate",
-              "collision_rate_ci", "timeout_rate", "timeout_rate_ci", "nav_time", "nav_time_ci",
-              "safe_rate", "safe_rate_ci", "nav_time_std", "min_separation",
-              "discomfort_frequency")
-ABLATION_FIELDS = ("network", "reward", "action")
-BUDGET_FIELDS = ("train_episodes", "env_steps", "updates", "wall_min")
-"""How much experience and time each row's checkpoint was trained with (from its shipped log)."""
-FIGURE_CASE = 0
-"""Index of the test episode drawn in each scene's figure."""
 BATCH = 25
 """Episodes simulated together. Fixed, so that re-evaluating the first batch reproduces the stored
 per-episode outcomes exactly (batched matrix products may round differently at other sizes)."""
-TABLE_NAMES = {"general_dense": "table1_general_dense", "dense": "table2_dense",
-               "crowdnav_classic": "table_crowdnav_classic"}
-ABLATION_TABLES = {"general_dense": "table3_ablation_general_dense", "dense": "table4_ablation_dense"}
-SEED_TABLES = {"general_dense": "table1_seeds_general_dense"}
-SHIELD_TABLES = {"general_dense": "table_shield_general_dense", "dense": "table_shield_dense"}
-SHIELD_FIELDS = ("override_fraction", "shield_ms_per_call")
-"""Extra columns of the shield tables: steps the shield changed the action, its time per batched act
-(``BATCH`` episodes)."""
-FIGURE_NAMES = {"general_dense": "fig7_general_dense", "dense": "fig8_dense",
-                "crowdnav_classic": "fig_crowdnav_classic"}
-TRANSFER_FROM = {"crowdnav_classic": "general_dense"}
-"""Scenes without checkpoints of their own evaluate those of another scene."""
-SEEDS = (1, 2)
-CUMULATIVE = {("mibe_plain_position", False): "baseline", ("mibe_position", False): "+Network",
-              ("mibe", False): "+Reward", ("mibe", True): "+Action"}
-"""The paper's cumulative ablation rows: which (network, planning) each one is."""
-
-
-@dataclass(frozen=True)
-class Job:
-    """One evaluation: a shipped checkpoint (or ORCA) on a scene's test episodes."""
-
-    scene: str
-    name: str
-    """``orca`` or a shipped checkpoint name (method, ablation network or seed copy)."""
-    planning: bool | None = None
-    """Tree search forced on / off; ``None`` acts as the checkpoint was trained to."""
-    shield: bool = False
-    """Wrapped in the safety shield (``mibe_lab.policies.shield``, default ``ShieldConfig``)."""
-
-    @property
-    def label(self) -> str:
-        """Row name in the tables and the per-episode CSV."""
-        label = self.name
-        if self.planning is not None:
-            label += f" ({'tree search' if self.planning else 'greedy'})"
-        return label + (" (shield)" if self.shield else "")
-
-    @property
-    def method(self) -> str:
-        """The policy in the registry."""
-        return method_of(self.name)
-
-    @property
-    def checkpoint(self) -> Path | None:
-        """The shipped checkpoint (``None`` for ORCA)."""
-        if self.name == "orca":
-            return None
-        return shipped_checkpoint(TRANSFER_FROM.get(self.scene, self.scene), self.name)
-
-
-def shipped_checkpoint(scene: str, name: str) -> Path:
-    """Where the trained checkpoint ``name`` for ``scene`` is shipped."""
-    return checkpoint_path(scene, name)
-
 
 def available_methods(scene: str) -> list[str]:
     """ORCA plus every learned method with a shipped checkpoint for ``scene``, in table order."""
     source = TRANSFER_FROM.get(scene, scene)
-    return ["orca"] + [m for m in METHODS if m != "orca" and shipped_checkpoint(source, m).exists()]
+    return ["orca"] + [m for m in METHODS if m != "orca" and checkpoint_path(source, m).exists()]
 
 
 def seed_names(scene: str) -> dict[str, list[str]]:
@@ -119,8 +72,8 @@ def seed_names(scene: str) -> dict[str, list[str]]:
     found = {}
     for method in METHODS:
         extra = [f"{method}_seed{k}" for k in SEEDS
-                 if shipped_checkpoint(scene, f"{method}_seed{k}").exists()]
-        if extra and shipped_checkpoint(scene, method).exists():
+                 if checkpoint_path(scene, f"{method}_seed{k}").exists()]
+        if extra and checkpoint_path(scene, method).exists():
             found[method] = [method, *extra]
     return found
 
@@ -129,7 +82,7 @@ def ablation_names(scene: str) -> list[str]:
     """The shipped ablation networks of ``scene``, in ``ABLATIONS`` order."""
     if scene not in ABLATION_TABLES:
         return []
-    return [n for n in ABLATIONS if shipped_checkpoint(scene, n).exists()]
+    return [n for n in ABLATIONS if checkpoint_path(scene, n).exists()]
 
 
 def plan_jobs(scene: str, shield: bool = False) -> list[Job]:

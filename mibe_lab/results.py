@@ -1,4 +1,8 @@
-"""Read shipped artefacts back: result tables, per-episode outcomes, training logs, checkpoints.
+"""The shipped results: what each file is called and holds, and reading it back.
+
+Names and layouts (``TABLE_NAMES``, ``CSV_FIELDS``, ``CUMULATIVE``, ``Job`` ...) live here, so that
+the writer (``mibe_lab.reproduce``), the claims (``mibe_lab.comparison``) and the notebooks agree
+without importing each other.
 
 ``make reproduce`` writes ``data/results`` (see ``mibe_lab.reproduce``) and ``mibe-lab ship`` writes
 ``data/checkpoints/<scene>/<name>{.pt,.json,_train_log.csv,_val_log.csv}``. The notebooks and
@@ -11,10 +15,76 @@ from __future__ import annotations
 import csv
 import json
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from mibe_lab import settings
+from mibe_lab.config import SCENARIOS
+from mibe_lab.train.methods import method_of
+
+SCENES = SCENARIOS
+"""The scenes ``make reproduce`` evaluates: every preset."""
+CSV_FIELDS = ("method", "episodes", "success_rate", "success_rate_ci", "collision_rate",
+              "collision_rate_ci", "timeout_rate", "timeout_rate_ci", "nav_time", "nav_time_ci",
+              "safe_rate", "safe_rate_ci", "nav_time_std", "min_separation",
+              "discomfort_frequency")
+ABLATION_FIELDS = ("network", "reward", "action")
+BUDGET_FIELDS = ("train_episodes", "env_steps", "updates", "wall_min")
+"""How much experience and time each row's checkpoint was trained with (from its shipped log)."""
+FIGURE_CASE = 0
+"""Index of the test episode drawn in each scene's figure."""
+TABLE_NAMES = {"general_dense": "table1_general_dense", "dense": "table2_dense",
+               "crowdnav_classic": "table_crowdnav_classic"}
+ABLATION_TABLES = {"general_dense": "table3_ablation_general_dense", "dense": "table4_ablation_dense"}
+SEED_TABLES = {"general_dense": "table1_seeds_general_dense"}
+SHIELD_TABLES = {"general_dense": "table_shield_general_dense", "dense": "table_shield_dense"}
+SHIELD_FIELDS = ("override_fraction", "shield_ms_per_call")
+"""Extra columns of the shield tables: steps the shield changed the action, its time per batched act
+(a batch of episodes)."""
+FIGURE_NAMES = {"general_dense": "fig7_general_dense", "dense": "fig8_dense",
+                "crowdnav_classic": "fig_crowdnav_classic"}
+TRANSFER_FROM = {"crowdnav_classic": "general_dense"}
+"""Scenes without checkpoints of their own evaluate those of another scene."""
+SEEDS = (1, 2)
+"""Extra training seeds (``<name>_seed<k>``) the seed tables look for beside seed 0."""
+CUMULATIVE = {("mibe_plain_position", False): "baseline", ("mibe_position", False): "+Network",
+              ("mibe", False): "+Reward", ("mibe", True): "+Action"}
+"""The paper's cumulative ablation rows: which (network, planning) each one is."""
+
+
+@dataclass(frozen=True)
+class Job:
+    """One evaluation: a shipped checkpoint (or ORCA) on a scene's test episodes."""
+
+    scene: str
+    name: str
+    """``orca`` or a shipped checkpoint name (method, ablation network or seed copy)."""
+    planning: bool | None = None
+    """Tree search forced on / off; ``None`` acts as the checkpoint was trained to."""
+    shield: bool = False
+    """Wrapped in the safety shield (``mibe_lab.policies.shield``, default ``ShieldConfig``)."""
+
+    @property
+    def label(self) -> str:
+        """Row name in the tables and the per-episode CSV."""
+        label = self.name
+        if self.planning is not None:
+            label += f" ({'tree search' if self.planning else 'greedy'})"
+        return label + (" (shield)" if self.shield else "")
+
+    @property
+    def method(self) -> str:
+        """The policy in the registry."""
+        return method_of(self.name)
+
+    @property
+    def checkpoint(self) -> Path | None:
+        """The shipped checkpoint (``None`` for ORCA)."""
+        if self.name == "orca":
+            return None
+        return checkpoint_path(TRANSFER_FROM.get(self.scene, self.scene), self.name)
+
 
 INTERVAL_FIELDS = ("success_rate_ci", "collision_rate_ci", "timeout_rate_ci", "nav_time_ci",
                    "safe_rate_ci")

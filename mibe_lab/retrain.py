@@ -4,10 +4,13 @@
 run trains into ``runs/retrain/<scene>_<name>_s<seed>`` for a stated number of *episodes* (the same
 for every method, ``PROTOCOL_EPISODES``) with the package's one update ratio
 (``TrainConfig.updates_per_step`` over ``num_envs``), then ships its best validation checkpoint as
-``data/checkpoints/<scene>/<name>.pt``. Runs go ``jobs`` at a time (one torch thread each; on a
-2-core laptop use 2). Interrupt it whenever: a rerun resumes each unfinished run from its
-``last.pt`` and skips runs marked done. ``--backend ray`` runs them as Ray tasks instead, on a
-cluster or a local Ray (``mibe_lab.cluster``; the ``cluster`` extra), with the same resume rules.
+``data/campaign/checkpoints/<scene>/<name>.pt`` (``settings.CAMPAIGN_DIR``, a data root of its own:
+the published tables keep reading ``data/checkpoints`` until the campaign is complete, so that they
+never mix two protocols; ``MIBE_LAB_DATA=data/campaign`` evaluates the campaign instead). Runs go
+``jobs`` at a time (one torch thread each; on a 2-core laptop use 2). Interrupt it whenever: a rerun
+resumes each unfinished run from its ``last.pt`` and skips runs marked done. ``--backend ray`` runs
+them as Ray tasks instead, on a cluster or a local Ray (``mibe_lab.cluster``; the ``cluster``
+extra), with the same resume rules.
 
 Names: a method (``cadrl`` ... ``mibe``), an ablation network (``train.methods.ABLATIONS``), or a
 seed copy ``<name>_seed<k>``.
@@ -99,19 +102,26 @@ PLAN: tuple[RunSpec, ...] = tuple(
 of ``PROTOCOL_EPISODES`` episodes each, seed 0 of everything first."""
 
 
+PLAN_KEY = "plan_entry"
+"""Key of the plan stamp in a shipped checkpoint's JSON (beside the config's sections, one of which,
+``plan``, is the tree search's)."""
+
+
 def plan_stamp(spec: RunSpec) -> dict:
     """What a shipped checkpoint records of the plan entry that trained it."""
     return {"episodes": spec.episodes, "seed": spec.seed, "overrides": list(spec.overrides)}
 
 
 def _ship(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
+    """Ship ``folder`` into ``data_dir`` (default the campaign's), stamped with its plan entry."""
     import json
 
+    from mibe_lab import settings
     from mibe_lab.train.ship import ship_run
 
-    target = ship_run(folder, spec.scene, spec.name, data_dir=data_dir)
+    target = ship_run(folder, spec.scene, spec.name, data_dir=data_dir or settings.CAMPAIGN_DIR)
     meta = target.with_suffix(".json")
-    stamped = {**json.loads(meta.read_text()), "plan": plan_stamp(spec)}
+    stamped = {**json.loads(meta.read_text()), PLAN_KEY: plan_stamp(spec)}
     tmp = meta.with_name(meta.name + ".tmp")
     tmp.write_text(json.dumps(stamped, indent=2))
     tmp.replace(meta)
@@ -119,20 +129,21 @@ def _ship(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
 
 
 def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
-    """The checkpoint this plan entry already shipped into ``data/`` (its ``plan`` stamp matches).
+    """The checkpoint this plan entry shipped into ``data_dir`` (default: the campaign's), if any.
 
     Run folders are local; ``data/`` is what a checkout keeps, so a new checkout skips what an
-    earlier one shipped. Checkpoints shipped before the plan (no stamp) do not count.
+    earlier one shipped. Checkpoints shipped before the plan (no ``PLAN_KEY`` stamp matching the entry) do not
+    count.
     """
     import json
 
     from mibe_lab import settings
 
-    path = Path(data_dir or settings.DATA_DIR) / "checkpoints" / spec.scene / f"{spec.name}.pt"
+    path = Path(data_dir or settings.CAMPAIGN_DIR) / "checkpoints" / spec.scene / f"{spec.name}.pt"
     meta = path.with_suffix(".json")
     if not (path.exists() and meta.exists()):
         return None
-    return path if json.loads(meta.read_text()).get("plan") == plan_stamp(spec) else None
+    return path if json.loads(meta.read_text()).get(PLAN_KEY) == plan_stamp(spec) else None
 
 
 def already_shipped(spec: RunSpec, runs: Path, data_dir: Path | None,

@@ -12,8 +12,36 @@ from pathlib import Path
 FAST: bool = os.environ.get("MIBE_LAB_FAST", "0").strip().lower() in {"1", "true", "yes"}
 """True when the fast (smoke) mode is on."""
 
-DATA_DIR: Path = Path(__file__).resolve().parent.parent / "data"
-"""The repository's shipped artefacts (checkpoints, tables, figures)."""
+REPO_DATA: Path = Path(__file__).resolve().parent.parent / "data"
+"""The repository's ``data/`` folder."""
+
+
+def _data_dir() -> Path:
+    raw = os.environ.get("MIBE_LAB_DATA", "").strip()
+    if not raw:
+        return REPO_DATA
+    path = Path(raw).expanduser().resolve()
+    if not (path / "checkpoints").is_dir():
+        raise ValueError(f"MIBE_LAB_DATA={raw!r} has no checkpoints/ folder; it must be a data root "
+                         f"laid out like {REPO_DATA} (e.g. {CAMPAIGN_DIR})")
+    return path
+
+
+CAMPAIGN_DIR: Path = REPO_DATA / "campaign"
+"""Where the equal-experience campaign (``mibe_lab.retrain.PLAN``) ships, a data root of the same
+layout as ``data/``. The published tables read ``data/checkpoints`` until the campaign is complete,
+so that they never mix checkpoints of two protocols; ``MIBE_LAB_DATA=data/campaign`` points every
+reader (evaluation, tables, notebooks) at the campaign instead."""
+
+DATA_DIR: Path = _data_dir()
+"""The shipped artefacts every reader uses (checkpoints, tables, figures): ``data/``, or the data
+root named by ``MIBE_LAB_DATA``."""
+
+
+FAST_TRAIN: dict[str, int] = {"episodes": 40, "imitation_episodes": 20, "imitation_epochs": 1,
+                              "warmup_transitions": 100, "eval_interval": 20, "val_episodes": 10,
+                              "checkpoint_interval": 10, "batch_size": 32}
+"""``TrainConfig`` fields ``mibe-lab train`` uses in fast mode (flags given on the command line win)."""
 
 
 def fast_or(full: int, fast: int) -> int:

@@ -2,17 +2,8 @@ import csv
 
 import pytest
 
-from mibe_lab.reproduce import (
-    BATCH,
-    SCENES,
-    Job,
-    available_methods,
-    evaluate_job,
-    plan_jobs,
-    reproduce,
-    run_jobs,
-)
-from mibe_lab.results import read_table
+from mibe_lab.reproduce import BATCH, available_methods, evaluate_job, plan_jobs, reproduce, run_jobs
+from mibe_lab.results import SCENES, Job, read_table
 from mibe_lab.settings import DATA_DIR
 
 

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from mibe_lab.config import NetConfig
-from mibe_lab.frames import _ops
+from mibe_lab.frames import array_module
 
 _DEFAULT = NetConfig()
 
@@ -50,7 +50,7 @@ def sector_index(dx: Any, dy: Any, sectors: int = _DEFAULT.apg_sectors) -> Any:
     Returns:
         Sector numbers as floats in ``{0, ..., U - 1}``, same shape as ``dx``.
     """
-    xp = _ops(dx)
+    xp = array_module(dx)
     angle = xp.arctan2(dy, dx) % (2 * math.pi)
     # clip: a tiny negative angle wraps to 2 pi - 1e-17, which rounds to 2 pi (sector U)
     return xp.floor(angle * (sectors / (2 * math.pi))).clip(0, sectors - 1)
@@ -76,7 +76,7 @@ def angular_grid(
         empty sectors and for absent humans.
     """
     _validate(positions, mask, sectors, radius)
-    xp = _ops(positions)
+    xp = array_module(positions)
     batch, n = positions.shape[:2]
     if n == 0:  # no humans: nothing to reduce over below
         shape = (batch, 0, sectors)
@@ -118,7 +118,7 @@ def append_angular_grid(
     Returns:
         ``(B, N, D + U)``: the features followed by their APG.
     """
-    xp = _ops(human_features)
+    xp = array_module(human_features)
     grid = angular_grid(human_features[..., :2], mask, sectors=sectors, radius=radius)
     if xp is np:
         return np.concatenate([human_features, grid], -1)

@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 
 from mibe_lab.config import APF_DISTANCES, RewardConfig
-from mibe_lab.frames import _ops, check_state
+from mibe_lab.frames import array_module, check_state
 
 CONTACT_EPS = 1e-2
 """Smallest surface distance (m) used inside the repulsive field; overlap is clamped to it."""
@@ -129,7 +129,7 @@ def repulsive_potential(
     """
     validate_state(robot, humans, mask)
     _check_reading(distance)
-    xp = _ops(robot)
+    xp = array_module(robot)
     distance = _geometry(robot, humans, distance)[1]
     clamped = distance.clip(CONTACT_EPS, None)
     potential = 0.5 * phi * (1.0 / clamped - 1.0 / d_huma) ** 2
@@ -192,7 +192,7 @@ def motion_direction(next_robot: Any) -> Any:
         ``atan2(vy, vx)`` of the velocity, or the heading ``theta`` when the speed is at most
         ``MIN_SPEED`` (standing still; see the module docstring).
     """
-    xp = _ops(next_robot)
+    xp = array_module(next_robot)
     vx, vy = next_robot[:, 2], next_robot[:, 3]
     moving = vx**2 + vy**2 > MIN_SPEED**2
     return xp.where(moving, xp.arctan2(vy, vx), next_robot[:, 8])
@@ -200,7 +200,7 @@ def motion_direction(next_robot: Any) -> Any:
 
 def angle_difference(a: Any, b: Any) -> Any:
     """Absolute difference of two angles wrapped to ``[0, pi]`` rad (same shape as the inputs)."""
-    xp = _ops(a)
+    xp = array_module(a)
     gap = a - b
     return xp.abs(xp.arctan2(xp.sin(gap), xp.cos(gap)))
 
@@ -230,7 +230,7 @@ def direction_reward(
 def direction_term(config: RewardConfig, robot: Any, humans: Any, next_robot: Any,
                    mask: Any = None) -> Any:
     """``direction_reward`` without its input checks, for states the caller has checked."""
-    xp = _ops(robot)
+    xp = array_module(robot)
     repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask,
                                  config.apf_distance).sum(-2)
     force = attractive_force(robot, delta=config.delta) + repulsion  # eq. 16
@@ -250,7 +250,7 @@ def goal_alignment(config: RewardConfig, robot: Any, humans: Any, *, mask: Any =
     (``config.apf_distance``). 1 where the force vanishes (no preferred direction, nothing penalised).
     """
     validate_state(robot, humans, mask)
-    xp = _ops(robot)
+    xp = array_module(robot)
     repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask,
                                  config.apf_distance).sum(-2)
     goal = attractive_force(robot, delta=1.0)
@@ -263,7 +263,7 @@ def goal_alignment(config: RewardConfig, robot: Any, humans: Any, *, mask: Any =
 
 def _smallest(values: Any) -> float:
     """Smallest entry as a Python float (``inf`` when empty), detached from any autograd graph."""
-    if _ops(values) is np:
+    if array_module(values) is np:
         return float(values.min()) if values.size else math.inf
     return float(values.min().detach()) if values.numel() else math.inf
 
@@ -275,7 +275,7 @@ def _check_reading(distance: str) -> None:
 
 def _geometry(robot: Any, humans: Any, distance: str = "surface") -> tuple[Any, Any]:
     """Unit vectors human -> robot ``(B, N, 2)`` and distances ``(B, N)`` in m (``distance`` reading)."""
-    xp = _ops(robot)
+    xp = array_module(robot)
     offset = robot[:, None, 0:2] - humans[..., 0:2]
     centre = xp.sqrt((offset**2).sum(-1))
     # coincident centres have no direction: a zero "unit" vector makes that human exert no force
@@ -294,7 +294,7 @@ def _in_range(distance: Any, d_huma: float, mask: Any) -> Any:
 
 def _repulsive_force(robot: Any, humans: Any, phi: float, d_huma: float, mask: Any,
                      distance: str = "surface") -> Any:
-    xp = _ops(robot)
+    xp = array_module(robot)
     unit, distance = _geometry(robot, humans, distance)
     clamped = distance.clip(CONTACT_EPS, None)
     magnitude = phi * (1.0 / clamped - 1.0 / d_huma) / clamped**2

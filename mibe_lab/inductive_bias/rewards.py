@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from mibe_lab.config import REWARD_KINDS, RewardConfig
-from mibe_lab.frames import _ops
+from mibe_lab.frames import array_module
 from mibe_lab.inductive_bias.apf import direction_reward, direction_term, validate_state
 from mibe_lab.sim.events import StepEvents, step_events
 
@@ -71,7 +71,7 @@ def goal_reward(config: RewardConfig, robot: Any, events: StepEvents) -> Any:
     Returns:
         ``(B,)`` goal-guidance term.
     """
-    xp = _ops(robot)
+    xp = array_module(robot)
     progress = config.vartheta * (_goal_distance(robot) - events.goal_distance)
     value = xp.where(events.success, config.varsigma, progress)
     if config.collision_terms == "literal":
@@ -81,7 +81,7 @@ def goal_reward(config: RewardConfig, robot: Any, events: StepEvents) -> Any:
 
 def collision_reward(config: RewardConfig, events: StepEvents) -> Any:
     """Eq. 20: ``tau`` on collision, else 0, ``(B,)``."""
-    xp = _ops(events.goal_distance)
+    xp = array_module(events.goal_distance)
     return xp.where(events.collision, config.tau, xp.zeros_like(events.goal_distance))
 
 
@@ -91,7 +91,7 @@ def safety_reward(config: RewardConfig, events: StepEvents) -> Any:
     Returns ``(B,)``; ``d_i`` is ``events.separation``. On a collision step it is 0
     (``collision_terms="tau_only"``) or the same sum over the penetration depths (``"literal"``).
     """
-    xp = _ops(events.goal_distance)
+    xp = array_module(events.goal_distance)
     total = _close_sum(events.separation, config.d_safe, inclusive=True)
     if config.collision_terms == "literal":
         return total
@@ -138,7 +138,7 @@ def reward_terms(
     """
     if validate:
         _validate(config, robot, humans, next_robot, next_humans, events, dt, mask)
-    xp = _ops(robot)
+    xp = array_module(robot)
     zero = xp.zeros_like(events.goal_distance)
     if config.kind in ("mibe", "mibe_position"):
         goal = goal_reward(config, robot, events)
@@ -228,13 +228,13 @@ def reward(
 
 def _goal_distance(robot: Any) -> Any:
     """Robot-goal centre distance, ``(B,)`` m."""
-    xp = _ops(robot)
+    xp = array_module(robot)
     return xp.sqrt(((robot[:, 5:7] - robot[:, 0:2]) ** 2).sum(-1))
 
 
 def _close_sum(separation: Any, threshold: float, *, inclusive: bool) -> Any:
     """``sum_i (d_i - threshold)`` over humans closer than ``threshold``, ``(B,)``."""
-    xp = _ops(separation)
+    xp = array_module(separation)
     close = separation <= threshold if inclusive else separation < threshold
     # where, not multiply: padded humans have separation inf and inf * 0 would be nan
     return xp.where(close, separation - threshold, 0.0).sum(-1)

@@ -33,16 +33,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import lru_cache
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import torch
 
-from mibe_lab.config import EnvConfig, RewardConfig
+from mibe_lab.config import EnvConfig
 from mibe_lab.frames import check_state
-from mibe_lab.inductive_bias.rewards import reward
-from mibe_lab.nets.base import featurize
 from mibe_lab.sim.actions import NUM_ACTIONS, action_table
-from mibe_lab.sim.events import step_events
 
 Tensor = torch.Tensor
 QFn = Callable[[Tensor, Tensor, Tensor | None, Tensor | None], tuple[Tensor, Tensor | None]]
@@ -123,38 +120,6 @@ def propagate_robot(robot: Tensor, actions: Tensor, dt: float) -> Tensor:
     return torch.cat([robot[:, 0:2] + velocity * dt, velocity, robot[:, 4:8], theta[:, None]], -1)
 
 
-def network_q_fn(net: Any) -> QFn:
-    """Wrap a contract Q network (``mibe_lab.nets.base``) as a world-state ``q_fn``.
-
-    World states are featurised into the robot-centric frame with a time axis of length 1; the
-    network's hidden state (``(M, N + 1, H)`` or None) is passed in and returned.
-    """
-    if net.kind != "q":
-        raise ValueError(f"network kind {net.kind!r}; tree search needs a Q network (kind 'q')")
-
-    def q_fn(robot: Tensor, humans: Tensor, mask: Tensor | None, hidden: Tensor | None):
-        f = featurize(robot, humans, mask)
-        m = None if f.mask is None else f.mask.unsqueeze(1)
-        q, new_hidden = net.q_values(f.robot.unsqueeze(1), f.humans.unsqueeze(1), m, hidden)
-        return q[:, -1], new_hidden
-
-    return q_fn
-
-
-def environment_reward_fn(reward_config: RewardConfig, env_config: EnvConfig) -> RewardFn:
-    """The environment's own reward and terminal test (``rewards.reward``, ``events.step_events``)."""
-
-    def reward_fn(robot: Tensor, humans: Tensor, next_robot: Tensor, next_humans: Tensor,
-                  mask: Tensor | None):
-        events = step_events(robot, humans, next_robot, next_humans,
-                             d_safe=env_config.discomfort_dist, mask=mask)
-        r = reward(reward_config, robot, humans, next_robot, next_humans, events,
-                   env_config.time_step, mask=mask, validate=False)  # states of the planner's own
-        return r, events.collision | events.success
-
-    return reward_fn
-
-
 def _per_node(x: Tensor | None, nodes_per_env: int) -> Tensor | None:
     """Repeat a per-environment tensor ``(B, ...)`` for each of its nodes: ``(B * K, ...)``."""
     if x is None or nodes_per_env == 1:
@@ -189,9 +154,11 @@ def plan(
     """Choose actions by the eq. 25 tree search, batched over environments and tree nodes.
 
     Args:
-        q_fn: world states -> ``(q (M, 81), new_hidden)`` (``network_q_fn`` wraps a network).
+        q_fn: world states -> ``(q (M, 81), new_hidden)`` (``mibe_lab.policies.adapters.network_q_fn`` wraps a
+            network).
         predictor: the environment model for the humans, called once per level with ``(B, N, 5)``.
-        reward_fn: the environment's reward and terminal flag (``environment_reward_fn``).
+        reward_fn: the environment's reward and terminal flag
+            (``mibe_lab.policies.adapters.environment_reward_fn``).
         robot: ``(B, 9)`` world robot states.
         humans: ``(B, N, 5)`` world human states.
         width: w, actions expanded per node (>= 1; at most 81).

@@ -24,24 +24,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from mibe_lab.config import EnvConfig, PlanConfig, RewardConfig
+from mibe_lab.config import EnvConfig, PlanConfig, RewardConfig, discount_per_step
 from mibe_lab.frames import check_state
 from mibe_lab.inductive_bias.rewards import reward
-from mibe_lab.inductive_bias.tree_search import (
-    PlanResult,
-    Predictor,
-    environment_reward_fn,
-    network_q_fn,
-    plan,
-)
+from mibe_lab.inductive_bias.tree_search import PlanResult, Predictor, plan
 from mibe_lab.nets.base import featurize
+from mibe_lab.policies.adapters import environment_reward_fn, network_q_fn
 from mibe_lab.sim.actions import NUM_ACTIONS, action_table, action_velocities
 from mibe_lab.sim.events import step_events
-
-
-def discount_per_step(gamma: float, env_config: EnvConfig) -> float:
-    """``gamma_bar = gamma ** (dt * v_pref)`` (eq. 4, CrowdNav's normalised discount)."""
-    return gamma ** (env_config.time_step * env_config.v_pref)
 
 
 def _device(net: Any) -> torch.device:

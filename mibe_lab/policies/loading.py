@@ -31,10 +31,10 @@ def policy_from_checkpoint(path: str | Path, env_config: EnvConfig | None = None
     Raises:
         CheckpointError: if the file is missing, corrupt or holds another method.
     """
+    from mibe_lab.checkpoint import checkpoint_config, load_checkpoint, load_state
     from mibe_lab.nets import make_network
     from mibe_lab.nets.state_predictor import StatePredictor
     from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
-    from mibe_lab.train.checkpoint import checkpoint_config, load_checkpoint, load_state
 
     data = load_checkpoint(path, method=method)
     config = checkpoint_config(data)

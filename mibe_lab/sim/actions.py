@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from mibe_lab.frames import _ops
+from mibe_lab.frames import array_module
 
 NUM_SPEEDS = 5
 NUM_HEADINGS = 16
@@ -102,7 +102,7 @@ def robot_frame_velocities(actions: Any, robot: Any, v_pref: float = 1.0) -> Any
     Returns:
         ``(..., 2)`` world-frame velocities, m/s.
     """
-    xp = _ops(robot)
+    xp = array_module(robot)
     table = action_table(v_pref)
     if xp is np:
         actions = np.asarray(actions)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-from mibe_lab.frames import _ops, check_state
+from mibe_lab.frames import array_module, check_state
 
 
 class StepEvents(NamedTuple):
@@ -51,7 +51,7 @@ def closest_approach(robot_start: Any, robot_end: Any, human_start: Any, human_e
     Returns:
         ``(B, N)`` smallest centre-to-centre distance over the step, m.
     """
-    xp = _ops(robot_start)
+    xp = array_module(robot_start)
     p0 = human_start - robot_start[:, None, :]
     p1 = human_end - robot_end[:, None, :]
     e = p1 - p0
@@ -90,7 +90,7 @@ def step_events(
         ``StepEvents``; collision takes precedence over success, success over timeout.
     """
     check_state(robot, humans)
-    xp = _ops(robot)
+    xp = array_module(robot)
     centre = closest_approach(robot[:, :2], next_robot[:, :2], humans[..., :2], next_humans[..., :2])
     separation = centre - humans[..., 4] - robot[:, None, 4]
     if mask is not None:

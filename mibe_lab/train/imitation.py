@@ -52,7 +52,7 @@ def nearest_action(velocity: np.ndarray, robot: np.ndarray, v_pref: float) -> np
 
 def collect_demonstrations(config: ExperimentConfig, episodes: int, batch_size: int = 500) -> Demonstrations:
     """Run the ORCA demonstrator for ``episodes`` episodes and return the kept steps."""
-    env, gamma_bar = config.env, config.train.gamma ** (config.env.time_step * config.env.v_pref)
+    env, gamma_bar = config.env, config.gamma_bar
     policy = OrcaPolicy(env, safety_space=DEMO_SAFETY_SPACE)
     start = PHASE_SEEDS["train"] + config.seed * SEED_STRIDE + DEMO_SEED_OFFSET
     parts: list[tuple] = []

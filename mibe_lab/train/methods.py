@@ -24,6 +24,9 @@ import dataclasses
 from typing import Any
 
 from mibe_lab.config import (
+    LEARNED_METHODS,
+    Q_METHODS,
+    VALUE_METHODS,
     ExperimentConfig,
     NetConfig,
     PlanConfig,
@@ -32,9 +35,7 @@ from mibe_lab.config import (
     scenario_config,
 )
 
-VALUE_METHODS = ("cadrl", "lstm_rl", "sarl")
-Q_METHODS = ("rgl", "sg_dqn", "mibe")
-LEARNED_METHODS = VALUE_METHODS + Q_METHODS
+__all__ = ["LEARNED_METHODS", "Q_METHODS", "VALUE_METHODS"]  # the names, defined in config
 REWARD_OF = {"cadrl": "crowdnav", "lstm_rl": "crowdnav", "sarl": "crowdnav", "rgl": "crowdnav",
              "sg_dqn": "sg_dqn", "mibe": "mibe"}
 IMITATION = {"cadrl": True, "lstm_rl": True, "sarl": True, "rgl": True, "sg_dqn": False,

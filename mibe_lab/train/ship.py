@@ -12,7 +12,7 @@ import shutil
 from pathlib import Path
 
 from mibe_lab import settings
-from mibe_lab.train.checkpoint import export_checkpoint
+from mibe_lab.checkpoint import export_checkpoint
 
 
 def _copy_log(src: Path, dst: Path) -> None:

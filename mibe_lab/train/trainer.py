@@ -16,7 +16,8 @@ bootstrap; timeouts do (the episode could have gone on). Exploration is epsilon-
 
 A run folder holds ``config.json``, ``train_log.csv`` (one row per finished training episode),
 ``val_log.csv``, ``last.pt`` (every ``checkpoint_interval`` episodes, for ``--resume``), ``best.pt``
-(best validation success) and ``learning_curve.png``. Resuming restores networks, optimizers,
+(best validation success); ``mibe-lab train`` then draws ``learning_curve.png`` from the logs
+(``viz.curves``; training itself draws nothing). Resuming restores networks, optimizers,
 counters and RNG states; the replay buffer is refilled from scratch (it is not saved: 100k windows
 would make checkpoints large), which costs ``warmup_transitions`` steps without updates.
 """
@@ -34,6 +35,14 @@ import numpy as np
 import torch
 
 from mibe_lab import settings
+from mibe_lab.checkpoint import (
+    CheckpointError,
+    checkpoint_config,
+    git_commit,
+    load_checkpoint,
+    load_state,
+    save_checkpoint,
+)
 from mibe_lab.config import ExperimentConfig, PlanConfig
 from mibe_lab.evaluate import PHASE_SEEDS, SEED_STRIDE, compute_metrics, run_episodes
 from mibe_lab.inductive_bias.rewards import reward as reward_fn
@@ -42,14 +51,6 @@ from mibe_lab.nets.base import featurize
 from mibe_lab.nets.state_predictor import StatePredictor
 from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
 from mibe_lab.sim.crowd import CrowdSim
-from mibe_lab.train.checkpoint import (
-    CheckpointError,
-    checkpoint_config,
-    git_commit,
-    load_checkpoint,
-    load_state,
-    save_checkpoint,
-)
 from mibe_lab.train.imitation import DEMO_SEED_OFFSET, collect_demonstrations
 from mibe_lab.train.methods import uses_imitation
 from mibe_lab.train.replay import Batch, HistoryTracker, ReplayBuffer
@@ -127,7 +128,7 @@ class Trainer:
         self.config, self.progress = config, progress
         env, train = config.env, config.train
         seed_everything(config.seed)
-        self.gamma_bar = train.gamma ** (env.time_step * env.v_pref)
+        self.gamma_bar = config.gamma_bar
         self.net = make_network(config.method, config.net)
         self.target = copy.deepcopy(self.net)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=train.lr)
@@ -349,7 +350,6 @@ class Trainer:
         # no second validation of the same weights when the run ended on a validation
         summary = self._last_val[1] if self._last_val and self._last_val[0] == point else self.validate()
         self.save("last.pt")
-        self.plot_curve()
         return {**self.counters, "best_val_success": self.best_val, "final_val": summary,
                 "stopped_by_time": stopped_by_time}
 
@@ -430,12 +430,6 @@ class Trainer:
             if new:
                 writer.writeheader()
             writer.writerow(row)
-
-    def plot_curve(self) -> Path | None:
-        """Write ``learning_curve.png``: running training success and validation success."""
-        from mibe_lab.viz.curves import plot_learning_curve
-
-        return plot_learning_curve(self.out)
 
 
 def _read_rows(path: Path) -> list[dict[str, str]]:

@@ -9,13 +9,9 @@ import pytest
 import torch
 
 from mibe_lab.config import EnvConfig, RewardConfig
-from mibe_lab.inductive_bias.tree_search import (
-    environment_reward_fn,
-    network_q_fn,
-    plan,
-    propagate_robot,
-)
+from mibe_lab.inductive_bias.tree_search import plan, propagate_robot
 from mibe_lab.nets.base import featurize
+from mibe_lab.policies.adapters import environment_reward_fn, network_q_fn
 from mibe_lab.sim.actions import NUM_ACTIONS, robot_frame_velocities
 
 DT = 0.25

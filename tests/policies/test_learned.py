@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from mibe_lab.config import EnvConfig, PlanConfig, RewardConfig
+from mibe_lab.config import EnvConfig, PlanConfig, RewardConfig, discount_per_step
 from mibe_lab.inductive_bias.rewards import reward
-from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy, discount_per_step
+from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
 from mibe_lab.sim.actions import NUM_ACTIONS, action_table, action_velocities, robot_frame_velocities
 from mibe_lab.sim.events import step_events
 

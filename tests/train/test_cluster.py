@@ -15,7 +15,8 @@ import ray
 import torch
 
 from mibe_lab import cluster
-from mibe_lab.reproduce import Job, run_jobs
+from mibe_lab.reproduce import run_jobs
+from mibe_lab.results import Job
 from mibe_lab.retrain import DONE, RunSpec, retrain
 
 PLAN = (RunSpec("general_dense", "cadrl", 20), RunSpec("general_dense", "sarl", 20),

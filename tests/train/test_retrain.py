@@ -75,7 +75,13 @@ def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
     assert run_one(spec, tmp_path / "runs", log=messages.append, data_dir=data) == target
     assert messages and messages[0].startswith("skip")
     # a new checkout has no run folders, only data/: the plan stamp says the run is shipped
-    assert shipped["plan"] == {"episodes": 30, "seed": 0, "overrides": []}
+    assert shipped["plan_entry"] == {"episodes": 30, "seed": 0, "overrides": []}
+    # the stamp sits beside the config: the shipped config still loads, tree search and all
+    from mibe_lab.config import ExperimentConfig
+
+    config = ExperimentConfig.from_dict({k: shipped[k] for k in ("method", "seed", "env", "reward",
+                                                                 "net", "plan", "train")})
+    assert config.plan.depth >= 1 and config.plan.width >= 1
     messages = []
     assert run_one(spec, tmp_path / "fresh_runs", log=messages.append, data_dir=data) == target
     assert messages[0].startswith("skip") and not (tmp_path / "fresh_runs").exists()
@@ -83,7 +89,7 @@ def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
     assert _shipped_checkpoint(RunSpec("general_dense", "mibe_plain_position", 40), data) is None
     # nor is a checkpoint shipped before the plan stamped its entries
     old = data / "checkpoints/general_dense/mibe_plain_position.json"
-    old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items() if k != "plan"}))
+    old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items() if k != "plan_entry"}))
     assert _shipped_checkpoint(spec, data) is None
 
 
@@ -93,3 +99,37 @@ def test_method_of_shipped_names():
     assert [method_of(n) for n in ("mibe_plain_position", "mibe_seed2", "sg_dqn_seed1", "sarl")] == \
         ["mibe", "mibe", "sg_dqn", "sarl"]
     assert shipped_base("mibe_position_seed1") == "mibe_position"
+
+
+def test_the_campaign_ships_into_its_own_data_root(tmp_path, monkeypatch):
+    """Published tables read data/checkpoints; the plan ships into settings.CAMPAIGN_DIR."""
+    from mibe_lab import retrain, settings
+
+    monkeypatch.setattr(settings, "CAMPAIGN_DIR", tmp_path / "campaign")
+    spec = RunSpec("general_dense", "sarl", 30)
+    seen = []
+    retrain.retrain(tmp_path / "runs", jobs=1, plan=(spec,),
+                    finish=lambda s, folder, data: seen.append(data) or folder,
+                    find_shipped=lambda s, data: tmp_path / "campaign" / "x.pt"
+                    if data is None else None)
+    assert seen == []  # the default data root is the campaign's: found there, nothing ran
+    target = tmp_path / "campaign/checkpoints/general_dense/sarl.pt"
+    target.parent.mkdir(parents=True)
+    target.write_bytes(b"")
+    target.with_suffix(".json").write_text(json.dumps({"plan_entry": retrain.plan_stamp(spec)}))
+    assert _shipped_checkpoint(spec, None) == target
+
+
+def test_data_root_from_the_environment(tmp_path):
+    import subprocess
+    import sys
+
+    code = "from mibe_lab import settings; print(settings.DATA_DIR)"
+    (tmp_path / "good" / "checkpoints").mkdir(parents=True)
+    env = {"MIBE_LAB_DATA": str(tmp_path / "good"), "PATH": "/usr/bin:/bin"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == str((tmp_path / "good").resolve())
+    env["MIBE_LAB_DATA"] = str(tmp_path / "missing")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode != 0 and "has no checkpoints/ folder" in out.stderr
+    assert "missing" in out.stderr

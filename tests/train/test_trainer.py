@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from mibe_lab.train.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from mibe_lab.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from mibe_lab.train.methods import LEARNED_METHODS, default_config
 from mibe_lab.train.trainer import Trainer
 
@@ -25,9 +25,9 @@ def test_smoke_training_every_method(method, tmp_path):
     summary = _trainer(method, tmp_path / method).train()
     assert summary["episodes"] >= 12 and summary["updates"] > 0
     run = tmp_path / method
-    for name in ("config.json", "train_log.csv", "val_log.csv", "last.pt", "best.pt",
-                 "learning_curve.png"):
+    for name in ("config.json", "train_log.csv", "val_log.csv", "last.pt", "best.pt"):
         assert (run / name).exists(), name
+    assert not (run / "learning_curve.png").exists()  # training draws nothing; the CLI does
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["method"] == method and "git_commit" in cfg and "package_version" in cfg
     data = load_checkpoint(run / "last.pt", method=method)
@@ -141,6 +141,7 @@ def test_cli_resume_extends_the_run_with_its_own_config(tmp_path, monkeypatch, c
     assert main([*base, "--episodes", "16", "--reward-kind", "mibe"]) == 2  # sg_dqn has no ablations
     assert "apply to mibe only" in capsys.readouterr().err
     assert main([*base, "--episodes", "16"]) == 0
+    assert (out / "learning_curve.png").exists()
     assert main([*base, "--resume", "--episodes", "32"]) == 0
     data = load_checkpoint(out / "last.pt")
     assert data["counters"]["episodes"] >= 32

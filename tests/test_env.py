@@ -3,7 +3,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from mibe_lab.config import DENSE, GENERAL_DENSE, RewardConfig
-from mibe_lab.sim.env import CrowdNavEnv, CrowdNavVectorEnv
+from mibe_lab.env import CrowdNavEnv, CrowdNavVectorEnv
 
 
 @pytest.mark.filterwarnings("ignore:.*infinity")
