@@ -81,10 +81,14 @@ DENSE_VARIANTS: tuple[str, ...] = ("base", "window", "lr3e-4", "updates2")
 """On dense: the old recipe, the package default (``window``: the best recipe whose network acts with
 the memory it trains on; the combination with ``lr3e-4`` did worse on general_dense) and the two
 best-ranked one-factor variants of general_dense."""
+DENSE_SECOND_SEED: tuple[str, ...] = ("base", "window")
+"""A second dense seed of the two that disagree most between the scenes: on dense seed 0 the window
+memory scored 0.59 and the old recipe 0.805, against 0.970 and 0.915 on general_dense."""
 PLAN: tuple[RunSpec, ...] = (
     *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in SINGLE),
     *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in COMBINED),
     *(variant_spec(v, "dense", 0) for v in DENSE_VARIANTS),
+    *(variant_spec(v, "dense", 1) for v in DENSE_SECOND_SEED),
 )
 
 

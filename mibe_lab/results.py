@@ -51,6 +51,9 @@ SEEDS = (1, 2)
 CUMULATIVE = {("mibe_plain_position", False): "baseline", ("mibe_position", False): "+Network",
               ("mibe", False): "+Reward", ("mibe", True): "+Action"}
 """The paper's cumulative ablation rows: which (network, planning) each one is."""
+_TABLE_SCENE = {stem: scene for names in (TABLE_NAMES, ABLATION_TABLES, SEED_TABLES, SHIELD_TABLES)
+                for scene, stem in names.items()}
+"""Scene of every table, whose ``metrics_<scene>.json`` holds its rows at full precision."""
 
 
 @dataclass(frozen=True)
@@ -112,6 +115,11 @@ def _parse(key: str, value: str) -> Any:
 def read_table(stem: str, folder: str | Path | None = None) -> dict[str, dict[str, Any]]:
     """Rows of ``<folder>/<stem>.csv`` (default ``data/results``) keyed by row name, numbers parsed.
 
+    The CSV holds 4 decimals; where the folder has the scene's ``metrics_<scene>.json`` (what
+    ``make reproduce`` writes beside it), the numbers come at full precision from there, so that
+    anything computed or rounded from a table agrees with the ``.md`` tables written from the same
+    metrics.
+
     Raises:
         FileNotFoundError: naming the missing table and the command that writes it.
     """
@@ -120,8 +128,23 @@ def read_table(stem: str, folder: str | Path | None = None) -> dict[str, dict[st
         raise FileNotFoundError(f"no result table {path}; `make reproduce` (or mibe-lab reproduce "
                                 f"--out {path.parent}) writes it")
     with path.open() as handle:
-        return {row["method"]: {k: _parse(k, v) for k, v in row.items()}
+        rows = {row["method"]: {k: _parse(k, v) for k, v in row.items()}
                 for row in csv.DictReader(handle)}
+    scene = _TABLE_SCENE.get(stem)
+    metrics = path.parent / f"metrics_{scene}.json"
+    if scene is None or not metrics.exists():
+        return rows
+    stored = json.loads(metrics.read_text())
+    for label, row in rows.items():
+        full = stored.get(label.split(" = ")[0])  # ablation rows: "<job label> = <row name>"
+        if full is None or int(full.get("episodes", -1)) != int(row["episodes"]):
+            continue
+        for key in row.keys() & full.keys():
+            if key in INTERVAL_FIELDS:
+                row[key] = (float(full[key][0]), float(full[key][1]))
+            elif key not in TEXT_FIELDS and key not in BUDGET_FIELDS:
+                row[key] = float(full[key])
+    return rows
 
 
 def read_episodes(scene: str, folder: str | Path | None = None) -> dict[str, list[dict[str, Any]]]:

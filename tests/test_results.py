@@ -25,6 +25,23 @@ def test_table_round_trip(tmp_path):
         assert back[key] == pytest.approx(rows["orca"][key], abs=5e-5)
 
 
+def test_tables_read_at_full_precision_beside_their_metrics(tmp_path):
+    """A safety rate of 0.99546 is 0.995, not the CSV's 0.9955 rounded again to 0.996."""
+    from mibe_lab.evaluate import save_metrics
+
+    rows = _rows()
+    rows["orca"].update(safe_rate=0.99546, safe_rate_ci=(0.99444, 0.99648))
+    write_table(rows, tmp_path / "table1_general_dense")
+    assert read_table("table1_general_dense", tmp_path)["orca"]["safe_rate"] == 0.9955  # CSV alone
+    save_metrics({"orca": rows["orca"]}, tmp_path / "metrics_general_dense.json")
+    back = read_table("table1_general_dense", tmp_path)["orca"]
+    assert back["safe_rate"] == 0.99546 and f"{back['safe_rate']:.3f}" == "0.995"
+    assert back["safe_rate_ci"] == (0.99444, 0.99648)
+    # metrics of another number of episodes do not describe the table's rows
+    save_metrics({"orca": {**rows["orca"], "episodes": 7}}, tmp_path / "metrics_general_dense.json")
+    assert read_table("table1_general_dense", tmp_path)["orca"]["safe_rate"] == 0.9955
+
+
 def test_table_with_nan_interval_and_extra_columns(tmp_path):
     rows = _rows()
     rows["orca"].update(nav_time_ci=(math.nan, math.nan), network="yes", reward="-", action="yes")

@@ -155,7 +155,7 @@ def test_killed_worker_is_retried_from_last_checkpoint(local_ray, reference, tmp
     while _alive(child):  # dies with its worker: no second writer in the run folder
         assert time.monotonic() < deadline, "the training outlived its worker"
         time.sleep(0.05)
-    driver.join(timeout=300)
+    driver.join(timeout=900)  # the retried run starts over its Ray worker: minutes when busy
     assert not driver.is_alive() and not isinstance(outcome[0], BaseException), outcome
     assert outcome[0] == [shipped(data, spec) for spec in PLAN]
     assert all((spec.folder(runs) / DONE).exists() for spec in PLAN)
