@@ -22,6 +22,7 @@ import numpy as np
 
 from mibe_lab.config import NUM_ROOT_SEEDS, PHASE_SEEDS, SEED_STRIDE, EnvConfig
 from mibe_lab.policies.base import Policy
+from mibe_lab.rollout import rollout
 from mibe_lab.sim.crowd import CrowdSim
 
 METRIC_KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std",
@@ -112,9 +113,8 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
     unsafe = np.zeros(b, dtype=np.int64)
     min_sep = np.full(b, np.inf)
     robots, humans = [sim.robot.copy()], [sim.humans.copy()]
-    while not sim.done.all():
-        live = ~sim.done
-        events = sim.step(policy.act(sim.robot, sim.humans, live=live))
+    for step in rollout(sim, policy):
+        live, events = step.live, step.events
         unsafe += (live & (events.min_separation < config.discomfort_dist)).astype(np.int64)
         min_sep = np.where(live, np.minimum(min_sep, events.min_separation), min_sep)
         for name in ("collision", "success", "timeout"):

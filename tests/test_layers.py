@@ -13,7 +13,7 @@ LAYERS = (
     ("inductive_bias", "env"),
     ("nets",),
     ("policies",),
-    ("train", "evaluate"),
+    ("train", "evaluate", "rollout"),
     ("results", "reproduce", "comparison", "viz", "retrain", "recipe_study", "cluster"),
     ("exercises",),
     ("cli",),

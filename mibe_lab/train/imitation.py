@@ -15,8 +15,8 @@ import numpy as np
 
 from mibe_lab.config import ExperimentConfig
 from mibe_lab.evaluate import PHASE_SEEDS, SEED_STRIDE
-from mibe_lab.inductive_bias.rewards import reward as reward_fn
 from mibe_lab.policies.orca import OrcaPolicy
+from mibe_lab.rollout import rollout
 from mibe_lab.sim.actions import NUM_ACTIONS, robot_frame_velocities
 from mibe_lab.sim.crowd import CrowdSim
 
@@ -62,15 +62,12 @@ def collect_demonstrations(config: ExperimentConfig, episodes: int, batch_size: 
         sim.reset(seeds)
         steps: list[tuple] = []
         outcome = np.full(len(seeds), "", dtype=object)
-        while not sim.done.all():
-            live = ~sim.done
-            robot, humans = sim.robot.copy(), sim.humans.copy()
-            velocity = policy.act(robot, humans)
-            events = sim.step(velocity)
-            r = reward_fn(config.reward, robot, humans, sim.robot, sim.humans, events, env.time_step)
+        for step in rollout(sim, policy, config.reward):
+            events = step.events
             terminal = events.collision | events.success
-            steps.append((live, robot, humans, sim.robot.copy(), sim.humans.copy(),
-                          nearest_action(velocity, robot, env.v_pref), r, terminal))
+            steps.append((step.live, step.robot, step.humans, sim.robot.copy(), sim.humans.copy(),
+                          nearest_action(step.velocity, step.robot, env.v_pref), step.reward,
+                          terminal))
             outcome[events.collision] = "collision"
             outcome[events.success] = "success"
         keep = (outcome == "success") | (outcome == "collision")

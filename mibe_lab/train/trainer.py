@@ -45,11 +45,11 @@ from mibe_lab.checkpoint import (
 )
 from mibe_lab.config import ExperimentConfig, PlanConfig
 from mibe_lab.evaluate import PHASE_SEEDS, SEED_STRIDE, compute_metrics, run_episodes
-from mibe_lab.inductive_bias.rewards import reward as reward_fn
 from mibe_lab.nets import make_network
 from mibe_lab.nets.base import featurize
 from mibe_lab.nets.state_predictor import StatePredictor
 from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
+from mibe_lab.rollout import rollout
 from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.train.imitation import DEMO_SEED_OFFSET, collect_demonstrations
 from mibe_lab.train.methods import uses_imitation
@@ -297,14 +297,12 @@ class Trainer:
         next_ckpt = (self.counters["episodes"] // t.checkpoint_interval + 1) * t.checkpoint_interval
         next_eval = (self.counters["episodes"] // t.eval_interval + 1) * t.eval_interval
         stopped_by_time = False
-        while self.counters["episodes"] < t.episodes:
-            self.policy.epsilon = self.epsilon()
-            robot, humans = sim.robot.copy(), sim.humans.copy()
-            velocity = self.policy.act(robot, humans)
+        self.policy.epsilon = self.epsilon()
+        # finished episodes restart at once (below), so every episode of the batch is always live
+        steps = rollout(sim, self.policy, c.reward, until_done=False)
+        for step in steps if self.counters["episodes"] < t.episodes else ():
+            events, rewards = step.events, step.reward
             actions = np.asarray(self.policy.last_actions)
-            events = sim.step(velocity)
-            rewards = np.asarray(reward_fn(c.reward, robot, humans, sim.robot, sim.humans, events,
-                                           c.env.time_step, validate=False))  # the simulator's own
             robot_w, humans_w = tracker.windows(sim.robot, sim.humans)
             terminal = events.collision | events.success
             self.replay.add(robot_w, humans_w, actions, rewards, terminal)
@@ -345,6 +343,9 @@ class Trainer:
             if t.max_minutes and self.counters["wall_s"] > 60 * t.max_minutes:
                 stopped_by_time = True
                 break
+            if self.counters["episodes"] >= t.episodes:
+                break
+            self.policy.epsilon = self.epsilon()
         bar.close()
         point = (self.counters["episodes"], self.counters["updates"])
         # no second validation of the same weights when the run ended on a validation
