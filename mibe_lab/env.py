@@ -56,7 +56,7 @@ class _BatchStepper:
                                             c.kinematics)
         events = self.sim.step(velocity, theta)
         rewards = reward_fn(self.reward_config, before_robot, before_humans, self.sim.robot,
-                            self.sim.humans, events, c.time_step)
+                            self.sim.humans, events, c.time_step, validate=False)  # the sim's own
         return np.asarray(rewards, dtype=np.float64), events
 
 

@@ -56,5 +56,6 @@ class OrcaPolicy:
         new = orca_velocities_unchecked(positions, velocities, pref, radii, max_speeds,
                                         neighbor_dist=c.orca_neighbor_dist,
                                         max_neighbors=c.orca_max_neighbors,
-                                        time_horizon=c.orca_time_horizon, dt=c.time_step)
+                                        time_horizon=c.orca_time_horizon, dt=c.time_step,
+                                        agents=1)  # the robot alone: the humans' are not used
         return np.asarray(new[:, 0], dtype=float)

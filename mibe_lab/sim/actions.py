@@ -12,6 +12,7 @@ Index 0 is the stop action; index ``1 + k * 16 + j`` is speed ``k`` and heading 
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -42,8 +43,14 @@ def unicycle_turns(rotation_limit: float = np.pi / 4) -> np.ndarray:
 def action_table(v_pref: float = 1.0, kinematics: str = "holonomic") -> np.ndarray:
     """Speed and angle of every action, ``(81, 2)``: ``[speed, heading-or-turn]``.
 
-    Row 0 is stop ``[0, 0]``.
+    Row 0 is stop ``[0, 0]``. A fresh array (the callers' to change); ``_table`` is the shared one.
     """
+    return _table(float(v_pref), kinematics).copy()
+
+
+@lru_cache(maxsize=16)
+def _table(v_pref: float, kinematics: str) -> np.ndarray:
+    """``action_table``, built once per ``(v_pref, kinematics)`` and read-only."""
     if v_pref <= 0:
         raise ValueError(f"v_pref={v_pref!r}; must be > 0")
     if kinematics == "holonomic":
@@ -53,7 +60,9 @@ def action_table(v_pref: float = 1.0, kinematics: str = "holonomic") -> np.ndarr
     else:
         raise ValueError(f"kinematics={kinematics!r}; allowed: ('holonomic', 'unicycle')")
     grid = np.stack(np.meshgrid(speeds(v_pref), angles, indexing="ij"), -1).reshape(-1, 2)
-    return np.concatenate([np.zeros((1, 2)), grid], 0)
+    table = np.concatenate([np.zeros((1, 2)), grid], 0)
+    table.flags.writeable = False
+    return table
 
 
 def action_velocities(
@@ -75,7 +84,7 @@ def action_velocities(
     if actions.size and (actions.min() < 0 or actions.max() >= NUM_ACTIONS
                          or not np.issubdtype(actions.dtype, np.integer)):
         raise ValueError(f"actions must be integers in [0, {NUM_ACTIONS}); got {actions!r}")
-    table = action_table(v_pref, kinematics)
+    table = _table(float(v_pref), kinematics)
     speed, angle = table[actions, 0], table[actions, 1]
     heading = angle if kinematics == "holonomic" else theta + angle
     velocity = np.stack([speed * np.cos(heading), speed * np.sin(heading)], -1)
@@ -103,7 +112,7 @@ def robot_frame_velocities(actions: Any, robot: Any, v_pref: float = 1.0) -> Any
         ``(..., 2)`` world-frame velocities, m/s.
     """
     xp = array_module(robot)
-    table = action_table(v_pref)
+    table = _table(float(v_pref), "holonomic")
     if xp is np:
         actions = np.asarray(actions)
         speed, angle = table[actions, 0], table[actions, 1]

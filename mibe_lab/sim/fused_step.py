@@ -105,7 +105,8 @@ def advance(robot, humans, goals, velocity, live, orca_radius, v_pref, range_sq,
             pref[b, i, 0], pref[b, i, 1] = f32(dx * scale), f32(dy * scale)
     out = np.empty((n_b, n_h, 2), f32)
     used = np.empty((n_b, n_h), np.bool_)
-    _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq, cap, inv_th, inv_dt, out, used)
+    _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq, cap, inv_th, inv_dt, out, used,
+                 mask.shape[1])
     for b in range(n_b):
         next_robot[b, :] = robot[b, :]
         next_humans[b, :, :] = humans[b, :, :]

@@ -352,8 +352,13 @@ def _orca_line(pix, piy, vix, viy, ri, pjx, pjy, vjx, vjy, rj, inv_th, inv_dt):
 
 
 @njit(cache=True)
-def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt, out, used_lp3):
-    """New velocities of every present agent into ``out`` (zeros elsewhere); no input checks.
+def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt, out, used_lp3,
+                 n_compute):
+    """New velocities of the present agents ``0..n_compute-1`` into ``out`` (zeros elsewhere).
+
+    No input checks. Every agent decides from the old states alone, so computing a prefix of the
+    agents (the ORCA robot is agent 0 of its scene) gives those agents exactly what computing all
+    of them would.
 
     Float32 C-contiguous ``pos, vel, pref`` ``(B, N, 2)``, ``rad, vmax`` ``(B, N)``, bool ``mask``
     ``(B, N)``; the float32 constants ``range_sq0 = neighbor_dist**2``, ``inv_th = 1 / time_horizon``,
@@ -361,6 +366,7 @@ def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt
     ``used_lp3`` marks the agents whose linear program was infeasible (linearProgram3 decided).
     """
     n_b, n_a = mask.shape
+    n_compute = min(n_compute, n_a)
     nb_d, nb_j = np.empty(cap, np.float32), np.empty(cap, np.int64)
     dx, dy = np.empty(cap, np.float32), np.empty(cap, np.float32)
     px, py = np.empty(cap, np.float32), np.empty(cap, np.float32)
@@ -376,7 +382,7 @@ def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt
             out[b, i, 0] = _ZERO
             out[b, i, 1] = _ZERO
             used_lp3[b, i] = False
-            if not mask[b, i]:
+            if not mask[b, i] or i >= n_compute:
                 continue
             pix, piy, vix, viy = pos[b, i, 0], pos[b, i, 1], vel[b, i, 0], vel[b, i, 1]
             # One ORCA half-plane (point p, direction d; allowed side is left of d) per neighbour.
@@ -489,12 +495,13 @@ def _raise_bad(name, allowed, val, bad, mask):
                      f"{index}")
 
 
-def _run(pos, vel, pref, rad, vmax, mask, constants):
+def _run(pos, vel, pref, rad, vmax, mask, constants, agents=None):
     """The kernel on prepared float32 arrays: float32 ``(B, N, 2)`` velocities, LP3 flags."""
     n_b, n_a = mask.shape
     out = np.empty((n_b, n_a, 2), np.float32)
     used = np.empty((n_b, n_a), np.bool_)
-    _orca_kernel(pos, vel, pref, rad, vmax, mask, *constants, out, used)
+    _orca_kernel(pos, vel, pref, rad, vmax, mask, *constants, out, used,
+                 n_a if agents is None else agents)
     return out, used
 
 
@@ -509,10 +516,13 @@ def _orca_with_flags(positions, velocities, pref_velocities, radii, max_speeds, 
 
 def orca_velocities_unchecked(positions, velocities, pref_velocities, radii, max_speeds, *,
                                neighbor_dist=10.0, max_neighbors=10, time_horizon=5.0, dt=0.25,
-                               mask=None):
+                               mask=None, agents=None):
     """:func:`orca_velocities` without any input checks, for callers that checked already.
 
-    Same arguments and, for valid inputs, bit-identical results; invalid inputs (wrong shapes,
+    Same arguments and, for valid inputs, bit-identical results. ``agents=k`` computes only the
+    first ``k`` agents of every scene (the others get 0): their velocities are exactly those of
+    the full call, since every agent decides from the old states (the ORCA robot is agent 0).
+    Invalid inputs (wrong shapes,
     NaN, negative radii, ``dt <= 0``, ...) are not detected and give undefined results or errors
     from deep inside. For package code whose inputs are valid by construction (the simulator, the
     ORCA policy); everything else should call :func:`orca_velocities`.
@@ -523,7 +533,7 @@ def orca_velocities_unchecked(positions, velocities, pref_velocities, radii, max
     constants = _kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, m.shape[1])
     out, _ = _run(pos, np.ascontiguousarray(velocities, f32),
                   np.ascontiguousarray(pref_velocities, f32), np.ascontiguousarray(radii, f32),
-                  np.ascontiguousarray(max_speeds, f32), m, constants)
+                  np.ascontiguousarray(max_speeds, f32), m, constants, agents)
     return out.astype(np.float64)
 
 

@@ -15,6 +15,7 @@ depends only on its seed, never on the batch it was simulated in.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from mibe_lab.config import EnvConfig
 
@@ -30,7 +31,93 @@ def _clear(point: np.ndarray, others: np.ndarray, min_dist: np.ndarray) -> bool:
 
 
 def sample_humans(config: EnvConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Sample start positions and goals of one episode's humans.
+    """Sample start positions and goals of one episode's humans (compiled; see the reference).
+
+    Draws exactly what ``sample_humans_reference`` draws, in the same order from the same
+    generator, so the crowds and the generator's state afterwards are identical; only the Python
+    overhead of the rejection loop is gone (a reset costs microseconds, not a millisecond).
+
+    Args:
+        config: the scene.
+        rng: the episode's generator.
+
+    Returns:
+        ``(starts (N, 2), goals (N, 2))`` in m; the first ``num_circle_humans`` rows are circle
+        crossers, the rest square crossers.
+
+    Raises:
+        PlacementError: if some human cannot be placed within ``placement_max_tries`` samples.
+    """
+    starts, goals, failed = _place(
+        rng, config.num_humans, config.num_circle_humans, config.human_radius, config.robot_radius,
+        config.placement_gap, config.square_width, config.circle_radius, config.circle_noise,
+        config.placement_max_tries, float(config.robot_start[0]), float(config.robot_start[1]),
+        float(config.robot_goal[0]), float(config.robot_goal[1]))
+    if failed >= 0:
+        raise PlacementError(
+            f"could not place human {failed} of {config.num_humans} in scenario "
+            f"{config.scenario!r} after placement_max_tries={config.placement_max_tries}; "
+            "use fewer humans, a smaller radius or a larger circle/square")
+    return starts, goals
+
+
+@njit(cache=True)
+def _place(rng, n, num_circle, r, robot_radius, gap, width, circle_radius, circle_noise, max_tries,
+           sx, sy, gx, gy):
+    """The rejection loop of ``sample_humans_reference``, operation for operation.
+
+    Returns ``(starts, goals, failed)``: ``failed`` is the index of the human that could not be
+    placed, or -1.
+    """
+    points = np.empty((2 * (n + 1), 2))
+    min_dist = np.empty(2 * (n + 1))
+    points[0, 0], points[0, 1], points[n + 1, 0], points[n + 1, 1] = sx, sy, gx, gy
+    min_dist[0] = min_dist[n + 1] = r + robot_radius + gap
+    min_dist[1:n + 1] = 2 * r + gap
+    min_dist[n + 2:] = 2 * r + gap
+    start, goal = np.empty(2), np.empty(2)
+    for index in range(n):
+        circle = index < num_circle
+        placed = 0
+        for _ in range(max_tries):
+            if circle:
+                angle = rng.uniform(0.0, 2.0 * np.pi)
+                noise = rng.uniform(-circle_noise, circle_noise, size=2)
+                start[0] = circle_radius * np.cos(angle) + noise[0]
+                start[1] = circle_radius * np.sin(angle) + noise[1]
+                goal[0], goal[1] = -start[0], -start[1]
+            else:
+                side = 1.0 if rng.random() < 0.5 else -1.0
+                start[0] = rng.random() * width / 2 * side
+                start[1] = (rng.random() - 0.5) * width
+                goal[0] = -rng.random() * width / 2 * side
+                goal[1] = (rng.random() - 0.5) * width
+            if _clear_of(start, points, min_dist, index, n) and \
+                    _clear_of(goal, points, min_dist, index, n):
+                placed = 1
+                break
+        if not placed:
+            return points[1:n + 1].copy(), points[n + 2:].copy(), index
+        points[index + 1, 0], points[index + 1, 1] = start[0], start[1]
+        points[n + 2 + index, 0], points[n + 2 + index, 1] = goal[0], goal[1]
+    return points[1:n + 1].copy(), points[n + 2:].copy(), -1
+
+
+@njit(cache=True)
+def _clear_of(point, points, min_dist, index, n):
+    """``_clear`` against the placed rows: starts ``0..index`` and goals ``n+1..n+1+index``."""
+    for k in range(2 * (n + 1)):
+        if index < k < n + 1 or k > n + 1 + index:
+            continue
+        dx, dy = points[k, 0] - point[0], points[k, 1] - point[1]
+        if not dx * dx + dy * dy >= min_dist[k] * min_dist[k]:
+            return False
+    return True
+
+
+def sample_humans_reference(config: EnvConfig, rng: np.random.Generator
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """``sample_humans`` written in plain NumPy: the readable definition, and the tests' oracle.
 
     Args:
         config: the scene.

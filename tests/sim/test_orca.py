@@ -414,6 +414,24 @@ def test_unchecked_entry_is_the_checked_one(kw):
     np.testing.assert_array_equal(orca.orca_velocities_unchecked(**views), orca_velocities(**kw))
 
 
+@pytest.mark.parametrize("seed", range(40))
+def test_a_prefix_of_the_agents_gets_what_the_full_call_gives_it(seed):
+    """The ORCA robot (agent 0) is computed alone; its velocity is the full call's, bit for bit."""
+    rng = np.random.default_rng(seed)
+    b, n = 6, int(rng.integers(1, 12))
+    pos = rng.uniform(-2, 2, (b, n, 2))
+    pos[:, -1] = pos[:, 0] + rng.choice([0.0, 0.4], size=(b, 1))  # overlaps and coincident agents
+    vel, pref = rng.uniform(-1.5, 1.5, (b, n, 2)), rng.uniform(-1, 1, (b, n, 2))
+    radii, speeds = rng.uniform(0.2, 0.5, (b, n)), rng.uniform(0.5, 1.4, (b, n))
+    mask = rng.random((b, n)) < 0.8
+    kw = dict(max_neighbors=int(rng.integers(1, 6)), mask=mask)
+    full = orca.orca_velocities_unchecked(pos, vel, pref, radii, speeds, **kw)
+    for k in (1, 2, n):
+        part = orca.orca_velocities_unchecked(pos, vel, pref, radii, speeds, agents=k, **kw)
+        np.testing.assert_array_equal(part[:, :k], full[:, :k])
+        assert np.all(part[:, k:] == 0)
+
+
 def test_unchecked_entry_defaults_and_padding():
     rng = np.random.default_rng(11)
     pos, vel, pref, radii, vmax, mask = random_scenes(rng, 20, 12)

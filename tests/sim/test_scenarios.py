@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 
 from mibe_lab.config import CROWDNAV_CLASSIC, DENSE, GENERAL_DENSE, EnvConfig, scenario_config
-from mibe_lab.sim.scenarios import PlacementError, sample_humans, sample_new_goal
+from mibe_lab.sim.scenarios import (
+    PlacementError,
+    sample_humans,
+    sample_humans_reference,
+    sample_new_goal,
+)
 
 
 @pytest.mark.parametrize("config", [GENERAL_DENSE, DENSE, CROWDNAV_CLASSIC])
@@ -41,6 +46,28 @@ def test_impossible_crowd_gives_up_with_clear_error():
     config = dataclasses.replace(GENERAL_DENSE, num_circle_humans=40, placement_max_tries=50)
     with pytest.raises(PlacementError, match="could not place human"):
         sample_humans(config, np.random.default_rng(0))
+    with pytest.raises(PlacementError, match="could not place human"):
+        sample_humans_reference(config, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("config", [GENERAL_DENSE, DENSE, CROWDNAV_CLASSIC,
+                                    dataclasses.replace(DENSE, num_square_humans=8, num_circle_humans=6,
+                                                        human_radius=0.45, placement_max_tries=400)])
+def test_compiled_placement_is_the_reference_bit_for_bit(config):
+    """Same crowds and the same generator state after (goal re-sampling draws on from there)."""
+    seeds = [*range(300), *range(1_000_000, 1_000_100), *range(2_000_000, 2_000_100)]
+    for seed in seeds:
+        fast, slow = np.random.default_rng(seed), np.random.default_rng(seed)
+        try:
+            got = sample_humans(config, fast)
+        except PlacementError as error:
+            with pytest.raises(PlacementError, match=str(error).split(" of ")[0]):
+                sample_humans_reference(config, slow)
+            continue
+        want = sample_humans_reference(config, slow)
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
+        assert fast.random() == slow.random()
 
 
 def test_new_goal_in_square_and_away():
