@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mibe_lab.config import METHODS
 from mibe_lab.published import (
     ABLATION_TIME_GAINS_S,
     CASE_TIMES_S,
@@ -91,6 +92,9 @@ def _ranking(table: dict, scene: str) -> list[Claim]:
     others = [m for m in table if m != "mibe"]
     if "mibe" not in table or not others:
         return out
+    missing = [m for m in METHODS if m not in table]
+    partial = f" (only {len(table)} of {len(METHODS)} methods in the table: {', '.join(missing)} " \
+              "missing)" if missing else ""
     mibe = table["mibe"]
     best = max(others, key=lambda m: table[m]["success_rate"])
     b = table[best]
@@ -101,12 +105,15 @@ def _ranking(table: dict, scene: str) -> list[Claim]:
     else:
         verdict = "not resolved" if mibe["success_rate"] >= b["success_rate"] else (
             "does not hold (point estimate lower, intervals overlap)")
+    if partial and verdict == "holds":  # first among some methods is not first among all
+        verdict = "not resolved"
     out.append(Claim(f"{scene}: MIBE-DRL has the highest success rate", "MIBE-DRL first",
                      f"MIBE {_fmt(mibe['success_rate'], mibe['success_rate_ci'])}; best other "
-                     f"{best} {_fmt(b['success_rate'], b['success_rate_ci'])}", verdict))
+                     f"{best} {_fmt(b['success_rate'], b['success_rate_ci'])}{partial}", verdict))
     order = sorted(table, key=lambda m: (-table[m]["success_rate"], table[m]["nav_time"]))
+    first = "not resolved" if partial else "holds"
     out.append(Claim(f"{scene}: ranking by success (ties by time)", "MIBE-DRL first",
-                     " > ".join(order), "holds" if order[0] == "mibe" else "does not hold"))
+                     " > ".join(order) + partial, first if order[0] == "mibe" else "does not hold"))
     return out
 
 

@@ -25,3 +25,22 @@ def test_verdict_rules():
 def test_claims_need_the_tables(tmp_path):
     with pytest.raises(FileNotFoundError, match="make reproduce"):
         claims(tmp_path)
+
+
+def _row(success, lo, hi, time=12.0):
+    return {"success_rate": success, "success_rate_ci": (lo, hi), "nav_time": time}
+
+
+def test_a_ranking_over_part_of_the_methods_is_not_resolved():
+    from mibe_lab.comparison import _ranking
+
+    partial = {"orca": _row(0.4, 0.35, 0.45), "mibe": _row(0.99, 0.98, 1.0)}
+    first, order = _ranking(partial, "dense")
+    assert first.verdict == order.verdict == "not resolved"
+    assert "only 2 of 7 methods" in first.ours and "sarl" in first.ours
+    # beaten by a method that is there: that does not depend on the missing ones
+    beaten = {**partial, "sarl": _row(1.0, 0.99, 1.0), "mibe": _row(0.8, 0.76, 0.83)}
+    assert [c.verdict for c in _ranking(beaten, "dense")] == ["does not hold", "does not hold"]
+    full = {m: _row(0.5, 0.45, 0.55) for m in ("orca", "cadrl", "lstm_rl", "sarl", "rgl", "sg_dqn")}
+    full["mibe"] = _row(0.99, 0.98, 1.0)
+    assert [c.verdict for c in _ranking(full, "dense")] == ["holds", "holds"]
