@@ -30,6 +30,7 @@ from mibe_lab.retrain import RunSpec, retrain
 BASE: dict[str, Any] = {
     "reward.apf_distance": "surface", "reward.collision_terms": "tau_only",
     "train.memory": "episode", "train.loss": "mse", "train.lr": 1e-3, "train.updates_per_step": 1.0,
+    "train.history": 4,
 }
 """The recipe of every run before the study, spelled out so that the study does not depend on the
 package defaults it decides (validation with planning is part of the protocol, not a variant)."""
@@ -42,6 +43,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "lr3e-4": {"train.lr": 3e-4},
     "updates2": {"train.updates_per_step": 2.0},
     "window+lr3e-4": {"train.memory": "window", "train.lr": 3e-4},
+    "window8": {"train.memory": "window", "train.history": 8},
 }
 """One factor at a time: each variant's change to ``BASE``; then the combination the single factors
 point to (``COMBINED``)."""
@@ -84,11 +86,17 @@ best-ranked one-factor variants of general_dense."""
 DENSE_SECOND_SEED: tuple[str, ...] = ("base", "window")
 """A second dense seed of the two that disagree most between the scenes: on dense seed 0 the window
 memory scored 0.59 and the old recipe 0.805, against 0.970 and 0.915 on general_dense."""
+LONGER_WINDOW: tuple[str, ...] = ("window8",)
+"""Third stage: the window memory over 8 states instead of 4, on both scenes. It acts on what it
+trains on, as ``window`` does, and remembers twice as long: the episode memory's advantage on dense
+may be the longer memory rather than the inconsistency."""
 PLAN: tuple[RunSpec, ...] = (
     *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in SINGLE),
     *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in COMBINED),
     *(variant_spec(v, "dense", 0) for v in DENSE_VARIANTS),
     *(variant_spec(v, "dense", 1) for v in DENSE_SECOND_SEED),
+    *(variant_spec(v, scene, s) for scene in ("dense", "general_dense") for s in STUDY_SEEDS
+      for v in LONGER_WINDOW),
 )
 
 
