@@ -4,15 +4,13 @@ One loop serves all methods. ``num_envs`` episodes run side by side in one ``Cro
 acts for all of them in one network call; each batched step stores its transitions (with history
 windows) and performs ``updates_per_step`` gradient updates:
 
-* value networks (CADRL, LSTM-RL, SARL): ``V(s) <- r + gamma_bar V_target(s')``, acting by one-step
-  lookahead (CrowdNav);
-* Q networks (RGL, SG-DQN, MIBE): double-DQN ``Q(s, a) <- r + gamma_bar Q_target(s', argmax_a'
-  Q(s', a'))`` with a dueling head; the state predictor (environment model for tree search) learns
-  by MSE on the same transitions.
+* value networks (CADRL, LSTM-RL, SARL) act by one-step lookahead (CrowdNav);
+* Q networks (RGL, SG-DQN, MIBE) act greedily on Q (tree search at validation and test); the state
+  predictor (environment model for tree search) learns by MSE on the same transitions.
 
-``gamma_bar = gamma ** (dt * v_pref)`` (eq. 4). Terminal transitions (collision, success) do not
-bootstrap; timeouts do (the episode could have gone on). Exploration is epsilon-greedy, linear from
-``epsilon_start`` to ``epsilon_end`` over ``epsilon_decay_episodes``.
+The losses are ``train.losses`` (TD regression, double DQN); the run folder's logs and the resume
+rules are ``train.run_folder``. Exploration is epsilon-greedy, linear from ``epsilon_start`` to
+``epsilon_end`` over ``epsilon_decay_episodes``.
 
 A run folder holds ``config.json``, ``train_log.csv`` (one row per finished training episode),
 ``val_log.csv``, ``last.pt`` (every ``checkpoint_interval`` episodes, for ``--resume``), ``best.pt``
@@ -25,7 +23,6 @@ would make checkpoints large), which costs ``warmup_transitions`` steps without 
 from __future__ import annotations
 
 import copy
-import csv
 import json
 import time
 from pathlib import Path
@@ -46,64 +43,33 @@ from mibe_lab.checkpoint import (
 from mibe_lab.config import ExperimentConfig, PlanConfig
 from mibe_lab.evaluate import PHASE_SEEDS, SEED_STRIDE, compute_metrics, run_episodes
 from mibe_lab.nets import make_network
-from mibe_lab.nets.base import featurize
 from mibe_lab.nets.state_predictor import StatePredictor
 from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
 from mibe_lab.rollout import rollout
 from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.train.imitation import DEMO_SEED_OFFSET, collect_demonstrations
+from mibe_lab.train.losses import predictor_loss, td_loss, window_features
 from mibe_lab.train.methods import uses_imitation
 from mibe_lab.train.replay import Batch, HistoryTracker, ReplayBuffer
+from mibe_lab.train.run_folder import (
+    RESUMABLE_CHANGES,
+    TRAIN_FIELDS,
+    VAL_FIELDS,
+    append_row,
+    package_version,
+    read_rows,
+    resumed_config,
+    truncate_log,
+)
 
-TRAIN_FIELDS = ("episode", "env_steps", "updates", "outcome", "time", "return", "loss", "epsilon",
-                "wall_s")
-VAL_FIELDS = ("episode", "env_steps", "updates", "success_rate", "collision_rate", "timeout_rate",
-              "nav_time", "safe_rate", "wall_s")
+__all__ = ["RESUMABLE_CHANGES", "TRAIN_FIELDS", "VAL_FIELDS", "Trainer", "resumed_config",
+           "seed_everything"]
 
 
 def seed_everything(seed: int) -> None:
     """Seed torch's global generator (networks' initial weights); numpy uses explicit Generators."""
     torch.manual_seed(seed)
     torch.set_num_threads(settings.TORCH_THREADS)
-
-
-RESUMABLE_CHANGES = ("episodes", "max_minutes", "num_envs")
-"""TrainConfig fields a resumed run may change: its budget and how many episodes it collects at once."""
-
-
-def resumed_config(stored: ExperimentConfig, requested: ExperimentConfig) -> ExperimentConfig:
-    """The run's stored config with the requested budget (``RESUMABLE_CHANGES``).
-
-    Raises:
-        ValueError: naming every other field where ``requested`` differs from the stored run.
-    """
-    import dataclasses
-
-    allowed = {f"train.{k}" for k in RESUMABLE_CHANGES}
-    fixed = [name for name in _differences(stored.to_dict(), requested.to_dict()) if name not in allowed]
-    if fixed:
-        raise ValueError(f"cannot resume with a different {', '.join(fixed)}: a resumed run keeps "
-                         f"its config except {', '.join(RESUMABLE_CHANGES)}")
-    budget = {k: getattr(requested.train, k) for k in RESUMABLE_CHANGES}
-    return dataclasses.replace(stored, train=dataclasses.replace(stored.train, **budget))
-
-
-def _differences(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:
-    """Dotted names of the leaves where two nested config dicts differ."""
-    out = []
-    for key, value in old.items():
-        if isinstance(value, dict):
-            out += _differences(value, new[key], f"{prefix}{key}.")
-        elif value != new[key]:
-            out.append(prefix + key)
-    return out
-
-
-def _window_features(robot: np.ndarray, humans: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-    """World windows ``(B, W, 9)``, ``(B, W, N, 5)`` -> robot-centric ``(B, W, 6)``, ``(B, W, N, 7)``."""
-    b, w = robot.shape[:2]
-    f = featurize(robot.reshape(b * w, -1), humans.reshape(b * w, *humans.shape[2:]))
-    return f.robot.reshape(b, w, -1), f.humans.reshape(b, w, *f.humans.shape[1:])
 
 
 class Trainer:
@@ -168,33 +134,12 @@ class Trainer:
 
     # ----------------------------------------------------------------------------- losses
     def td_loss(self, batch: Batch) -> torch.Tensor:
-        """The DQN / value TD loss of one minibatch (``TrainConfig.loss``)."""
-        robot, humans = _window_features(batch.robot, batch.humans)
-        reward = torch.as_tensor(batch.reward)
-        not_terminal = torch.as_tensor(~batch.terminal, dtype=torch.float32)
-        loss = (torch.nn.functional.mse_loss if self.config.train.loss == "mse"
-                else torch.nn.functional.smooth_l1_loss)
-        if not self.is_q:
-            value = self.net.value(robot[:, :1], humans[:, :1])[:, 0]
-            with torch.no_grad():
-                next_value = self.target.value(robot[:, 1:], humans[:, 1:])[:, 0]
-                target = reward + self.gamma_bar * not_terminal * next_value
-            return loss(value, target)
-        # Q(s_t, .) reads the ``history`` states up to s_t and Q(s_{t+1}, .) the ``history`` states up
-        # to s_{t+1}, each from zero memory: exactly the window memory the policy acts with
-        q_taken = self.net.final_q(robot[:, :-1], humans[:, :-1]).gather(
-            1, torch.as_tensor(batch.action)[:, None])[:, 0]
-        with torch.no_grad():
-            best = self.net.final_q(robot[:, 1:], humans[:, 1:]).argmax(1, keepdim=True)
-            q_next = self.target.final_q(robot[:, 1:], humans[:, 1:]).gather(1, best)[:, 0]
-            target = reward + self.gamma_bar * not_terminal * q_next
-        return loss(q_taken, target)
+        """The DQN / value TD loss of one minibatch (``losses.td_loss``)."""
+        return td_loss(self.net, self.target, batch, self.gamma_bar, self.config.train.loss)
 
     def predictor_loss(self, batch: Batch) -> torch.Tensor:
         """MSE of the state predictor on the last transition of each window."""
-        before = torch.as_tensor(batch.humans[:, -2])
-        after = torch.as_tensor(batch.humans[:, -1])
-        return self.predictor.loss(before, after)
+        return predictor_loss(self.predictor, batch)
 
     def update(self) -> float:
         """One gradient step (and one predictor step); returns the TD loss."""
@@ -219,7 +164,7 @@ class Trainer:
         """Imitation warm start: regress V (or Q of the demonstrated action) onto ORCA returns."""
         c = self.config
         demos = collect_demonstrations(c, c.train.imitation_episodes)
-        robot, humans = _window_features(demos.robot[:, None], demos.humans[:, None])
+        robot, humans = window_features(demos.robot[:, None], demos.humans[:, None])
         ret = torch.as_tensor(demos.ret)
         action = torch.as_tensor(demos.action)
         steps = len(ret)
@@ -277,7 +222,7 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         if self.counters["episodes"] == 0 and not (self.out / "config.json").exists():
             (self.out / "config.json").write_text(json.dumps(
-                {**c.to_dict(), "git_commit": git_commit(), "package_version": _version()}, indent=2))
+                {**c.to_dict(), "git_commit": git_commit(), "package_version": package_version()}, indent=2))
         start_wall = time.perf_counter() - self.counters["wall_s"]
         if uses_imitation(c.method) and not self.counters["imitation_done"] and t.imitation_episodes > 0:
             info = self.imitate()
@@ -416,49 +361,12 @@ class Trainer:
         except (KeyError, ValueError, RuntimeError) as error:
             raise CheckpointError(f"cannot resume from {path}: {error}") from error
         for name, key in (("train_log.csv", "episodes"), ("val_log.csv", "episodes")):
-            _truncate_log(self.out / name, self.counters[key])
-        rows = _read_rows(self.out / "val_log.csv")
+            truncate_log(self.out / name, self.counters[key])
+        rows = read_rows(self.out / "val_log.csv")
         if rows and (int(rows[-1]["episode"]), int(rows[-1]["updates"])) == (
                 self.counters["episodes"], self.counters["updates"]):
             # these weights were validated before the interruption: finishing needs no second run
             self._last_val = ((self.counters["episodes"], self.counters["updates"]), rows[-1])
 
     def _log(self, name: str, fields: tuple[str, ...], row: dict[str, Any]) -> None:
-        path = self.out / name
-        new = not path.exists()
-        with path.open("a", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=fields, extrasaction="ignore")
-            if new:
-                writer.writeheader()
-            writer.writerow(row)
-
-
-def _read_rows(path: Path) -> list[dict[str, str]]:
-    if not path.exists():
-        return []
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
-
-
-def _truncate_log(path: Path, episodes: int) -> None:
-    """Drop rows logged after the checkpoint being resumed (they will be produced again)."""
-    if not path.exists():
-        return
-    with path.open() as handle:
-        rows = list(csv.DictReader(handle))
-        fields = rows[0].keys() if rows else None
-    if fields is None:
-        return
-    kept = [r for r in rows if int(r["episode"]) <= episodes]
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(fields))
-        writer.writeheader()
-        writer.writerows(kept)
-    tmp.replace(path)
-
-
-def _version() -> str:
-    from mibe_lab import __version__
-
-    return __version__
+        append_row(self.out / name, fields, row)

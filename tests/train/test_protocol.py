@@ -19,9 +19,10 @@ from mibe_lab.nets.state_predictor import StatePredictor
 from mibe_lab.policies.learned import QPlanningPolicy
 from mibe_lab.settings import DATA_DIR
 from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.train.losses import window_features
 from mibe_lab.train.methods import default_config
 from mibe_lab.train.replay import HistoryTracker
-from mibe_lab.train.trainer import Trainer, _window_features
+from mibe_lab.train.trainer import Trainer
 
 
 @pytest.mark.parametrize("seed", [10, -1, 12345, 2.0])
@@ -106,7 +107,7 @@ def test_window_memory_acts_on_exactly_the_training_input():
         acted_q = policy.last_plan.root_q
         sim.step(velocity)
         robot_w, humans_w = tracker.windows(sim.robot, sim.humans)
-        robot_f, humans_f = _window_features(robot_w, humans_w)
+        robot_f, humans_f = window_features(robot_w, humans_w)
         trained_q = net.final_q(robot_f[:, :-1], humans_f[:, :-1])
         torch.testing.assert_close(acted_q, trained_q, atol=2e-5, rtol=1e-5)
         tracker.push(sim.robot, sim.humans, np.arange(3))
