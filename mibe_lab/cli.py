@@ -96,7 +96,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from mibe_lab.reproduce import reproduce
 
     if args.tables_only:
-        from mibe_lab.reproduce import rewrite_tables
+        from mibe_lab.tables import rewrite_tables
 
         rewrite_tables(Path(args.out))
         return 0

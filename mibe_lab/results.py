@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from mibe_lab import settings
-from mibe_lab.config import SCENARIOS
-from mibe_lab.train.methods import method_of
+from mibe_lab.config import METHODS, SCENARIOS
+from mibe_lab.train.methods import ABLATIONS, method_of
 
 SCENES = SCENARIOS
 """The scenes ``make reproduce`` evaluates: every preset."""
@@ -201,3 +201,41 @@ def training_summary(scene: str, name: str) -> dict[str, Any]:
             "best_wall_min": float(best["wall_s"]) / 60,
             "multi_interaction": config["net"]["multi_interaction"],
             "reward": config["reward"]["kind"]}
+
+
+# ----------------------------------------------------------------------------- shipped rows
+def available_methods(scene: str) -> list[str]:
+    """ORCA plus every learned method with a shipped checkpoint for ``scene``, in table order."""
+    source = TRANSFER_FROM.get(scene, scene)
+    return ["orca"] + [m for m in METHODS if m != "orca" and checkpoint_path(source, m).exists()]
+
+
+def seed_names(scene: str) -> dict[str, list[str]]:
+    """Method -> its shipped seed checkpoints (seed 0 first), for methods with extra seeds."""
+    if scene not in SEED_TABLES:
+        return {}
+    found = {}
+    for method in METHODS:
+        extra = [f"{method}_seed{k}" for k in SEEDS
+                 if checkpoint_path(scene, f"{method}_seed{k}").exists()]
+        if extra and checkpoint_path(scene, method).exists():
+            found[method] = [method, *extra]
+    return found
+
+
+def ablation_names(scene: str) -> list[str]:
+    """The shipped ablation networks of ``scene``, in ``ABLATIONS`` order."""
+    if scene not in ABLATION_TABLES:
+        return []
+    return [n for n in ABLATIONS if checkpoint_path(scene, n).exists()]
+
+
+def run_budget(scene: str, label: str) -> dict[str, Any]:
+    """``BUDGET_FIELDS`` of a table row (``-`` for ORCA or a checkpoint without shipped logs)."""
+    name = label.split(" (")[0]
+    try:
+        summary = training_summary(TRANSFER_FROM.get(scene, scene), name)
+    except FileNotFoundError:
+        return dict.fromkeys(BUDGET_FIELDS, "-")
+    return {"train_episodes": summary["episodes"], "env_steps": summary["env_steps"],
+            "updates": summary["updates"], "wall_min": f"{summary['wall_min']:.1f}"}

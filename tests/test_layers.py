@@ -14,7 +14,7 @@ LAYERS = (
     ("nets",),
     ("policies",),
     ("train", "evaluate", "rollout"),
-    ("results", "reproduce", "comparison", "viz", "retrain", "recipe_study", "cluster"),
+    ("results", "tables", "reproduce", "comparison", "viz", "retrain", "recipe_study", "cluster"),
     ("exercises",),
     ("cli",),
 )

@@ -5,8 +5,8 @@ import pytest
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import compute_metrics, run_case, run_episodes
 from mibe_lab.policies import make_policy
-from mibe_lab.reproduce import write_table
 from mibe_lab.results import read_episodes, read_table, shipped_names, training_log, training_summary
+from mibe_lab.tables import write_table
 
 
 def _rows():
