@@ -39,6 +39,11 @@ import numbers
 import numpy as np
 from numba import njit
 
+from mibe_lab.config import EnvConfig
+
+_ENV = EnvConfig()
+"""Defaults of the keyword arguments: the scenes' ORCA settings (``EnvConfig.orca_*``)."""
+
 _F = np.float32
 _ZERO = _F(0.0)
 _HALF = _F(0.5)
@@ -506,7 +511,8 @@ def _run(pos, vel, pref, rad, vmax, mask, constants, agents=None):
 
 
 def _orca_with_flags(positions, velocities, pref_velocities, radii, max_speeds, *,
-                     neighbor_dist=10.0, max_neighbors=10, time_horizon=5.0, dt=0.25, mask=None):
+                     neighbor_dist=_ENV.orca_neighbor_dist, max_neighbors=_ENV.orca_max_neighbors,
+                     time_horizon=_ENV.orca_time_horizon, dt=_ENV.time_step, mask=None):
     """:func:`orca_velocities` plus a ``(B, N)`` bool array: who hit the infeasible LP3 branch."""
     *arrays, m = _validate(positions, velocities, pref_velocities, radii, max_speeds, mask)
     constants = _constants(neighbor_dist, max_neighbors, time_horizon, dt, m.shape[1])
@@ -515,7 +521,8 @@ def _orca_with_flags(positions, velocities, pref_velocities, radii, max_speeds, 
 
 
 def orca_velocities_unchecked(positions, velocities, pref_velocities, radii, max_speeds, *,
-                               neighbor_dist=10.0, max_neighbors=10, time_horizon=5.0, dt=0.25,
+                               neighbor_dist=_ENV.orca_neighbor_dist, max_neighbors=_ENV.orca_max_neighbors,
+                               time_horizon=_ENV.orca_time_horizon, dt=_ENV.time_step,
                                mask=None, agents=None):
     """:func:`orca_velocities` without any input checks, for callers that checked already.
 
@@ -538,7 +545,8 @@ def orca_velocities_unchecked(positions, velocities, pref_velocities, radii, max
 
 
 def orca_velocities(positions, velocities, pref_velocities, radii, max_speeds, *,
-                    neighbor_dist=10.0, max_neighbors=10, time_horizon=5.0, dt=0.25, mask=None):
+                    neighbor_dist=_ENV.orca_neighbor_dist, max_neighbors=_ENV.orca_max_neighbors,
+                    time_horizon=_ENV.orca_time_horizon, dt=_ENV.time_step, mask=None):
     """New ORCA velocities for every agent of a batch of scenes (RVO2 semantics, no obstacles).
 
     All agents decide from the *old* velocities, as in ``RVOSimulator::doStep``; positions are not
@@ -576,8 +584,9 @@ def orca_velocities(positions, velocities, pref_velocities, radii, max_speeds, *
                             time_horizon=time_horizon, dt=dt, mask=mask)[0]
 
 
-def orca_half_planes(positions, velocities, radii, agent, *, neighbor_dist=10.0, max_neighbors=10,
-                     time_horizon=5.0, dt=0.25):
+def orca_half_planes(positions, velocities, radii, agent, *, neighbor_dist=_ENV.orca_neighbor_dist,
+max_neighbors=_ENV.orca_max_neighbors,
+                     time_horizon=_ENV.orca_time_horizon, dt=_ENV.time_step):
     """The ORCA half-planes one agent of one scene must respect, as :func:`orca_velocities` builds.
 
     Built by the kernel's own helpers (``_neighbors_by_index`` / ``_neighbors``, ``_orca_line``):
