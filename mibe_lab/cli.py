@@ -112,7 +112,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             settings.DATA_DIR = settings.CAMPAIGN_DIR
         episodes = args.episodes or settings.fast_or(500, 50)
         reproduce(Path(args.out), episodes=episodes, jobs=args.jobs, backend=args.backend,
-                  address=args.address, shield=args.shield)
+                  address=args.address, shield=args.shield, all_seeds=args.all_seeds)
     except ConnectionError as error:  # an unreachable --address
         print(f"mibe-lab: error: {error}", file=sys.stderr)
         return 2
@@ -197,6 +197,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--shield", action="store_true",
                     help="also evaluate every method of both scenes inside the safety shield "
                          "(table_shield_<scene>)")
+    rp.add_argument("--all-seeds", action="store_true",
+                    help="evaluate the extra training seeds' checkpoints too (default: take their "
+                         "rows from data/results where the weights are unchanged)")
     rp.add_argument("--tables-only", action="store_true",
                     help="rebuild the tables in --out from its stored metrics, without evaluating")
     rp.add_argument("--runs", type=Path, default=Path("runs/retrain"),

@@ -40,6 +40,7 @@ from mibe_lab.results import (
     Job,
     ablation_names,
     available_methods,
+    results_dir,
     run_budget,
     seed_names,
 )
@@ -62,6 +63,61 @@ def plan_jobs(scene: str, shield: bool = False) -> list[Job]:
     return list(dict.fromkeys(jobs))
 
 
+def checkpoint_sha(path: Path) -> str:
+    """First 16 hex digits of the SHA-256 of a checkpoint file: which weights an evaluation used."""
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def is_seed_copy(job: Job) -> bool:
+    """An extra training seed's row (``<name>_seed<k>``): the seed tables' evaluations."""
+    return "_seed" in job.name
+
+
+def stored_evaluations(jobs: list[Job], episodes: int, folder: Path
+                       ) -> dict[Job, tuple[EpisodeRecords, dict[str, Any]]]:
+    """The evaluations of ``jobs`` that ``folder`` already holds, for the same weights.
+
+    A job counts when ``metrics_<scene>.json`` has its row with the same number of episodes and the
+    ``checkpoint_sha`` of the checkpoint shipped now, and ``episodes_<scene>.csv`` has its episodes.
+    Its records carry what that CSV stores (seed, outcome, time, minimum separation); the metrics
+    are the stored ones. Evaluations are deterministic, so re-running these would rewrite the same
+    numbers.
+    """
+    import csv
+    import json
+
+    import numpy as np
+
+    found: dict[Job, tuple[EpisodeRecords, dict[str, Any]]] = {}
+    for scene in sorted({j.scene for j in jobs}):
+        metrics_path, episodes_path = folder / f"metrics_{scene}.json", folder / f"episodes_{scene}.csv"
+        if not (metrics_path.exists() and episodes_path.exists()):
+            continue
+        stored = json.loads(metrics_path.read_text())
+        rows: dict[str, list[dict[str, str]]] = {}
+        with episodes_path.open(newline="") as handle:
+            for row in csv.DictReader(handle):
+                rows.setdefault(row["method"], []).append(row)
+        dt = scenario_config(scene).time_step
+        for job in (j for j in jobs if j.scene == scene and j.checkpoint is not None):
+            m, eps = stored.get(job.label), rows.get(job.label, [])
+            if m is None or int(m.get("episodes", -1)) != episodes or len(eps) != episodes or \
+                    not job.checkpoint.exists() or m.get("checkpoint_sha") != checkpoint_sha(job.checkpoint):
+                continue
+            time_s = np.array([float(r["time"]) for r in eps])
+            records = EpisodeRecords(
+                seeds=np.array([int(r["seed"]) for r in eps]),
+                outcome=np.array([r["outcome"] for r in eps]), time=time_s,
+                steps=np.round(time_s / dt).astype(np.int64),
+                unsafe_steps=np.full(len(eps), -1, np.int64),  # not stored: the metrics are
+                min_separation=np.array([float(r["min_separation"]) for r in eps]))
+            metrics = {k: tuple(v) if k.endswith("_ci") else v for k, v in m.items()}
+            found[job] = (records, metrics)
+    return found
+
+
 def evaluate_job(job: Job, episodes: int) -> tuple[Job, EpisodeRecords, dict[str, Any]]:
     """Run ``job``'s test episodes; records keep the trajectory of ``FIGURE_CASE`` only."""
     import torch
@@ -82,6 +138,8 @@ def evaluate_job(job: Job, episodes: int) -> tuple[Job, EpisodeRecords, dict[str
     records = run_episodes(policy, config, episodes, record=True, batch_size=BATCH)
     metrics = compute_metrics(records)
     metrics["wall_s"] = time.perf_counter() - start
+    if job.checkpoint is not None:
+        metrics["checkpoint_sha"] = checkpoint_sha(job.checkpoint)
     if job.shield:
         stats = policy.stats()
         metrics.update(override_fraction=f"{stats['override_fraction']:.3f}",
@@ -157,8 +215,14 @@ def run_jobs(jobs: list[Job], episodes: int, n_procs: int, progress: bool = True
 
 def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
               jobs: int = 1, backend: str = "local", address: str | None = None,
-              shield: bool = False) -> dict:
+              shield: bool = False, all_seeds: bool = False, stored: Path | None = None) -> dict:
     """Evaluate every shipped checkpoint on ``scenes``; print and write the tables and figures.
+
+    The extra training seeds' rows (``is_seed_copy``) are taken from ``stored`` (default
+    ``data/results``) where it holds them for the same weights and episodes (``stored_evaluations``),
+    so that the main job stays quick as seeds accumulate; ``all_seeds=True`` evaluates every one.
+    Every seed-0 row is always evaluated (``tests/test_reproduce.py`` checks them against the
+    shipped outcomes).
 
     Returns ``{scene: {row: metrics}}`` for the main tables and ``{"<scene>/ablation": ...}``
     for the ablation tables.
@@ -175,7 +239,14 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
     out.mkdir(parents=True, exist_ok=True)
     all_jobs = [job for scene in scenes for job in plan_jobs(scene, shield)]
     start = time.perf_counter()
-    results = run_jobs(all_jobs, episodes, jobs, backend=backend, address=address)
+    reused = {} if all_seeds else stored_evaluations(
+        [j for j in all_jobs if is_seed_copy(j)], episodes, Path(stored or results_dir()))
+    if reused:
+        print(f"{len(reused)} extra-seed rows taken from {stored or results_dir()} (same weights and "
+              "episodes; --all-seeds evaluates them again)")
+    results = run_jobs([j for j in all_jobs if j not in reused], episodes, jobs, backend=backend,
+                       address=address)
+    results.update(reused)
     for job, (_, metrics) in results.items():
         metrics.update(run_budget(job.scene, job.label))
     tables: dict[str, dict[str, dict[str, Any]]] = {}
@@ -210,6 +281,6 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
         text = claims_markdown(out)
         (out / "claims.md").write_text(text + "\n")
         print(f"\nthe paper's claims against these tables (mibe_lab.comparison)\n{text}")
-    print(f"\n{len(results)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
+    print(f"\n{len(results) - len(reused)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
           f"wrote tables and figures to {out}")
     return tables

@@ -20,6 +20,37 @@ def test_reproduce_writes_tables_and_figures(tmp_path):
     assert "| claim | published |" in (tmp_path / "claims.md").read_text()
     labels = {r["method"] for r in csv.DictReader((tmp_path / "episodes_general_dense.csv").open())}
     assert labels == {job.label for job in plan_jobs("general_dense")}
+    _a_second_run_takes_the_extra_seeds_from_the_first(tmp_path)
+
+
+def _a_second_run_takes_the_extra_seeds_from_the_first(first):
+    """Seed copies with unchanged weights are read back, and the tables come out the same."""
+    from mibe_lab import reproduce as rp
+
+    seeds = [j for j in plan_jobs("general_dense") if rp.is_seed_copy(j)]
+    if not seeds:
+        pytest.skip("no extra training seeds shipped")
+    assert set(rp.stored_evaluations(seeds, 4, first)) == set(seeds)
+    assert rp.stored_evaluations(seeds, 5, first) == {}  # another number of episodes
+    evaluated = []
+    real = rp.evaluate_job
+    second = first / "second"
+    try:
+        rp.evaluate_job = lambda job, episodes: evaluated.append(job) or real(job, episodes)
+        reproduce(second, episodes=4, scenes=("general_dense",), stored=first)
+    finally:
+        rp.evaluate_job = real
+    assert evaluated and not any(rp.is_seed_copy(j) for j in evaluated)
+    for name in ("table1_general_dense.csv", "table1_seeds_general_dense.md",
+                 "table3_ablation_general_dense.csv", "episodes_general_dense.csv", "claims.md"):
+        assert (second / name).read_text() == (first / name).read_text(), name
+    # new weights behind a name: evaluated again
+    real_sha = rp.checkpoint_sha
+    try:
+        rp.checkpoint_sha = lambda path: "0" * 16
+        assert rp.stored_evaluations(seeds, 4, first) == {}
+    finally:
+        rp.checkpoint_sha = real_sha
 
 
 def test_reproduce_rejects_unknown_scene(tmp_path):
