@@ -5,6 +5,9 @@ per second of wall time) and the numba compile time measured in a fresh subproce
 cache. The full step includes ORCA for the humans, event detection and resets of finished episodes
 (a stationary robot policy, so episodes end by timeout or collision as in training loops).
 For scale: CrowdNav's own loop runs 3,535 steps/s with 5 humans and 1,429 with 10 on a 2-core CPU.
+Then per scene: the ORCA robot's decision at batch 1, one gymnasium ``env.step`` (reward included)
+and a reset's cost per episode at batch 256. ``benchmarks/README.md`` keeps the figures and their
+ratios to the targets and to CrowdNav.
 """
 
 from __future__ import annotations
@@ -60,6 +63,43 @@ def bench_step(batch: int, humans: int, robot: str = "still") -> float:
     return batch / _timeit(one_step)
 
 
+def bench_robot_act(humans: int) -> float:
+    """Microseconds per ORCA robot decision at batch 1 (``OrcaPolicy.act``)."""
+    config = scenario_config(SCENES[humans])
+    sim = CrowdSim(config, 1)
+    sim.reset([0])
+    policy = OrcaPolicy(config)
+    return 1e6 * _timeit(lambda: policy.act(sim.robot, sim.humans))
+
+
+def bench_env_step(humans: int) -> float:
+    """Microseconds per gymnasium ``CrowdNavEnv.step`` (random actions, reward included)."""
+    from mibe_lab.env import CrowdNavEnv
+
+    env = CrowdNavEnv(scenario_config(SCENES[humans]))
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+
+    def one() -> None:
+        _, _, terminated, truncated, _ = env.step(int(rng.integers(81)))
+        if terminated or truncated:
+            env.reset()
+
+    return 1e6 * _timeit(one)
+
+
+def bench_reset(humans: int, batch: int = 256) -> float:
+    """Microseconds per episode of ``CrowdSim.reset`` over a batch of ``batch`` new crowds."""
+    sim = CrowdSim(scenario_config(SCENES[humans]), batch)
+    first = [0]
+
+    def one() -> None:
+        sim.reset(np.arange(first[0], first[0] + batch))
+        first[0] += batch
+
+    return 1e6 * _timeit(one) / batch
+
+
 def compile_time() -> float:
     """Wall time of the first ORCA call in a fresh process with an empty numba cache."""
     code = ("import time, numpy as np; t = time.perf_counter();"
@@ -84,6 +124,11 @@ def main() -> None:
             print(f"{humans:>6} {batch:>6} {bench_orca(batch, humans):>18,.0f} "
                   f"{bench_step(batch, humans):>18,.0f} {bench_step(batch, humans, 'orca'):>23,.0f}")
     print("CrowdNav reference (full loop, ORCA robot, batch 1): 3,535 (5 humans), 1,429 (10)")
+    print(f"{'humans':>6} {'ORCA robot act, batch 1 (us)':>29} {'env.step (us)':>14} "
+          f"{'reset per episode, batch 256 (us)':>34}")
+    for humans in SCENES:
+        print(f"{humans:>6} {bench_robot_act(humans):>29.1f} {bench_env_step(humans):>14.1f} "
+              f"{bench_reset(humans):>34.1f}")
 
 
 if __name__ == "__main__":
