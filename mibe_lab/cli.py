@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from mibe_lab import settings
-from mibe_lab.config import PRESETS, apply_overrides, scenario_config
+from mibe_lab.config import PRESETS, scenario_config
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -55,7 +55,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from mibe_lab.train.methods import default_config
+    from mibe_lab.train.methods import run_config
     from mibe_lab.train.trainer import Trainer
 
     overrides = {k: v for k, v in (("episodes", args.episodes), ("max_minutes", args.max_minutes),
@@ -70,12 +70,9 @@ def _train(args: argparse.Namespace) -> int:
         stored = checkpoint_config(load_checkpoint(args.out / "last.pt", method=args.method))
         config = dataclasses.replace(stored, train=dataclasses.replace(stored.train, **overrides))
     else:
-        if settings.FAST:
-            overrides = {**settings.FAST_TRAIN, **overrides}
-        config = default_config(args.method, args.scenario, args.seed,
-                                multi_interaction=not args.no_multi_interaction,
-                                reward_kind=args.reward_kind, **overrides)
-        config = apply_overrides(config, args.set)
+        config = run_config(args.method, args.scenario, args.seed,
+                            multi_interaction=not args.no_multi_interaction,
+                            reward_kind=args.reward_kind, budget=overrides, set_items=args.set)
     trainer = Trainer(config, args.out, resume=args.resume, progress=not args.no_progress)
     summary = trainer.train()
     from mibe_lab.viz.curves import plot_learning_curve

@@ -44,6 +44,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "updates2": {"train.updates_per_step": 2.0},
     "window+lr3e-4": {"train.memory": "window", "train.lr": 3e-4},
     "window8": {"train.memory": "window", "train.history": 8},
+    "window+updates2": {"train.memory": "window", "train.updates_per_step": 2.0},
 }
 """One factor at a time: each variant's change to ``BASE``; then the combination the single factors
 point to (``COMBINED``)."""
@@ -86,6 +87,10 @@ best-ranked one-factor variants of general_dense."""
 DENSE_SECOND_SEED: tuple[str, ...] = ("base", "window")
 """A second dense seed of the two that disagree most between the scenes: on dense seed 0 the window
 memory scored 0.59 and the old recipe 0.805, against 0.970 and 0.915 on general_dense."""
+SECOND_COMBINED: tuple[str, ...] = ("window+updates2",)
+"""The window memory with two updates per batched step: ``updates2`` (on the old recipe's episode
+memory) is the only factor that ranks near the top in both scenes (0.983 on general_dense, 0.930 on
+dense seed 0, against 0.915 and 0.805 for the old recipe)."""
 LONGER_WINDOW: tuple[str, ...] = ("window8",)
 """Third stage: the window memory over 8 states instead of 4, on both scenes. It acts on what it
 trains on, as ``window`` does, and remembers twice as long: the episode memory's advantage on dense
@@ -95,6 +100,7 @@ PLAN: tuple[RunSpec, ...] = (
     *(variant_spec(v, "general_dense", s) for s in STUDY_SEEDS for v in COMBINED),
     *(variant_spec(v, "dense", 0) for v in DENSE_VARIANTS),
     *(variant_spec(v, "dense", 1) for v in DENSE_SECOND_SEED),
+    *(variant_spec(v, scene, 0) for scene in ("dense", "general_dense") for v in SECOND_COMBINED),
     *(variant_spec(v, scene, s) for scene in ("dense", "general_dense") for s in STUDY_SEEDS
       for v in LONGER_WINDOW),
 )

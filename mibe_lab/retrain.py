@@ -27,7 +27,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from mibe_lab.train.methods import ABLATIONS, LEARNED_METHODS, method_of, shipped_base
+from mibe_lab.config import ExperimentConfig
+from mibe_lab.train.methods import ABLATIONS, LEARNED_METHODS, method_of, run_config, shipped_base
 
 DONE = "shipped.txt"
 """Marker written into a run folder once its checkpoint is shipped."""
@@ -83,6 +84,13 @@ class RunSpec:
             args += ["--set", *self.overrides]
         return args
 
+    def config(self) -> ExperimentConfig:
+        """The config this run trains with (what ``train_args`` makes ``mibe-lab train`` build)."""
+        multi_interaction, kind = ABLATIONS.get(shipped_base(self.name), (True, None))
+        return run_config(self.method, self.scene, self.seed, multi_interaction=multi_interaction,
+                          reward_kind=kind, budget={"episodes": self.episodes},
+                          set_items=self.overrides)
+
     def folder(self, runs: Path) -> Path:
         """The run folder."""
         return runs / f"{self.scene}_{self.name}_s{self.seed}"
@@ -132,8 +140,9 @@ def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
     """The checkpoint this plan entry shipped into ``data_dir`` (default: the campaign's), if any.
 
     Run folders are local; ``data/`` is what a checkout keeps, so a new checkout skips what an
-    earlier one shipped. Checkpoints shipped before the plan (no ``PLAN_KEY`` stamp matching the entry) do not
-    count.
+    earlier one shipped, as long as the shipped config is the one the entry trains with today
+    (``RunSpec.config``). Checkpoints shipped before the plan (no ``PLAN_KEY`` stamp matching the
+    entry) do not count.
     """
     import json
 
@@ -143,7 +152,17 @@ def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
     meta = path.with_suffix(".json")
     if not (path.exists() and meta.exists()):
         return None
-    return path if json.loads(meta.read_text()).get(PLAN_KEY) == plan_stamp(spec) else None
+    shipped = json.loads(meta.read_text())
+    if shipped.get(PLAN_KEY) != plan_stamp(spec):
+        return None
+    # trained with the recipe the entry means today: a changed package default retrains it
+    sections = {k: shipped[k] for k in ("method", "seed", "env", "reward", "net", "plan", "train")
+                if k in shipped}
+    try:
+        same = ExperimentConfig.from_dict(sections) == spec.config()
+    except (TypeError, ValueError):  # a config this version cannot read is not today's recipe
+        same = False
+    return path if same else None
 
 
 def already_shipped(spec: RunSpec, runs: Path, data_dir: Path | None,

@@ -7,7 +7,8 @@ from mibe_lab import recipe_study as rs
 
 def test_every_run_spells_out_the_whole_recipe():
     assert len(rs.PLAN) == len(set(rs.PLAN)) == 2 * len(rs.SINGLE) + 2 * len(rs.COMBINED) + len(
-        rs.DENSE_VARIANTS) + len(rs.DENSE_SECOND_SEED) + 4 * len(rs.LONGER_WINDOW)
+        rs.DENSE_VARIANTS) + len(rs.DENSE_SECOND_SEED) + 4 * len(rs.LONGER_WINDOW) + 2 * len(
+        rs.SECOND_COMBINED)
     assert set(rs.DENSE_SECOND_SEED) <= set(rs.DENSE_VARIANTS)
     for spec in rs.PLAN:
         keys = [item.split("=")[0] for item in spec.overrides]

@@ -106,3 +106,24 @@ def default_config(method: str, scenario: str = "general_dense", seed: int = 0, 
     return ExperimentConfig(method=method, seed=seed, env=env, reward=RewardConfig(kind=kind),
                             net=NetConfig(multi_interaction=multi_interaction), plan=plan,
                             train=train)
+
+
+def run_config(method: str, scenario: str = "general_dense", seed: int = 0, *,
+               multi_interaction: bool = True, reward_kind: str | None = None,
+               budget: dict[str, Any] | None = None,
+               set_items: tuple[str, ...] | list[str] = ()) -> ExperimentConfig:
+    """The config ``mibe-lab train`` trains with.
+
+    ``default_config`` with the ``budget`` fields of TrainConfig (over the fast-mode budget
+    ``settings.FAST_TRAIN`` when ``MIBE_LAB_FAST`` is on), then the ``--set`` items.
+    """
+    from mibe_lab import settings
+    from mibe_lab.config import apply_overrides
+
+    budget = dict(budget or {})
+    if settings.FAST:
+        budget = {**settings.FAST_TRAIN, **budget}
+    config = default_config(method, scenario, seed, multi_interaction=multi_interaction,
+                            reward_kind=reward_kind, **budget)
+    return apply_overrides(config, list(set_items))
+

@@ -34,6 +34,11 @@ def test_plan_is_the_equal_experience_campaign():
                 assert next(s for s in PLAN if (s.scene, s.name) == (scene, shipped)).seed == seed
     assert {s.episodes for s in PLAN} == {PROTOCOL_EPISODES} == {10_000}
     assert all(s.seed == 0 for s in PLAN[:18])  # seed 0 of everything first
+    configs = {(s.scene, s.name): s.config() for s in PLAN}
+    assert {c.train.episodes for c in configs.values()} == {10_000}
+    assert not configs[("dense", "mibe_plain_position_seed2")].net.multi_interaction
+    assert configs[("dense", "mibe_plain_position_seed2")].reward.kind == "mibe_position"
+    assert configs[("general_dense", "sg_dqn_seed1")].seed == 1
 
 
 def test_run_spec_arguments():
@@ -63,7 +68,10 @@ def test_select_keeps_the_given_order_and_names_bad_runs():
 
 
 def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
+    from mibe_lab import settings
+
     monkeypatch.setenv("MIBE_LAB_FAST", "1")  # the training subprocess runs the smoke budget
+    monkeypatch.setattr(settings, "FAST", True)  # and the plan entry means that budget here too
     spec = RunSpec("general_dense", "mibe_plain_position", 30)
     data = tmp_path / "data"
     target = run_one(spec, tmp_path / "runs", log=lambda m: None, data_dir=data)
@@ -85,6 +93,21 @@ def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
     messages = []
     assert run_one(spec, tmp_path / "fresh_runs", log=messages.append, data_dir=data) == target
     assert messages[0].startswith("skip") and not (tmp_path / "fresh_runs").exists()
+    # nor once the package's recipe for the entry has changed (a new default retrains it)
+    import dataclasses
+
+    from mibe_lab.train import methods
+
+    real = methods.default_config
+
+    def changed(*args, **kwargs):
+        config = real(*args, **kwargs)
+        return dataclasses.replace(config, train=dataclasses.replace(config.train, lr=5e-4))
+
+    monkeypatch.setattr(methods, "default_config", changed)
+    assert _shipped_checkpoint(spec, data) is None
+    monkeypatch.setattr(methods, "default_config", real)
+    assert _shipped_checkpoint(spec, data) == target
     # an entry of another budget is not the shipped one
     assert _shipped_checkpoint(RunSpec("general_dense", "mibe_plain_position", 40), data) is None
     # nor is a checkpoint shipped before the plan stamped its entries
@@ -116,7 +139,8 @@ def test_the_campaign_ships_into_its_own_data_root(tmp_path, monkeypatch):
     target = tmp_path / "campaign/checkpoints/general_dense/sarl.pt"
     target.parent.mkdir(parents=True)
     target.write_bytes(b"")
-    target.with_suffix(".json").write_text(json.dumps({"plan_entry": retrain.plan_stamp(spec)}))
+    target.with_suffix(".json").write_text(json.dumps({**spec.config().to_dict(),
+                                                       "plan_entry": retrain.plan_stamp(spec)}))
     assert _shipped_checkpoint(spec, None) == target
 
 
