@@ -6,10 +6,11 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.mibe_lab_installed
 CLUSTER_STAMP := $(VENV)/.mibe_lab_cluster_installed
+BROWSER_STAMP := $(VENV)/.mibe_lab_browser_installed
 TORCH_SPEC ?= torch==2.13.0
 OUT ?= out/reproduce
 
-.PHONY: reproduce test lint bench notebooks clean-venv
+.PHONY: reproduce test test-browser lint bench notebooks clean-venv
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,6 +25,12 @@ $(CLUSTER_STAMP): $(STAMP)
 	$(BIN)/python -m pip install -q -e ".[test,cluster]"
 	touch $(CLUSTER_STAMP)
 
+# the browser tests need JupyterLab and Playwright (the `browser` extra) and a system Chromium;
+# Playwright never downloads a browser of its own (no `playwright install`)
+$(BROWSER_STAMP): $(STAMP)
+	$(BIN)/python -m pip install -q -e ".[test,browser]"
+	touch $(BROWSER_STAMP)
+
 reproduce: $(STAMP)
 	$(BIN)/mibe-lab reproduce --out $(OUT)
 
@@ -31,6 +38,27 @@ test: $(CLUSTER_STAMP)
 	$(BIN)/python -m pytest -q -m "not slow" tests
 	$(BIN)/python -m pytest -q --nbval-lax --nbval-current-env \
 		--nbval-sanitize-with notebooks/sanitize.cfg notebooks
+
+# the notebooks' explorers in JupyterLab and headless Chromium (tests/browser, fast mode); as root,
+# Debian's chromium is installed when no Chromium is found
+CHROMIUM_NAMES := /usr/lib/chromium/chromium chromium chromium-browser google-chrome google-chrome-stable
+test-browser: $(BROWSER_STAMP)
+	@found=$${MIBE_LAB_CHROMIUM:-}; \
+	for name in $(CHROMIUM_NAMES); do \
+		[ -n "$$found" ] || found=$$(command -v $$name 2>/dev/null || true); \
+	done; \
+	if [ -z "$$found" ]; then \
+		if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+			echo "no Chromium found: apt-get install chromium"; \
+			{ apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; } \
+				|| { echo "make test-browser: apt-get could not install chromium; install a Chromium" \
+					"or set MIBE_LAB_CHROMIUM to one" >&2; exit 1; }; \
+		else \
+			echo "make test-browser: no Chromium found ($(CHROMIUM_NAMES)); install Debian's" \
+				"chromium (as root: apt-get install chromium) or set MIBE_LAB_CHROMIUM" >&2; exit 1; \
+		fi; \
+	fi
+	MIBE_LAB_FAST=1 $(BIN)/python -m pytest -q tests/browser
 
 lint: $(STAMP)
 	$(BIN)/ruff check mibe_lab tests benchmarks notebooks

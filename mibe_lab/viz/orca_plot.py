@@ -28,6 +28,7 @@ from matplotlib.patches import Circle, Polygon
 
 from mibe_lab.sim import orca
 from mibe_lab.viz.trajectories import human_color
+from mibe_lab.viz.widgets import controls_row
 
 AGENT_COLOR = "black"  # the deciding agent and its velocities; neighbours get tab10 colours
 NEW_COLOR = "gold"
@@ -310,5 +311,4 @@ def orca_explorer(positions: Any, velocities: Any, radii: Any, agent: int, *,
     for control in controls.values():
         control.observe(update, "value")
     update()
-    return widgets.VBox([widgets.HBox(list(controls.values()), layout={"flex_flow": "row wrap"}),
-                         out])
+    return widgets.VBox([controls_row(list(controls.values())), out])

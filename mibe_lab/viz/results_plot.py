@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 
 from mibe_lab.config import scenario_config
 from mibe_lab.train.methods import ABLATIONS, ablation_name
+from mibe_lab.viz.widgets import controls_row
 
 METRIC_LABELS = {"success_rate": "success rate", "collision_rate": "collision rate",
                  "timeout_rate": "timeout rate", "nav_time": "navigation time (s)",
@@ -111,7 +112,8 @@ def ablation_explorer(scene: str, table: dict[str, dict[str, Any]] | None = None
                       max_case: int = 19) -> widgets.VBox:
     """Check boxes for Network / Reward / Action and a test-case slider around ``ablation_view``."""
     boxes = {k: widgets.Checkbox(value=True, description=k) for k in ("Network", "Reward", "Action")}
-    case = widgets.IntSlider(value=0, min=0, max=max_case, description="test case")
+    case = widgets.IntSlider(value=0, min=0, max=max_case, description="test case",
+                             continuous_update=False)
     out = widgets.Output()
 
     def update(_: Any = None) -> dict[str, Any]:
@@ -120,16 +122,20 @@ def ablation_explorer(scene: str, table: dict[str, dict[str, Any]] | None = None
         out.clear_output(wait=True)
         with out:
             display(fig)
+            print(f"test case {case.value} (seed {numbers['seed']}): {numbers['outcome']} in "
+                  f"{numbers['time']:.2f} s")
             row = numbers["row"]
             if row is not None:
-                print(f"500 test episodes: success {row['success_rate']:.3f}, nav. time "
-                      f"{row['nav_time']:.2f} s, safety {row['safe_rate']:.3f}")
+                print(f"the table's row, all {int(row['episodes'])} test episodes: success "
+                      f"{row['success_rate']:.3f}, nav. time {row['nav_time']:.2f} s, safety "
+                      f"{row['safe_rate']:.3f}")
         return numbers
 
+    row = controls_row([*boxes.values(), case])
     for widget in (*boxes.values(), case):
         widget.observe(update, names="value")
     update()
-    panel = widgets.VBox([widgets.HBox([*boxes.values(), case]), out])
+    panel = widgets.VBox([row, out])
     panel.update = update  # for tests and scripted use
     return panel
 

@@ -46,6 +46,11 @@ VALUE_CMAP = "viridis"
 _TEXT_HALO = [patheffects.withStroke(linewidth=2.0, foreground="white")]
 MAX_EDGE_LABELS = 16
 """Levels with more edges than this label only the chosen path's edge (the rest would overlap)."""
+VIEW_FIGSIZE = (9.8, 8.6)
+"""``planning_view``'s figure, inches: the tree across the top, the scene and the Q map below.
+At 100 dpi it is 980 px wide, so JupyterLab shows it at full size (a notebook beside the file
+browser on a 1536 px wide screen has about 1,100 px); a wider one is scaled down until its labels
+are unreadable."""
 
 
 # --- reading a plan -----------------------------------------------------------------------------
@@ -370,11 +375,11 @@ def planning_view(policy_or_parts: Any, robot: Any, humans: Any, width: int = 2,
     q, root_q = result.q[0].cpu().numpy(), result.root_q[0].cpu().numpy()
     v_pref = float(np.asarray(robot).reshape(-1)[7])
     top = np.unique(result.tree[1].action[0].cpu().numpy()) if depth > 1 else np.array([], int)
-    fig = Figure(figsize=(16, 5.4), layout="constrained")
-    grid = fig.add_gridspec(1, 3, width_ratios=[1.7, 1.0, 1.0])
-    plot_tree(result, ax=fig.add_subplot(grid[0]))
-    plot_tree_in_space(result, ax=fig.add_subplot(grid[1]), window=window)
-    plot_q_polar(root_q, ax=fig.add_subplot(grid[2], projection="polar"), chosen=action, expanded=top,
+    fig = Figure(figsize=VIEW_FIGSIZE, layout="constrained")
+    grid = fig.add_gridspec(2, 2, height_ratios=[1.15, 1.0])
+    plot_tree(result, ax=fig.add_subplot(grid[0, :]))
+    plot_tree_in_space(result, ax=fig.add_subplot(grid[1, 0]), window=window)
+    plot_q_polar(root_q, ax=fig.add_subplot(grid[1, 1], projection="polar"), chosen=action, expanded=top,
                  v_pref=v_pref, title="network Q at the root (robot frame)\n"
                  "☆ argmax Q, red ring: chosen, dots: expanded")
     latency = float(np.median(timings))

@@ -8,6 +8,10 @@ grids and attention come from ``mibe_lab.inductive_bias``; this module only lays
 Scenes are one episode's world state: ``robot`` ``(9,)`` and ``humans`` ``(N, 5)`` (``frames``
 layouts, m and m/s). Figures are ``matplotlib.figure.Figure`` objects, not pyplot ones, so nothing
 is shown twice in a notebook and nothing stays open in tests.
+
+Every explorer lays its controls out with ``controls_row``: each label shown whole, each slider
+track ``CONTROL_WIDTH`` less its label and readout, sliders that recompute only when released
+(``continuous_update=False``). ``tests/browser`` checks all of it in JupyterLab.
 """
 
 from __future__ import annotations
@@ -141,6 +145,32 @@ def apf_view(robot: np.ndarray, humans: np.ndarray, *, delta: float = 1.0, phi: 
     return fig, {"force": force, "theta_resu": theta, "headings": headings, "rewards": rewards}
 
 
+CONTROL_WIDTH = "330px"
+"""Width of one slider in an explorer: the longest label (``"human (0-based)"``, 112 px in
+JupyterLab's font) plus the readout leaves a track of at least 120 px."""
+
+
+def controls_row(controls: list[widgets.Widget]) -> widgets.HBox:
+    """The explorers' row of controls, wrapping onto more lines where the notebook is narrow.
+
+    Sliders get ``CONTROL_WIDTH``, a label as wide as its text (``description_width: initial``;
+    the default 80 px cuts ``"heading (deg)"`` to ``"heading (..."``) and ``continuous_update=False``
+    (a redraw takes up to seconds; a drag would queue one per value passed); check boxes lose the
+    indent that would make each as wide as a slider and squeeze the sliders' tracks. The widgets
+    are changed in place.
+    """
+    for control in controls:
+        if isinstance(control, widgets.Checkbox):
+            control.indent = False
+            control.layout.width = "auto"
+            control.layout.margin = "2px 16px 2px 2px"  # apart from the next control's label
+        elif isinstance(control, (widgets.FloatSlider, widgets.IntSlider)):
+            control.continuous_update = False
+            control.style.description_width = "initial"
+            control.layout.width = CONTROL_WIDTH
+    return widgets.HBox(list(controls), layout={"flex_flow": "row wrap"})
+
+
 def _slider(low: float, high: float, value: float, step: float, label: str) -> widgets.FloatSlider:
     return widgets.FloatSlider(value=value, min=low, max=high, step=step, description=label,
                                continuous_update=False)
@@ -148,7 +178,7 @@ def _slider(low: float, high: float, value: float, step: float, label: str) -> w
 
 def slider_explorer(view: Callable[..., tuple[Figure, dict]], controls: dict[str, widgets.Widget],
               **fixed: Any) -> widgets.VBox:
-    """Sliders in a row above an output that shows ``view(**fixed, **slider values)``."""
+    """Sliders in a row (``controls_row``) above an output that shows ``view(**fixed, **slider values)``."""
     out = widgets.Output()
 
     def update(_: Any = None) -> None:
@@ -156,11 +186,11 @@ def slider_explorer(view: Callable[..., tuple[Figure, dict]], controls: dict[str
             out.clear_output(wait=True)
             display(view(**fixed, **{k: w.value for k, w in controls.items()})[0])
 
+    row = controls_row(list(controls.values()))
     for control in controls.values():
         control.observe(update, "value")
     update()
-    return widgets.VBox([widgets.HBox(list(controls.values()), layout={"flex_flow": "row wrap"}),
-                         out])
+    return widgets.VBox([row, out])
 
 
 def apf_explorer(robot: np.ndarray, humans: np.ndarray, extent: float = 5.0) -> widgets.VBox:
