@@ -259,8 +259,11 @@ class TrainConfig:
     """Episodes of linear epsilon decay (CrowdNav family)."""
     num_envs: int = 16
     """Episodes collected side by side, stepped as one batch (ours: batched collection)."""
-    updates_per_step: float = 1.0
-    """Gradient updates per batched environment step (ours; CrowdNav does 100 per episode)."""
+    updates_per_step: float = 2.0
+    """Gradient updates per batched environment step, the same for every method (ours; CrowdNav
+    does 100 per episode). 2 was decided by the recipe study on validation crowds: with the window
+    memory, 1.000 held-out success on general_dense and 0.870 on dense (one seed each), against 0.970
+    and 0.675 with 1 update (two seeds each). Earlier runs used 1; their stored configs say so."""
     warmup_transitions: int = 1000
     """Transitions collected before the first update."""
     target_update: int = 500

@@ -87,7 +87,7 @@ def test_shipped_results_come_from_shipped_checkpoints(scene):
     stored: dict[str, list] = {}
     for r in csv.DictReader(path.open()):
         stored.setdefault(r["method"], []).append((int(r["seed"]), r["outcome"], r["time"]))
-    jobs = plan_jobs(scene)
+    jobs = plan_jobs(scene, shield=any(label.endswith("(shield)") for label in stored))
     assert {j.label for j in jobs} == set(stored), "shipped checkpoints and shipped results differ"
     for job in jobs:
         _, rec, _ = evaluate_job(job, BATCH)  # the first batch exactly as reproduce simulated it
