@@ -36,17 +36,7 @@ def sample_humans(config: EnvConfig, rng: np.random.Generator) -> tuple[np.ndarr
     Draws exactly what ``sample_humans_reference`` draws, in the same order from the same
     generator, so the crowds and the generator's state afterwards are identical; only the Python
     overhead of the rejection loop is gone (a reset costs microseconds, not a millisecond).
-
-    Args:
-        config: the scene.
-        rng: the episode's generator.
-
-    Returns:
-        ``(starts (N, 2), goals (N, 2))`` in m; the first ``num_circle_humans`` rows are circle
-        crossers, the rest square crossers.
-
-    Raises:
-        PlacementError: if some human cannot be placed within ``placement_max_tries`` samples.
+    Arguments, result and ``PlacementError`` as ``sample_humans_reference``.
     """
     starts, goals, failed = _place(
         rng, config.num_humans, config.num_circle_humans, config.human_radius, config.robot_radius,
@@ -54,11 +44,15 @@ def sample_humans(config: EnvConfig, rng: np.random.Generator) -> tuple[np.ndarr
         config.placement_max_tries, float(config.robot_start[0]), float(config.robot_start[1]),
         float(config.robot_goal[0]), float(config.robot_goal[1]))
     if failed >= 0:
-        raise PlacementError(
-            f"could not place human {failed} of {config.num_humans} in scenario "
-            f"{config.scenario!r} after placement_max_tries={config.placement_max_tries}; "
-            "use fewer humans, a smaller radius or a larger circle/square")
+        raise _placement_error(config, failed)
     return starts, goals
+
+
+def _placement_error(config: EnvConfig, index: int) -> PlacementError:
+    return PlacementError(
+        f"could not place human {index} of {config.num_humans} in scenario {config.scenario!r} "
+        f"after placement_max_tries={config.placement_max_tries}; use fewer humans, a smaller "
+        "radius or a larger circle/square")
 
 
 @njit(cache=True)
@@ -155,10 +149,7 @@ def sample_humans_reference(config: EnvConfig, rng: np.random.Generator
             if _clear(start, others, limits) and _clear(goal, others, limits):
                 break
         else:
-            raise PlacementError(
-                f"could not place human {index} of {config.num_humans} in scenario "
-                f"{config.scenario!r} after placement_max_tries={config.placement_max_tries}; "
-                "use fewer humans, a smaller radius or a larger circle/square")
+            raise _placement_error(config, index)
         points[index + 1], points[n + 2 + index] = start, goal
     return points[1:n + 1].copy(), points[n + 2:].copy()
 
