@@ -29,6 +29,7 @@ from pathlib import Path
 
 from mibe_lab.config import ExperimentConfig
 from mibe_lab.train.methods import ABLATIONS, LEARNED_METHODS, method_of, run_config, shipped_base
+from mibe_lab.train.run_folder import resumed_config
 
 DONE = "shipped.txt"
 """Marker written into a run folder once its checkpoint is shipped."""
@@ -110,6 +111,8 @@ PLAN: tuple[RunSpec, ...] = tuple(
 of ``PROTOCOL_EPISODES`` episodes each, seed 0 of everything first."""
 
 
+CONFIG_SECTIONS = ("method", "seed", "env", "reward", "net", "plan", "train")
+"""The keys of a run's ``config.json`` or shipped JSON that make its ``ExperimentConfig``."""
 PLAN_KEY = "plan_entry"
 """Key of the plan stamp in a shipped checkpoint's JSON (beside the config's sections, one of which,
 ``plan``, is the tree search's)."""
@@ -156,8 +159,7 @@ def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
     if shipped.get(PLAN_KEY) != plan_stamp(spec):
         return None
     # trained with the recipe the entry means today: a changed package default retrains it
-    sections = {k: shipped[k] for k in ("method", "seed", "env", "reward", "net", "plan", "train")
-                if k in shipped}
+    sections = {k: shipped[k] for k in CONFIG_SECTIONS if k in shipped}
     try:
         same = ExperimentConfig.from_dict(sections) == spec.config()
     except (TypeError, ValueError):  # a config this version cannot read is not today's recipe
@@ -168,11 +170,36 @@ def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
 def already_shipped(spec: RunSpec, runs: Path, data_dir: Path | None,
                     find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint
                     ) -> Path | None:
-    """Where ``spec`` was shipped: its run folder's marker, else ``find_shipped`` (in ``data/``)."""
-    marker = spec.folder(runs) / DONE
+    """Where ``spec`` was shipped: its run folder's marker, else ``find_shipped`` (in ``data/``).
+
+    A marker counts only while the run folder's config is the one the entry trains with today.
+
+    Raises:
+        ValueError: the folder holds a run of another recipe (a package default changed since it
+            ran), naming the differing fields. The folder is the user's: move it aside to retrain.
+    """
+    folder = spec.folder(runs)
+    marker = folder / DONE
     if marker.exists():
+        _check_recipe(spec, folder)
         return Path(marker.read_text().strip())
     return find_shipped(spec, data_dir)
+
+
+def _check_recipe(spec: RunSpec, folder: Path) -> None:
+    """Raise ``ValueError`` if the run in ``folder`` was trained with another config than ``spec``'s."""
+    import json
+
+    stored_path = folder / "config.json"
+    if not stored_path.exists():
+        return
+    saved = json.loads(stored_path.read_text())
+    stored = ExperimentConfig.from_dict({k: saved[k] for k in CONFIG_SECTIONS if k in saved})
+    try:
+        resumed_config(stored, spec.config())
+    except ValueError as error:
+        raise ValueError(f"{folder} holds a run of another recipe than the plan trains today "
+                         f"({error}); move the folder aside to retrain it") from None
 
 
 def train_run(spec: RunSpec, runs: Path, log=print,

@@ -106,6 +106,11 @@ def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
 
     monkeypatch.setattr(methods, "default_config", changed)
     assert _shipped_checkpoint(spec, data) is None
+    # the run folder's marker no longer counts either: a clear error names the field, and the
+    # user's folder is left as it is (regression: a stale marker skipped the run silently)
+    with pytest.raises(ValueError, match=r"another recipe.*train\.lr"):
+        run_one(spec, tmp_path / "runs", log=lambda m: None, data_dir=data)
+    assert (spec.folder(tmp_path / "runs") / DONE).exists()
     monkeypatch.setattr(methods, "default_config", real)
     assert _shipped_checkpoint(spec, data) == target
     # an entry of another budget is not the shipped one
