@@ -10,7 +10,7 @@ BROWSER_STAMP := $(VENV)/.mibe_lab_browser_installed
 TORCH_SPEC ?= torch==2.13.0
 OUT ?= out/reproduce
 
-.PHONY: reproduce test test-browser lint bench notebooks clean-venv
+.PHONY: reproduce test test-browser lint bench notebooks notebooks-sync clean-venv
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -62,6 +62,7 @@ test-browser: $(BROWSER_STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check mibe_lab tests benchmarks notebooks
+	$(BIN)/ruff format --check mibe_lab tests benchmarks
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_sim.py
@@ -69,6 +70,13 @@ bench: $(STAMP)
 notebooks: $(STAMP)
 	$(BIN)/python -m pip install -q -e ".[notebooks]"
 	$(BIN)/jupyter lab notebooks
+
+# each notebooks/NN_topic.ipynb and its py:percent source NN_topic.py (notebooks/jupytext.toml):
+# carry an edit of either to the other, then drop the cells' run timings;
+# tests/test_notebook_sources.py fails while a pair disagrees
+notebooks-sync: $(STAMP)
+	$(BIN)/jupytext --sync notebooks/[0-9][0-9]_*.ipynb
+	$(BIN)/python -m mibe_lab.viz.notebook strip notebooks/[0-9][0-9]_*.ipynb
 
 clean-venv:
 	rm -rf $(VENV)

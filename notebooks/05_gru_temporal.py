@@ -1,0 +1,206 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 05 · Temporal interaction: why memory matters (eq. 7-8)
+#
+# A single snapshot of a crowd says where everyone *is*, not where they are *going*. MIBE-DRL
+# therefore runs every agent's state through a fully connected embedding $F$ and a GRU $G$ whose
+# hidden state $M$ is carried from one control step to the next (eq. 7-8):
+#
+# $$M_0^t = G\big(M_0^{t-1}, F(s_0^t)\big),\qquad M_i^t = G\big(M_i^{t-1}, F(\tilde s_i^t)\big)$$
+#
+# for the robot (node 0) and every human $i$ (with the APG-extended state $\tilde s_i$ of notebook
+# 04). $M^t$ is the GRU's memory; it feeds the graph attention of notebook 06. The GRU's gates decide
+# what to keep from the past and what to overwrite.
+#
+# This notebook runs a small **real experiment** to show what memory buys: from *positions only*,
+# forecast where each pedestrian will be one step (0.25 s) later. A model that sees one frame cannot
+# know anyone's velocity; a GRU over a few frames can.
+
+# %%
+# %matplotlib inline
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+
+from mibe_lab import settings
+from mibe_lab.config import NetConfig, scenario_config
+from mibe_lab.inductive_bias.temporal import TemporalModule
+from mibe_lab.sim.crowd import CrowdSim
+
+print("fast mode:", settings.FAST)
+
+# %% [markdown]
+# ## The module
+# `TemporalModule` has two embeddings $F$ (robot and humans have different widths) and one GRU $G$
+# shared by all nodes. `step` is the online form of eq. 7-8 (one control step, memory passed back
+# in); `forward_window` runs a history window at once for training. They are the same computation:
+
+# %%
+# NBVAL_CHECK_OUTPUT
+torch.manual_seed(0)
+module = TemporalModule()  # paper sizes: robot 6 features, humans 7 + U = 19, hidden 64
+robot_feats, human_feats = torch.randn(2, 5, 6), torch.randn(2, 5, 3, 19)  # (B, T, ...), 3 humans
+window = module.forward_window(robot_feats, human_feats)  # (B, T, N + 1, H)
+memory = None
+for t in range(5):
+    out, memory = module.step(robot_feats[:, t], human_feats[:, t], memory)
+print("window output", tuple(window.shape), "| step-by-step equals window:",
+      torch.allclose(out, window[:, -1], atol=1e-6))
+
+# %% [markdown]
+# ## Data: ORCA crowds
+# Humans in the `general_dense` scene walk with ORCA among themselves and pick new goals when they
+# arrive. The robot is invisible to them, so we park it 20 m away: the crowd moves exactly as in any
+# episode, for the whole 25 s (100 steps). We record every human's position at every step.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+config = scenario_config("general_dense", robot_start=(0.0, -20.0), robot_goal=(0.0, -19.0))
+episodes = settings.fast_or(200, 60)
+sim = CrowdSim(config, episodes)
+sim.reset(np.arange(episodes))
+positions = [sim.humans[..., :2].copy()]
+while not sim.done.all():
+    sim.step(np.zeros((episodes, 2)))  # the parked robot stands still
+    positions.append(sim.humans[..., :2].copy())
+positions = np.stack(positions, 1)  # (episodes, T + 1, N, 2)
+print("positions", positions.shape[1:], "per episode;", "every episode ran to the time limit:",
+      bool((sim.steps == config.max_steps).all()))
+
+# %% [markdown]
+# From each episode we cut windows of $K = 4$ consecutive frames (0.75 s of history) and ask for
+# the displacement to the next frame. Train on 80% of the episodes, test on the other 20%.
+
+# %%
+K = 4
+inputs, targets, owner = [], [], []
+for t in range(K - 1, positions.shape[1] - 1):
+    inputs.append(positions[:, t - K + 1:t + 1])  # (E, K, N, 2)
+    targets.append(positions[:, t + 1] - positions[:, t])  # (E, N, 2)
+    owner.append(np.arange(episodes))
+inputs = torch.tensor(np.concatenate(inputs), dtype=torch.float32)
+targets = torch.tensor(np.concatenate(targets), dtype=torch.float32)
+owner = np.concatenate(owner)
+train, test = owner < int(0.8 * episodes), owner >= int(0.8 * episodes)
+print(f"{int(train.sum())} training and {int(test.sum())} test windows of shape {tuple(inputs.shape[1:])}")
+
+
+# %% [markdown]
+# ## Two models, one architecture
+# Both are a `TemporalModule` (embedding $F$ + GRU $G$, width 32) on 2-D positions, followed by a
+# linear read-out of $M_i^t$; the only difference is how many frames the GRU sees:
+# * **one frame**: $M_i^t = G(0, F(p_i^t))$, the memory starts empty at every prediction;
+# * **GRU over 4 frames**: $M_i^t = G(M_i^{t-1}, F(p_i^t))$ rolled over $p_i^{t-3}, \dots, p_i^t$.
+#
+# The robot node is fed zeros and ignored. Same seed, same optimiser, same number of updates.
+
+# %%
+def train_forecaster(frames, updates, seed=0):
+    """Train TemporalModule + linear read-out on the last `frames` frames; return (model, test MSE)."""
+    torch.manual_seed(seed)
+    net = TemporalModule(NetConfig(embed_dim=32, hidden_dim=32), robot_dim=2, human_dim=2)
+    head = torch.nn.Linear(32, 2)
+    optimiser = torch.optim.Adam([*net.parameters(), *head.parameters()], lr=3e-3)
+
+    def predict(x):
+        memory = net(torch.zeros(len(x), frames, 2), x[:, -frames:])  # (B, frames, N + 1, H)
+        return head(memory[:, -1, 1:])  # the humans' last memories -> displacement (B, N, 2)
+
+    x_train, y_train = inputs[train], targets[train]
+    batches = torch.Generator().manual_seed(seed)
+    for _ in range(updates):
+        pick = torch.randint(len(x_train), (256,), generator=batches)
+        loss = ((predict(x_train[pick]) - y_train[pick]) ** 2).sum(-1).mean()
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    with torch.no_grad():
+        mse = ((predict(inputs[test]) - targets[test]) ** 2).sum(-1).mean().item()
+    return predict, mse
+
+
+torch.set_num_threads(1)  # models this small train faster without thread hand-offs
+updates = settings.fast_or(1000, 250)
+start = time.perf_counter()
+one_frame, mse_one = train_forecaster(1, updates)
+gru, mse_gru = train_forecaster(K, updates)
+print(f"{updates} updates each, {time.perf_counter() - start:.1f} s")
+
+# %% [markdown]
+# Two references without learning: **stand still** (predict no motion, the best guess without any
+# idea of velocity) and **constant velocity** (repeat the last displacement, which needs two frames).
+
+# %%
+still = (targets[test] ** 2).sum(-1).mean().item()
+last_step = inputs[test][:, -1] - inputs[test][:, -2]
+constant = ((last_step - targets[test]) ** 2).sum(-1).mean().item()
+results = {"stand still": still, "one frame": mse_one, "GRU, 4 frames": mse_gru, "constant velocity": constant}
+for name, value in results.items():
+    print(f"{name:18s} test MSE {value:.4f} m^2  (RMSE {100 * value ** 0.5:4.1f} cm)")
+print(f"GRU / one frame: {mse_gru / mse_one:.3f}")
+
+# %%
+fig, (bars, path) = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
+bars.bar(list(results), list(results.values()), color=["0.7", "tab:orange", "tab:blue", "0.4"])
+bars.set(ylabel="test MSE of the next position (m²)", title="one-step forecast, 0.25 s ahead")
+bars.tick_params(axis="x", labelsize=8)
+# one test human through a whole episode: how far off is each one-step forecast?
+episode, human = int(owner[test][0]), 0
+windows = np.flatnonzero(owner == episode)  # in time order
+steps = np.arange(K - 1, K - 1 + len(windows)) * config.time_step
+with torch.no_grad():
+    for name, model, color in (("one frame", one_frame, "tab:orange"), ("GRU, 4 frames", gru, "tab:blue")):
+        error = (model(inputs[windows]) - targets[windows])[:, human].norm(dim=-1)
+        path.plot(steps, 100 * error, color=color, label=name)
+path.set(xlabel="time (s)", ylabel="forecast error (cm)", title=f"human {human + 1}, test episode {episode}")
+path.legend(fontsize=8)
+plt.show()
+
+# %% [markdown]
+# The one-frame model is barely better than standing still: a position alone carries almost no
+# information about where a person is heading, because goals are random and re-sampled on arrival.
+# The GRU, reading the same frames in sequence, recovers the velocity and comes close to the
+# constant-velocity extrapolation; its error spikes only where a human reached a goal and turned
+# towards a new one, which no history can foresee. In MIBE-DRL velocities are part of each state already; the memory
+# adds what a snapshot still lacks, such as turning and slowing, and it is why the method is trained
+# on history windows from the replay buffer.
+#
+# ## Summary
+# * Eq. 7-8: each agent's state is embedded by $F$ and folded into a GRU memory
+#   $M^t = G(M^{t-1}, F(s^t))$; robot and humans share $G$, so all memories live in one space.
+# * `TemporalModule.step` (online) and `forward_window` (training) compute the same thing.
+# * From positions alone, memory is what makes a forecast possible: the GRU beats a one-frame model
+#   by an order of magnitude in test MSE.
+#
+# ## Exercises
+# 1. The GRU was given 4 frames. Is 2 enough to know a velocity? Train a 2-frame model with the same
+#    budget and compare it with the one-frame model.
+# 2. The hidden state is the memory: check that `step` started from the memory after the first 4
+#    steps reproduces the 5th step of `forward_window`.
+#
+# The cell below checks both.
+
+# %%
+_, mse_two = train_forecaster(2, updates)
+print(f"2 frames: test MSE {mse_two:.4f} m^2")
+assert mse_two < 0.5 * mse_one, "two frames already reveal the velocity"
+assert mse_gru < 0.2 * mse_one, "the GRU should forecast far better than a single frame"
+memory4 = module.forward_window(robot_feats[:, :4], human_feats[:, :4])[:, -1]
+fifth, _ = module.step(robot_feats[:, 4], human_feats[:, 4], memory4)
+assert torch.allclose(fifth, window[:, 4], atol=1e-6)
+print("all checks passed")

@@ -1,0 +1,131 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 10 · The baselines: six ways to read a crowd
+#
+# The paper compares MIBE-DRL with one model-driven method and five learned ones. All of them see the
+# same robot-centric state (notebook 07) and choose among the same 81 actions; they differ in three
+# places, the same three where MIBE-DRL adds its inductive biases:
+#
+# | method | how it reads the crowd (network) | what it is rewarded for | how it acts |
+# |---|---|---|---|
+# | ORCA | no learning: velocity obstacles, linear program (notebook 01) | - | the ORCA velocity |
+# | CADRL | MLP on the robot and *one* human at a time, worst case over humans | CrowdNav: success 1, collision -0.25, discomfort | one-step lookahead on $V$ |
+# | LSTM-RL | LSTM over the humans sorted by distance (far to near) | CrowdNav | one-step lookahead on $V$ |
+# | SARL | each human's pairwise feature judged against the crowd's mean, attention pooling | CrowdNav | one-step lookahead on $V$ |
+# | RGL | graph convolution over a learned relation matrix of robot and humans | CrowdNav | $Q$ + tree search, $w=2$, $d=2$ |
+# | SG-DQN | two-layer graph attention with residuals, dueling $Q$ head | SG-D3QN: success 0.25, progress, discomfort | $Q$ + tree search, $w=2$, $d=2$ |
+# | MIBE-DRL | APG + GRU + GAT (multi-interaction) | eq. 24: APF direction + position | $Q$ + tree search, $w=2$, $d=5$ |
+#
+# **One-step lookahead** (CrowdNav): for each action, propagate the robot and the humans (at their
+# current velocity) one step, and take $\arg\max_a\, r(s, a) + \bar\gamma V(s')$. **Q + tree search**
+# (RGL, SG-DQN, MIBE-DRL): the network scores all 81 actions at once, and the top $w$ are expanded
+# $d - 1$ levels deep with a learned crowd model (eq. 25, notebook 08).
+
+# %%
+# %matplotlib inline
+import time
+
+import matplotlib.pyplot as plt
+import torch
+
+from mibe_lab import settings
+from mibe_lab.config import scenario_config
+from mibe_lab.evaluate import run_case
+from mibe_lab.policies import METHODS, make_policy
+from mibe_lab.results import checkpoint_path, read_table
+from mibe_lab.viz.trajectories import episode_case, plot_comparison
+
+torch.set_num_threads(1)
+config = scenario_config("general_dense")
+print("fast mode:", settings.FAST)
+
+# %% [markdown]
+# ## The trained policies
+# Each learned baseline from its shipped checkpoint (`data/checkpoints/general_dense/<method>.pt`),
+# with its network's size.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+policies = {}
+for method in METHODS:
+    path = checkpoint_path("general_dense", method)
+    if method == "orca":
+        policies[method] = make_policy("orca", config)
+        print(f"{method:8s} model-driven, no parameters")
+    elif path.exists():
+        policies[method] = make_policy(method, config, checkpoint=path)
+        net = policies[method].net
+        size = sum(p.numel() for p in net.parameters())
+        print(f"{method:8s} {type(net).__name__:7s} {net.kind:5s} network, {size:7,d} parameters")
+    else:
+        print(f"{method:8s} not shipped ({path.name})")
+
+# %% [markdown]
+# ## The same crowd, seven robots
+# Test case 0 of the general dense scene (the case of Fig. 7), each method driving the robot from
+# (0, -4) to the star. Numbers along the paths are times in seconds; squares mark where a human
+# reached a goal and turned to a new one.
+
+# %%
+cases, timing = {}, {}
+for method, policy in policies.items():
+    records = run_case(policy, config, 0)
+    start = time.perf_counter()  # timed on a second run: the first one also compiles and warms up
+    run_case(policy, config, 0, record=False)
+    timing[method] = (time.perf_counter() - start) / records.steps[0]
+    cases[f"{method} ({records.outcome[0]})"] = episode_case(records, 0)
+fig = plot_comparison(cases, ncols=4, dt=config.time_step)
+plt.show()
+
+# %% [markdown]
+# What to look for: ORCA assumes the humans will share the avoidance, but these humans do not see the
+# robot, so it keeps cutting close; the learned policies give way earlier. The value methods (CADRL,
+# LSTM-RL, SARL) plan one step with the humans' current velocities; the Q methods weigh every action
+# in one call and look $d - 1$ steps further with a learned crowd model.
+#
+# ## Cost of a decision
+# Seconds per simulated step of that episode (one robot, one torch thread). One-step lookahead
+# evaluates $V$ on 81 propagated states; tree search evaluates $1 + w + \dots + w^{d-1}$ states in $d$
+# batched calls. (Machine-dependent; nbval does not check it.)
+
+# %%
+for method, seconds in timing.items():
+    print(f"{method:8s} {1e3 * seconds:7.2f} ms per step")
+
+# %% [markdown]
+# ## How they score over 500 test crowds
+# The shipped Table 1 (`data/results/table1_general_dense.csv`, written by `make reproduce`), drawn
+# as bars with 95% intervals. Notebook 11 reads every table in detail.
+
+# %%
+from mibe_lab.viz.results_plot import plot_metric_bars
+
+table = read_table("table1_general_dense")
+plot_metric_bars(table, title="general dense, 500 test episodes")
+
+# %% [markdown]
+# ## Summary
+# * The baselines span the three axes MIBE-DRL improves: **network** (one human at a time, a
+#   sequence, attention, a graph), **reward** (CrowdNav's sparse one, SG-D3QN's with progress) and
+#   **action** (one-step lookahead or Q with shallow tree search).
+# * They share everything else with MIBE-DRL here: simulator, actions, training loop, budget per
+#   run, test crowds, so the tables compare the methods and not their code bases.
+#
+# ## Exercises
+# 1. Swap the scene: `scenario_config("dense")` with the dense checkpoints (where shipped): which
+#    baseline degrades most with 10 humans?
+# 2. SARL with the humans' velocities zeroed in its input (edit `humans[:, :, 2:4]` before `act`):
+#    how much does its trajectory change?

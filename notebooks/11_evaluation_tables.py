@@ -1,0 +1,148 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 11 · Evaluation: Tables 1-2 and Figs 7-8
+#
+# Every method meets the **same 500 test crowds** of each scene (fixed seeds, `mibe_lab.evaluate.
+# PHASE_SEEDS["test"]`, never used while training), and is scored by the paper's metrics:
+#
+# * **success / collision / timeout rate** over the 500 episodes, each with a 95% Wilson interval;
+# * **navigation time**: mean time of the successful episodes (with a 95% interval of the mean);
+# * **safety rate**: the fraction of all steps where every human is farther than $d_{safe} = 0.2$ m
+#   (surface to surface), the complement of CrowdNav's "frequency of being in danger";
+# * **time std**: the standard deviation of the navigation time over successes (the paper's
+#   "stability").
+#
+# Learned methods act greedily (no exploration) from their best validation checkpoint; the Q methods
+# plan with their tree search. A recurrent network (MIBE-DRL's GRU) rebuilds its memory at every step
+# from the last 4 states, the window it was trained on (`QPlanningPolicy(memory="window")`; carrying
+# the memory through the whole episode feeds it histories it never saw in training).
+#
+# `make reproduce` evaluates every shipped checkpoint and writes the tables to `data/results`; this
+# notebook reads them (it never recomputes them), then re-runs a few episodes live to show that the
+# stored numbers come from the shipped models.
+
+# %%
+# %matplotlib inline
+import torch
+from IPython.display import Image, Markdown, display
+
+from mibe_lab import settings
+from mibe_lab.comparison import claims_markdown
+from mibe_lab.evaluate import format_table
+from mibe_lab.reproduce import BATCH, evaluate_job, plan_jobs
+from mibe_lab.results import read_episodes, read_table, results_dir
+from mibe_lab.viz.results_plot import plot_metric_bars
+
+torch.set_num_threads(1)
+print("fast mode:", settings.FAST)
+
+# %% [markdown]
+# ## Table 1: general dense scene (5 humans who keep walking)
+
+# %%
+# NBVAL_CHECK_OUTPUT
+table1 = read_table("table1_general_dense")
+display(Markdown(format_table(table1)))
+
+# %%
+plot_metric_bars(table1, keys=("success_rate", "nav_time", "safe_rate", "nav_time_std"),
+                 title="Table 1, general dense: 500 test episodes")
+
+# %% [markdown]
+# ## Table 2: dense scene (5 circle + 5 square crossers)
+
+# %%
+# NBVAL_CHECK_OUTPUT
+table2 = read_table("table2_dense")
+display(Markdown(format_table(table2)))
+
+# %%
+plot_metric_bars(table2, keys=("success_rate", "nav_time", "safe_rate", "nav_time_std"),
+                 title="Table 2, dense: 500 test episodes")
+
+# %% [markdown]
+# ## Figs 7-8: one test case, every method
+# Test case 0 of each scene, drawn by `make reproduce` in the paper's style (time labels every 4 s,
+# humans' starts as pentagons, turning points as squares).
+
+# %%
+display(Image(filename=str(results_dir() / "fig7_general_dense.png"), width=900))
+
+# %%
+display(Image(filename=str(results_dir() / "fig8_dense.png"), width=900))
+
+# %% [markdown]
+# ## Three training seeds
+# One training run is one sample of a noisy process. MIBE-DRL and SG-DQN were trained three times on
+# the general dense scene (seeds 0, 1, 2; same recipe and budget); the spread across seeds says how
+# much of a gap between two methods a single run can show by chance.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+seeds_md = (results_dir() / "table1_seeds_general_dense.md")
+display(Markdown(seeds_md.read_text()) if seeds_md.exists() else Markdown("*no seed table shipped*"))
+
+# %% [markdown]
+# ## The SARL paper's setting
+# `crowdnav_classic`: humans stop at their goals, as in CrowdNav and the SARL paper's Table I
+# (invisible robot). The learned rows are the general dense checkpoints acting there, not models
+# retrained for it; ORCA needs no training and lands on the published 0.43 / 10.86 s.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+from mibe_lab.published import SARL_TABLE_CROWDNAV
+
+classic = read_table("table_crowdnav_classic")
+print(f"{'method':8s} {'ours: success':>22s} {'nav. time':>9s} | {'SARL paper':>10s} {'time':>6s}")
+for method, row in classic.items():
+    pub = SARL_TABLE_CROWDNAV.get(method)
+    lo, hi = row["success_rate_ci"]
+    theirs = f"{pub['success_rate']:10.2f} {pub['nav_time']:6.2f}" if pub else f"{'-':>10s} {'-':>6s}"
+    print(f"{method:8s} {row['success_rate']:7.3f} [{lo:.3f}, {hi:.3f}] {row['nav_time']:9.2f} | {theirs}")
+
+# %% [markdown]
+# ## Live check: the stored numbers come from the shipped models
+# Re-run the first test episodes of every general dense row and compare episode by episode with the
+# stored outcomes (`data/results/episodes_general_dense.csv`). The evaluation batches 25 episodes at a
+# time, so the first batch is reproduced exactly (`tests/test_reproduce.py` checks every scene).
+
+# %%
+# NBVAL_CHECK_OUTPUT
+stored = read_episodes("general_dense")
+n = BATCH
+for job in [j for j in plan_jobs("general_dense") if j.planning is None and "_seed" not in j.name]:
+    _, records, _ = evaluate_job(job, n)
+    mine = [(o, round(float(t), 2)) for o, t in zip(records.outcome, records.time, strict=False)]
+    theirs = [(e["outcome"], e["time"]) for e in stored[job.label][:n]]
+    print(f"{job.label:14s} {sum(a == b for a, b in zip(mine, theirs, strict=False))}/{n} episodes identical, "
+          f"{sum(o == 'success' for o, _ in mine)} successes")
+
+# %% [markdown]
+# ## Do the paper's claims hold?
+# `mibe_lab.comparison` checks each claim the paper makes in words against these tables, with
+# intervals (bootstrap over episodes for time differences and the std). `data/results/comparison.md`
+# discusses where and why we differ.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+display(Markdown(claims_markdown()))
+
+# %% [markdown]
+# ## Exercises
+# 1. The safety rate's interval is narrow because it counts steps, and steps of one episode are not
+#    independent. Recompute it per episode from `read_episodes` (`min_separation > 0.2`) and compare.
+# 2. Evaluate one checkpoint with a different planning depth: `mibe-lab evaluate --method mibe
+#    --checkpoint data/checkpoints/general_dense/mibe.pt --planning-depth 3 --episodes 100`.

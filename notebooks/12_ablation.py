@@ -1,0 +1,192 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 12 · Ablation: what each inductive bias buys (Tables 3-4, Fig. 9)
+#
+# MIBE-DRL adds a model's inductive bias in three places. Each can be switched off on its own:
+#
+# | switch | on (MIBE-DRL) | off (ablation baseline) | config |
+# |---|---|---|---|
+# | **Network** | multi-interaction network: APG (eq. 5-6) + GRU (eq. 7-8) + GAT (eq. 9-11) | plain GAT over the robot and human states | `net.multi_interaction` |
+# | **Reward** | eq. 24: APF direction reward (eq. 17) + position reward | eq. 23: the position reward alone | `reward.kind`: `mibe` / `mibe_position` |
+# | **Action** | tree search over $Q$, $w = 2$, $d = 5$ (eq. 25) | greedy $\arg\max_a Q$ ($d = 1$) | `plan.enabled` |
+#
+# Network and Reward change what is trained, so they need four trained models per scene
+# (`train.methods.ABLATIONS`: `mibe_plain_position`, `mibe_plain`, `mibe_position`, `mibe`); Action
+# changes only how a trained model acts, so each model is evaluated both ways: all 8 combinations.
+# The paper's cumulative rows are *baseline* (all off), *+Network*, *+Reward* (Network and Reward)
+# and *+Action* (everything: MIBE-DRL).
+
+# %%
+# %matplotlib inline
+import matplotlib.pyplot as plt
+import torch
+from IPython.display import Image, Markdown, display
+
+from mibe_lab import settings
+from mibe_lab.comparison import claims
+from mibe_lab.evaluate import format_table
+from mibe_lab.results import ABLATION_FIELDS, read_table, results_dir, training_log
+from mibe_lab.train.methods import ABLATIONS
+from mibe_lab.viz.curves import plot_logs
+from mibe_lab.viz.results_plot import ablation_explorer, ablation_view, plot_metric_bars
+
+torch.set_num_threads(1)
+print("fast mode:", settings.FAST)
+
+# %% [markdown]
+# ## Table 3: general dense
+# Rows are `<network> (<acting>)`; the cumulative rows carry the paper's names.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+table3 = read_table("table3_ablation_general_dense")
+display(Markdown(format_table(table3, extra=ABLATION_FIELDS)))
+
+# %%
+plot_metric_bars(table3, keys=("success_rate", "nav_time", "safe_rate"), title="Table 3, general dense")
+
+# %% [markdown]
+# ## Table 4: dense
+
+# %%
+# NBVAL_CHECK_OUTPUT
+table4 = read_table("table4_ablation_dense")
+display(Markdown(format_table(table4, extra=ABLATION_FIELDS)))
+
+# %%
+plot_metric_bars(table4, keys=("success_rate", "nav_time", "safe_rate"), title="Table 4, dense")
+
+# %% [markdown]
+# ## The paper's ablation claims, checked
+# The paper reports how much each cumulative step shortens the navigation time. Our gain is the
+# difference of mean navigation times of the two rows, with a bootstrap interval over their successful
+# test episodes.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+for c in claims():
+    if "+" in c.claim:
+        print(f"{c.claim}: paper {c.published} s, ours {c.ours} s -> {c.verdict}")
+
+# %% [markdown]
+# ## Fig. 9: without and with the inductive biases
+# The same test case (0) in both scenes, the ablation baseline on the left and MIBE-DRL on the right,
+# as drawn by `make reproduce`.
+
+# %%
+display(Image(filename=str(results_dir() / "fig9_ablation.png"), width=700))
+
+# %% [markdown]
+# ## How the four networks trained
+# Validation success of the four trained ablation models per scene (same recipe and wall-time budget
+# per scene; see notebook 09 for the budgets). The budget is wall time, and the multi-interaction
+# network (a GRU over 4-step windows) costs several times more per episode than the plain GAT, so it
+# sees fewer episodes: read the curves vertically to compare at equal episodes.
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(10.5, 3.6), sharey=True, layout="constrained")
+for ax, scene in zip(axes, ("general_dense", "dense"), strict=False):
+    for name, color in zip(ABLATIONS, ("tab:gray", "tab:orange", "tab:blue", "tab:red"), strict=False):
+        val = training_log(scene, name, "val")
+        if val:
+            plot_logs([], val, ax, label=name, color=color)
+    ax.set_title(scene)
+plt.show()
+for scene in ("general_dense", "dense"):
+    for name in ABLATIONS:
+        val = training_log(scene, name, "val")
+        if val:
+            best = max(val, key=lambda r: float(r["success_rate"]))
+            print(f"{scene:13s} {name:20s} {int(val[-1]['episode']):6d} episodes in "
+                  f"{float(val[-1]['wall_s']) / 60:4.1f} min; best validation {float(best['success_rate']):.2f} "
+                  f"at episode {int(best['episode'])}")
+
+# %% [markdown]
+# ## Explore: toggle Network / Reward / Action
+# `ablation_view(scene, network, reward, action, case)` loads the ablation model with those switches,
+# runs one test episode live and draws it; with the table it also returns that combination's
+# 500-episode row. `ablation_explorer` puts check boxes and a test-case slider around it; below the figure it prints
+# the case's outcome and the table's row of the combination (all 500 test episodes, so that line
+# changes with the switches, not with the case). The controls need a live kernel: until the cell has run, a line of text such as `VBox(children=(HBox(...` stands where the controls will be.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+fig, numbers = ablation_view("general_dense", network=False, reward=False, action=False, case=0, table=table3)
+print({k: numbers[k] for k in ("name", "planning", "outcome", "time")})
+print("its table row: success", numbers["row"]["success_rate"], "| nav. time", numbers["row"]["nav_time"])
+
+# %%
+display(fig)
+
+# %%
+ablation_explorer("general_dense", table=table3)
+
+# %% [markdown]
+# ## Why the direction reward slows the robot
+# The learner maximises the discounted return $\sum_k \bar\gamma^k r_k$. Split by term under the
+# paper's reward (eq. 24, `rewards.discounted_terms`), along test episodes driven by different
+# policies: the direction term (eq. 17, at most $\zeta = 0.1$ per step) is as large as everything the
+# position reward pays (progress $\vartheta \cdot 0.25$ m $= 0.025$ per step at full speed, plus
+# $\varsigma = 1$ once, discounted). A policy that follows the APF force keeps the direction penalty
+# small, and the APF force points *away* from nearby humans: the reward pays for wide, slow detours.
+# The two plain-GAT rows differ only in the reward, so their gap in navigation time is the direction
+# reward's doing.
+
+# %%
+import numpy as np
+
+from mibe_lab.config import RewardConfig, scenario_config
+from mibe_lab.evaluate import run_episodes
+from mibe_lab.inductive_bias.rewards import discounted_terms
+from mibe_lab.policies import make_policy
+from mibe_lab.results import checkpoint_path
+
+config = scenario_config("general_dense")
+gamma_bar = 0.9 ** (config.time_step * config.v_pref)
+n = settings.fast_or(50, 10)
+print(f"{n} test episodes each; discounted return under the MIBE reward (eq. 24)")
+print(f"{'policy':36s} {'direction':>9s} {'position':>9s} {'total':>7s} {'success':>7s} {'nav. time':>9s}")
+for label, name, planning in (("ORCA", "orca", None), ("SG-DQN (its own reward)", "sg_dqn", None),
+                              ("plain GAT, position reward", "mibe_plain_position", True),
+                              ("plain GAT, direction + position", "mibe_plain", True),
+                              ("MIBE-DRL", "mibe", True)):
+    path = checkpoint_path("general_dense", name)
+    if name != "orca" and not path.exists():
+        continue
+    kwargs = {} if name == "orca" else {"checkpoint": path, **({} if planning is None else {"planning": planning})}
+    policy = make_policy("orca" if name == "orca" else "mibe" if name.startswith("mibe") else name, config, **kwargs)
+    rec = run_episodes(policy, config, n, record=True, batch_size=25)
+    sums = [discounted_terms(RewardConfig(), r, h, config.time_step, gamma_bar, timed_out=o == "timeout")
+            for r, h, o in zip(rec.robot_path, rec.human_path, rec.outcome, strict=False)]
+    mean = {k: np.mean([s[k] for s in sums]) for k in ("direction", "position", "total")}
+    ok = rec.outcome == "success"
+    print(f"{label:36s} {mean['direction']:9.3f} {mean['position']:9.3f} {mean['total']:7.3f} "
+          f"{ok.mean():7.2f} {rec.time[ok].mean():9.2f}")
+
+# %% [markdown]
+# ## Reading the ablation
+# * A component's effect is the difference between two rows that differ only in it; where the two
+#   intervals overlap, 500 episodes cannot tell the rows apart, whatever the point estimates say.
+# * Network and Reward are compared across separately trained models, so their differences also carry
+#   the training noise of one run (notebook 11's seed table shows its size for the full method).
+#   Action is compared on the *same* model, so its difference is the search alone.
+# * `data/results/comparison.md` discusses why our gains differ from the paper's.
+#
+# ## Exercises
+# 1. Find a test case where tree search changes the outcome of the baseline network
+#    (`ablation_view(..., network=False, reward=False, action=...)` for cases 0-19).
+# 2. Which switch changes the safety rate most in the dense scene, and is that difference larger
+#    than the intervals?

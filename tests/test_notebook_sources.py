@@ -1,0 +1,68 @@
+"""The notebooks as they are stored: each paired with its jupytext source, small, without run metadata.
+
+Every ``notebooks/NN_topic.ipynb`` has a ``py:percent`` twin ``notebooks/NN_topic.py``
+(``notebooks/jupytext.toml``). The ``.py`` is what a reviewer reads and edits; ``make
+notebooks-sync`` carries an edit either way and strips run metadata.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jupytext
+import nbformat
+import pytest
+
+from mibe_lab.viz.notebook import RUN_METADATA, strip_run_metadata
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+IPYNB = sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))
+FIX = "run `make notebooks-sync` (jupytext --sync) and commit both files"
+
+
+def _cells(notebook) -> list[tuple[str, str]]:
+    return [(cell.cell_type, cell.source.strip("\n")) for cell in notebook.cells]
+
+
+def test_the_notebooks_are_found():
+    assert len(IPYNB) >= 14
+    assert (NOTEBOOKS / "jupytext.toml").read_text().count("ipynb,py:percent") == 1
+
+
+@pytest.mark.parametrize("path", IPYNB, ids=lambda p: p.name)
+def test_each_notebook_agrees_with_its_py_source(path):
+    source = path.with_suffix(".py")
+    assert source.exists(), f"{path.name} has no paired source {source.name}: {FIX}"
+    stored = _cells(nbformat.read(path, as_version=4))
+    text = _cells(jupytext.read(source, fmt="py:percent"))
+    if stored == text:
+        return
+    if len(stored) != len(text):
+        detail = f"{len(stored)} cells in the .ipynb, {len(text)} in the .py"
+    else:
+        k = next(i for i, (a, b) in enumerate(zip(stored, text, strict=True)) if a != b)
+        kind = "type" if stored[k][0] != text[k][0] else "source"
+        detail = f"cell {k} differs in its {kind}:\n.ipynb: {stored[k]!r:.300}\n.py:    {text[k]!r:.300}"
+    pytest.fail(f"{path.name} and {source.name} disagree ({detail}); {FIX}")
+
+
+def test_no_stray_py_files():
+    """Every .py in notebooks/ is a notebook's source (nothing there is collected as a test)."""
+    stray = [p.name for p in NOTEBOOKS.glob("*.py") if not p.with_suffix(".ipynb").exists()]
+    assert not stray, f"notebooks/ holds .py files that pair with no notebook: {stray}"
+
+
+@pytest.mark.parametrize("path", IPYNB, ids=lambda p: p.name)
+def test_no_run_metadata(path):
+    notebook = json.loads(path.read_text(encoding="utf-8"))
+    assert not strip_run_metadata(notebook), (
+        f"{path.name} stores cell run metadata ({', '.join(RUN_METADATA)}): {FIX}"
+    )
+
+
+def test_strip_run_metadata():
+    notebook = {"cells": [{"metadata": {"execution": {"a": 1}, "tags": ["x"]}}, {"metadata": {}}]}
+    assert strip_run_metadata(notebook)
+    assert notebook["cells"][0]["metadata"] == {"tags": ["x"]}
+    assert not strip_run_metadata(notebook)
