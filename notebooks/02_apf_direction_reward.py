@@ -41,7 +41,7 @@ from mibe_lab.inductive_bias.apf import (
 )
 from mibe_lab.policies import make_policy
 from mibe_lab.sim.crowd import CrowdSim
-from mibe_lab.viz.widgets import apf_explorer, apf_view, heading_rewards
+from mibe_lab.viz.apf_plot import apf_explorer, apf_view, heading_rewards
 
 # %% [markdown]
 # ## A scene

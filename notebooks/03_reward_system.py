@@ -48,7 +48,7 @@ from mibe_lab.evaluate import run_episodes
 from mibe_lab.inductive_bias.rewards import TERMS, reward_terms
 from mibe_lab.policies import make_policy
 from mibe_lab.sim.events import step_events
-from mibe_lab.viz.widgets import REWARD_KINDS_SHOWN, episode_reward_terms, reward_explorer, reward_view
+from mibe_lab.viz.reward_plot import REWARD_KINDS_SHOWN, episode_reward_terms, reward_explorer, reward_view
 
 # %% [markdown]
 # ## Recorded episodes

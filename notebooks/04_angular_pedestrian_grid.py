@@ -39,7 +39,7 @@ from mibe_lab.frames import robot_centric, to_world
 from mibe_lab.inductive_bias.angular_grid import angular_grid, append_angular_grid, sector_index
 from mibe_lab.policies import make_policy
 from mibe_lab.sim.crowd import CrowdSim
-from mibe_lab.viz.widgets import angular_grid_explorer, angular_grid_view
+from mibe_lab.viz.grid_plot import angular_grid_explorer, angular_grid_view
 
 # %% [markdown]
 # ## A scene

@@ -45,7 +45,7 @@ from mibe_lab.inductive_bias.temporal import TemporalModule
 from mibe_lab.nets.base import featurize
 from mibe_lab.policies import make_policy
 from mibe_lab.sim.crowd import CrowdSim
-from mibe_lab.viz.widgets import attention_explorer, attention_view
+from mibe_lab.viz.attention_plot import attention_explorer, attention_view
 
 # %% [markdown]
 # **How the equations are read** (`graph_attention` module docstring, each choice tested):

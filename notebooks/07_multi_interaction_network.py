@@ -45,8 +45,8 @@ from mibe_lab.policies import make_policy
 from mibe_lab.policies.learned import QPlanningPolicy
 from mibe_lab.policies.loading import policy_from_checkpoint
 from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.viz.attention_plot import plot_attention
 from mibe_lab.viz.tree_plot import action_label, plot_q_polar
-from mibe_lab.viz.widgets import plot_attention
 
 torch.set_num_threads(1)  # small networks: one thread is fastest
 print("fast mode:", settings.FAST)

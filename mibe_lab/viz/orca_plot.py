@@ -19,7 +19,6 @@ from typing import Any
 
 import ipywidgets as widgets
 import numpy as np
-from IPython.display import display
 from matplotlib import patheffects
 from matplotlib.axes import Axes
 from matplotlib.colors import to_rgb
@@ -27,8 +26,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
 from mibe_lab.sim import orca
+from mibe_lab.viz.explorer import slider_explorer
 from mibe_lab.viz.trajectories import human_color
-from mibe_lab.viz.widgets import controls_row
 
 AGENT_COLOR = "black"  # the deciding agent and its velocities; neighbours get tab10 colours
 NEW_COLOR = "gold"
@@ -60,20 +59,29 @@ def clip_polygon(vertices: np.ndarray, point: np.ndarray, direction: np.ndarray)
     return np.array(kept, float).reshape(-1, 2)
 
 
-def _check_scene(positions: Any, velocities: Any, radii: Any,
-                 agent: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _check_scene(
+    positions: Any, velocities: Any, radii: Any, agent: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     pos, vel, rad = (np.asarray(a, float) for a in (positions, velocities, radii))
     if pos.ndim != 2 or pos.shape[1] != 2 or vel.shape != pos.shape or rad.shape != pos.shape[:1]:
-        raise ValueError(f"expected positions (N, 2), velocities (N, 2), radii (N,); got "
-                         f"{pos.shape}, {vel.shape}, {rad.shape}")
+        raise ValueError(
+            f"expected positions (N, 2), velocities (N, 2), radii (N,); got "
+            f"{pos.shape}, {vel.shape}, {rad.shape}"
+        )
     if not 0 <= int(agent) < len(pos):
         raise ValueError(f"agent must be an index in [0, {len(pos)}); got {agent!r}")
     return pos, vel, rad
 
 
-def orca_decision(positions: Any, velocities: Any, radii: Any, agent: int,
-                  pref_velocity: Any = None, max_speed: float = 1.0,
-                  **orca_kwargs: Any) -> dict[str, Any]:
+def orca_decision(
+    positions: Any,
+    velocities: Any,
+    radii: Any,
+    agent: int,
+    pref_velocity: Any = None,
+    max_speed: float = 1.0,
+    **orca_kwargs: Any,
+) -> dict[str, Any]:
     """Everything ORCA decides for one agent of one scene, as numbers.
 
     Args:
@@ -97,11 +105,17 @@ def orca_decision(positions: Any, velocities: Any, radii: Any, agent: int,
     prefs[agent] = pref
     speeds = np.full(len(pos), float(max_speed))
     # The kernel's own flag tells a feasible LP from the linearProgram3 fallback.
-    new, used_lp3 = orca._orca_with_flags(pos[None], vel[None], prefs[None], rad[None],
-                                          speeds[None], **orca_kwargs)
-    return {**lines, "velocity": vel[agent].copy(), "pref_velocity": np.array(pref, float),
-            "new_velocity": new[0, agent], "max_speed": float(max_speed),
-            "feasible": not bool(used_lp3[0, agent])}
+    new, used_lp3 = orca._orca_with_flags(
+        pos[None], vel[None], prefs[None], rad[None], speeds[None], **orca_kwargs
+    )
+    return {
+        **lines,
+        "velocity": vel[agent].copy(),
+        "pref_velocity": np.array(pref, float),
+        "new_velocity": new[0, agent],
+        "max_speed": float(max_speed),
+        "feasible": not bool(used_lp3[0, agent]),
+    }
 
 
 def _colors(n: int, agent: int, colors: Sequence | None) -> list:
@@ -112,18 +126,34 @@ def _colors(n: int, agent: int, colors: Sequence | None) -> list:
     return [AGENT_COLOR if k == agent else human_color(k) for k in range(n)]
 
 
-def _arrow(ax: Axes, tip: np.ndarray, color: Any, label: str, *, lw: float = 2.0,
-           ls: str = "-", marker: str = "o", ms: float = 5, mfc: Any = None) -> None:
+def _arrow(
+    ax: Axes,
+    tip: np.ndarray,
+    color: Any,
+    label: str,
+    *,
+    lw: float = 2.0,
+    ls: str = "-",
+    marker: str = "o",
+    ms: float = 5,
+    mfc: Any = None,
+) -> None:
     """An arrow from the origin of velocity space to ``tip``, with a marker for the legend."""
-    ax.annotate("", xy=tuple(tip), xytext=(0, 0), zorder=6,
-                arrowprops={"arrowstyle": "-", "color": color, "lw": lw, "ls": ls,
-                            "shrinkA": 0, "shrinkB": 0})
-    ax.plot(*tip, ls="", marker=marker, ms=ms, color=color, mfc=mfc or color, mec=color,
-            label=label, zorder=7)
+    ax.annotate(
+        "",
+        xy=tuple(tip),
+        xytext=(0, 0),
+        zorder=6,
+        arrowprops={"arrowstyle": "-", "color": color, "lw": lw, "ls": ls, "shrinkA": 0, "shrinkB": 0},
+    )
+    ax.plot(
+        *tip, ls="", marker=marker, ms=ms, color=color, mfc=mfc or color, mec=color, label=label, zorder=7
+    )
 
 
-def draw_half_planes(ax: Axes, decision: dict[str, Any], colors: Sequence,
-                     labels: Sequence[str], extent: float) -> np.ndarray:
+def draw_half_planes(
+    ax: Axes, decision: dict[str, Any], colors: Sequence, labels: Sequence[str], extent: float
+) -> np.ndarray:
     """Draw ``orca_decision``'s result in velocity space on ``ax``; returns the permitted polygon.
 
     The max-speed disc (dashed), each neighbour's line with its forbidden side shaded in the
@@ -133,68 +163,142 @@ def draw_half_planes(ax: Axes, decision: dict[str, Any], colors: Sequence,
     box = extent * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
     angles = np.linspace(0, 2 * np.pi, 180, endpoint=False)
     permitted = decision["max_speed"] * np.stack([np.cos(angles), np.sin(angles)], 1)
-    ax.add_patch(Circle((0, 0), decision["max_speed"], fill=False, ec="0.4", ls="--", lw=1,
-                        zorder=2, label="max-speed disc"))
-    for j, p, d in zip(decision["neighbors"], decision["points"], decision["directions"],
-                       strict=True):
+    ax.add_patch(
+        Circle(
+            (0, 0),
+            decision["max_speed"],
+            fill=False,
+            ec="0.4",
+            ls="--",
+            lw=1,
+            zorder=2,
+            label="max-speed disc",
+        )
+    )
+    for j, p, d in zip(decision["neighbors"], decision["points"], decision["directions"], strict=True):
         forbidden = clip_polygon(box, p, -d)
         if len(forbidden):
             ax.add_patch(Polygon(forbidden, fc=colors[j], ec="none", alpha=0.13, zorder=1))
         ends = p + 3 * extent * np.array([-1.0, 1.0])[:, None] * d
-        ax.plot(ends[:, 0], ends[:, 1], color=colors[j], lw=1.6, zorder=3,
-                label=f"half-plane of {labels[j]}")
+        ax.plot(ends[:, 0], ends[:, 1], color=colors[j], lw=1.6, zorder=3, label=f"half-plane of {labels[j]}")
         ax.plot(*p, ls="", marker="x", ms=6, mew=1.5, color=colors[j], zorder=4)
-        ax.annotate(labels[j], tuple(p), xytext=(4, 4), textcoords="offset points", fontsize=8,
-                    color=colors[j], weight="bold", path_effects=_HALO, zorder=8,
-                    annotation_clip=True)
+        ax.annotate(
+            labels[j],
+            tuple(p),
+            xytext=(4, 4),
+            textcoords="offset points",
+            fontsize=8,
+            color=colors[j],
+            weight="bold",
+            path_effects=_HALO,
+            zorder=8,
+            annotation_clip=True,
+        )
         permitted = clip_polygon(permitted, p, d) if len(permitted) else permitted
     if len(permitted):
-        ax.add_patch(Polygon(permitted, fc="white", ec=AGENT_COLOR, lw=1.8, zorder=2,
-                             label="permitted velocities"))
+        ax.add_patch(
+            Polygon(permitted, fc="white", ec=AGENT_COLOR, lw=1.8, zorder=2, label="permitted velocities")
+        )
     else:
-        ax.text(0.02, 0.02, "infeasible: no velocity is permitted,\nLP3 minimises the worst "
-                "violation", transform=ax.transAxes, fontsize=8, va="bottom",
-                bbox={"fc": "white", "ec": "0.5", "alpha": 0.9})
+        ax.text(
+            0.02,
+            0.02,
+            "infeasible: no velocity is permitted,\nLP3 minimises the worst violation",
+            transform=ax.transAxes,
+            fontsize=8,
+            va="bottom",
+            bbox={"fc": "white", "ec": "0.5", "alpha": 0.9},
+        )
     _arrow(ax, decision["velocity"], "0.55", r"$v$ now", lw=1.2)
-    _arrow(ax, decision["pref_velocity"], AGENT_COLOR, r"$v^{pref}$", lw=1.2, ls="--",
-           marker="o", mfc="white")
-    _arrow(ax, decision["new_velocity"], AGENT_COLOR, r"$v^{new}$ (ORCA)", lw=2.2, marker="*",
-           ms=13, mfc=NEW_COLOR)
-    ax.set(xlim=(-extent, extent), ylim=(-extent, extent), aspect="equal",
-           xlabel=r"$v_x$ (m/s)", ylabel=r"$v_y$ (m/s)")
+    _arrow(
+        ax, decision["pref_velocity"], AGENT_COLOR, r"$v^{pref}$", lw=1.2, ls="--", marker="o", mfc="white"
+    )
+    _arrow(
+        ax,
+        decision["new_velocity"],
+        AGENT_COLOR,
+        r"$v^{new}$ (ORCA)",
+        lw=2.2,
+        marker="*",
+        ms=13,
+        mfc=NEW_COLOR,
+    )
+    ax.set(
+        xlim=(-extent, extent),
+        ylim=(-extent, extent),
+        aspect="equal",
+        xlabel=r"$v_x$ (m/s)",
+        ylabel=r"$v_y$ (m/s)",
+    )
     ax.axhline(0, color="0.8", lw=0.5, zorder=0)
     ax.axvline(0, color="0.8", lw=0.5, zorder=0)
     return permitted
 
 
-def draw_agents(ax: Axes, positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray,
-                agent: int, colors: Sequence, labels: Sequence[str], *,
-                pref_velocity: np.ndarray | None = None, extent: float | None = None) -> None:
+def draw_agents(
+    ax: Axes,
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    radii: np.ndarray,
+    agent: int,
+    colors: Sequence,
+    labels: Sequence[str],
+    *,
+    pref_velocity: np.ndarray | None = None,
+    extent: float | None = None,
+) -> None:
     """The scene in position space: agents as circles, velocities as arrows (length = 1 s)."""
     for k, (p, v, r) in enumerate(zip(positions, velocities, radii, strict=True)):
-        ax.add_patch(Circle(tuple(p), r, fc=(*to_rgb(colors[k]), 0.3),
-                            ec=colors[k], lw=2.0 if k == agent else 1.0, zorder=3))
+        ax.add_patch(
+            Circle(
+                tuple(p),
+                r,
+                fc=(*to_rgb(colors[k]), 0.3),
+                ec=colors[k],
+                lw=2.0 if k == agent else 1.0,
+                zorder=3,
+            )
+        )
         ax.annotate(labels[k], tuple(p), ha="center", va="center", fontsize=8, zorder=6)
         if np.any(v):
-            ax.annotate("", xy=tuple(p + v), xytext=tuple(p), zorder=5,
-                        arrowprops={"arrowstyle": "-|>", "color": colors[k], "lw": 1.3})
+            ax.annotate(
+                "",
+                xy=tuple(p + v),
+                xytext=tuple(p),
+                zorder=5,
+                arrowprops={"arrowstyle": "-|>", "color": colors[k], "lw": 1.3},
+            )
     if pref_velocity is not None:
         p = positions[agent]
-        ax.annotate("", xy=tuple(p + pref_velocity), xytext=tuple(p), zorder=5,
-                    arrowprops={"arrowstyle": "-|>", "color": colors[agent], "lw": 1.0,
-                                "ls": "--"})
+        ax.annotate(
+            "",
+            xy=tuple(p + pref_velocity),
+            xytext=tuple(p),
+            zorder=5,
+            arrowprops={"arrowstyle": "-|>", "color": colors[agent], "lw": 1.0, "ls": "--"},
+        )
     if extent is None:
         extent = float(np.abs(positions).max() + radii.max() + 1.0)
-    ax.set(xlim=(-extent, extent), ylim=(-extent, extent), aspect="equal", xlabel="x (m)",
-           ylabel="y (m)")
+    ax.set(xlim=(-extent, extent), ylim=(-extent, extent), aspect="equal", xlabel="x (m)", ylabel="y (m)")
 
 
-def plot_half_planes(positions: Any, velocities: Any, radii: Any, agent: int,
-                     pref_velocity: Any = None, max_speed: float = 1.0, ax: Axes | None = None, *,
-                     scene_ax: Axes | None = None, show_scene: bool = False,
-                     colors: Sequence | None = None, labels: Sequence[str] | None = None,
-                     extent: float | None = None, scene_extent: float | None = None,
-                     **orca_kwargs: Any) -> dict[str, Any]:
+def plot_half_planes(
+    positions: Any,
+    velocities: Any,
+    radii: Any,
+    agent: int,
+    pref_velocity: Any = None,
+    max_speed: float = 1.0,
+    ax: Axes | None = None,
+    *,
+    scene_ax: Axes | None = None,
+    show_scene: bool = False,
+    colors: Sequence | None = None,
+    labels: Sequence[str] | None = None,
+    extent: float | None = None,
+    scene_extent: float | None = None,
+    **orca_kwargs: Any,
+) -> dict[str, Any]:
     """Draw one agent's ORCA decision in its velocity space (and optionally the scene).
 
     Args:
@@ -233,25 +337,46 @@ def plot_half_planes(positions: Any, velocities: Any, radii: Any, agent: int,
         else:
             ax = fig.add_subplot(1, 1, 1)
     if extent is None:
-        speeds = [max_speed, *(np.linalg.norm(decision[k]) for k in
-                               ("velocity", "pref_velocity", "new_velocity"))]
+        speeds = [
+            max_speed,
+            *(np.linalg.norm(decision[k]) for k in ("velocity", "pref_velocity", "new_velocity")),
+        ]
         extent = 1.6 * max(speeds)
     permitted = draw_half_planes(ax, decision, colors, labels, extent)
-    ax.set_title(f"velocity space of agent {labels[agent]}: "
-                 f"{len(decision['neighbors'])} ORCA half-planes", fontsize=10)
+    ax.set_title(
+        f"velocity space of agent {labels[agent]}: {len(decision['neighbors'])} ORCA half-planes", fontsize=10
+    )
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9)
     if scene_ax is not None:
-        draw_agents(scene_ax, pos, vel, rad, agent, colors, labels,
-                    pref_velocity=decision["pref_velocity"], extent=scene_extent)
+        draw_agents(
+            scene_ax,
+            pos,
+            vel,
+            rad,
+            agent,
+            colors,
+            labels,
+            pref_velocity=decision["pref_velocity"],
+            extent=scene_extent,
+        )
         scene_ax.set_title("the scene (arrows: velocity x 1 s)", fontsize=10)
-    return {**decision, "figure": ax.figure, "ax": ax, "scene_ax": scene_ax,
-            "permitted": permitted}
+    return {**decision, "figure": ax.figure, "ax": ax, "scene_ax": scene_ax, "permitted": permitted}
 
 
-def orca_view(positions: Any, velocities: Any, radii: Any, agent: int, *,
-              x: float | None = None, y: float | None = None, heading: float | None = None,
-              speed: float | None = None, pref_velocity: Any = None, max_speed: float = 1.0,
-              **plot_kwargs: Any) -> tuple[Figure, dict[str, Any]]:
+def orca_view(
+    positions: Any,
+    velocities: Any,
+    radii: Any,
+    agent: int,
+    *,
+    x: float | None = None,
+    y: float | None = None,
+    heading: float | None = None,
+    speed: float | None = None,
+    pref_velocity: Any = None,
+    max_speed: float = 1.0,
+    **plot_kwargs: Any,
+) -> tuple[Figure, dict[str, Any]]:
     """The explorer's update: move / re-aim ``agent``, then draw its half-planes and the scene.
 
     Args:
@@ -277,38 +402,50 @@ def orca_view(positions: Any, velocities: Any, radii: Any, agent: int, *,
     heading = old_heading if heading is None else heading
     speed = float(np.linalg.norm(vel[agent])) if speed is None else speed
     vel[agent] = speed * np.array([np.cos(np.radians(heading)), np.sin(np.radians(heading))])
-    drawn = plot_half_planes(pos, vel, rad, agent, pref_velocity, max_speed, show_scene=True,
-                             **plot_kwargs)
+    drawn = plot_half_planes(pos, vel, rad, agent, pref_velocity, max_speed, show_scene=True, **plot_kwargs)
     return drawn["figure"], {**drawn, "positions": pos, "velocities": vel}
 
 
-def orca_explorer(positions: Any, velocities: Any, radii: Any, agent: int, *,
-                  pref_velocity: Any = None, max_speed: float = 1.0, extent: float = 5.0,
-                  **plot_kwargs: Any) -> widgets.VBox:
+def orca_explorer(
+    positions: Any,
+    velocities: Any,
+    radii: Any,
+    agent: int,
+    *,
+    pref_velocity: Any = None,
+    max_speed: float = 1.0,
+    extent: float = 5.0,
+    **plot_kwargs: Any,
+) -> widgets.VBox:
     """Sliders over the agent's position, heading and speed around ``orca_view``."""
     pos, vel, _ = _check_scene(positions, velocities, radii, agent)
 
     def slider(low: float, high: float, value: float, step: float, label: str) -> Any:
-        return widgets.FloatSlider(value=float(np.clip(value, low, high)), min=low, max=high,
-                                   step=step, description=label, continuous_update=False)
+        return widgets.FloatSlider(
+            value=float(np.clip(value, low, high)),
+            min=low,
+            max=high,
+            step=step,
+            description=label,
+            continuous_update=False,
+        )
 
     controls = {
         "x": slider(-extent, extent, pos[agent, 0], 0.05, "x (m)"),
         "y": slider(-extent, extent, pos[agent, 1], 0.05, "y (m)"),
-        "heading": slider(-180.0, 180.0, np.degrees(np.arctan2(vel[agent, 1], vel[agent, 0])),
-                          5.0, "heading (deg)"),
+        "heading": slider(
+            -180.0, 180.0, np.degrees(np.arctan2(vel[agent, 1], vel[agent, 0])), 5.0, "heading (deg)"
+        ),
         "speed": slider(0.0, 2.0 * max_speed, np.linalg.norm(vel[agent]), 0.05, "speed (m/s)"),
     }
-    out = widgets.Output()
-
-    def update(_: Any = None) -> None:
-        with out:
-            out.clear_output(wait=True)
-            display(orca_view(positions, velocities, radii, agent, pref_velocity=pref_velocity,
-                              max_speed=max_speed, **plot_kwargs,
-                              **{k: w.value for k, w in controls.items()})[0])
-
-    for control in controls.values():
-        control.observe(update, "value")
-    update()
-    return widgets.VBox([controls_row(list(controls.values())), out])
+    return slider_explorer(
+        orca_view,
+        controls,
+        positions=positions,
+        velocities=velocities,
+        radii=radii,
+        agent=agent,
+        pref_velocity=pref_velocity,
+        max_speed=max_speed,
+        **plot_kwargs,
+    )

@@ -1,7 +1,7 @@
 """Figures of the result tables (notebooks 09-12) and the Network / Reward / Action explorer.
 
 Rows are the dicts of ``mibe_lab.results.read_table`` (or ``compute_metrics``): rates with
-``<key>_ci`` intervals, ``nav_time`` with ``nav_time_ci``. Like ``viz.widgets``, the explorer is a
+``<key>_ci`` intervals, ``nav_time`` with ``nav_time_ci``. As every explorer (``viz.explorer``), it is a
 plain view function (``ablation_view``: switches in, ``(figure, numbers)`` out) under a row of
 ``ipywidgets``; the episode it draws is simulated live from the shipped checkpoint.
 """
@@ -12,21 +12,27 @@ from typing import Any
 
 import ipywidgets as widgets
 import numpy as np
-from IPython.display import display
 from matplotlib.figure import Figure
 
 from mibe_lab.config import scenario_config
 from mibe_lab.train.methods import ABLATIONS, ablation_name
-from mibe_lab.viz.widgets import controls_row
+from mibe_lab.viz.explorer import slider_explorer
 
-METRIC_LABELS = {"success_rate": "success rate", "collision_rate": "collision rate",
-                 "timeout_rate": "timeout rate", "nav_time": "navigation time (s)",
-                 "safe_rate": "safety rate", "nav_time_std": "navigation time std (s)"}
+METRIC_LABELS = {
+    "success_rate": "success rate",
+    "collision_rate": "collision rate",
+    "timeout_rate": "timeout rate",
+    "nav_time": "navigation time (s)",
+    "safe_rate": "safety rate",
+    "nav_time_std": "navigation time std (s)",
+}
 
 
-def plot_metric_bars(rows: dict[str, dict[str, Any]],
-                     keys: tuple[str, ...] = ("success_rate", "nav_time", "safe_rate"),
-                     title: str = "") -> Figure:
+def plot_metric_bars(
+    rows: dict[str, dict[str, Any]],
+    keys: tuple[str, ...] = ("success_rate", "nav_time", "safe_rate"),
+    title: str = "",
+) -> Figure:
     """One bar panel per metric, one bar per row, with the 95% interval where the row has one."""
     unknown = [k for k in keys if k not in METRIC_LABELS]
     if unknown:
@@ -46,8 +52,13 @@ def plot_metric_bars(rows: dict[str, dict[str, Any]],
             err = np.vstack([values - lo, hi - values]).clip(0)
         ax.barh(y, values, xerr=err, color="0.7", ecolor="black", capsize=3)
         for yi, v in zip(y, values, strict=True):
-            ax.annotate(f"{v:.3f}" if key != "nav_time" else f"{v:.2f}", (v, yi), xytext=(3, 5),
-                        textcoords="offset points", fontsize=7)
+            ax.annotate(
+                f"{v:.3f}" if key != "nav_time" else f"{v:.2f}",
+                (v, yi),
+                xytext=(3, 5),
+                textcoords="offset points",
+                fontsize=7,
+            )
         ax.set_xlabel(METRIC_LABELS[key])
         ax.grid(axis="x", alpha=0.3)
         if key.endswith("rate"):
@@ -59,8 +70,14 @@ def plot_metric_bars(rows: dict[str, dict[str, Any]],
     return fig
 
 
-def ablation_view(scene: str, network: bool, reward: bool, action: bool, case: int = 0,
-                  table: dict[str, dict[str, Any]] | None = None) -> tuple[Figure, dict[str, Any]]:
+def ablation_view(
+    scene: str,
+    network: bool,
+    reward: bool,
+    action: bool,
+    case: int = 0,
+    table: dict[str, dict[str, Any]] | None = None,
+) -> tuple[Figure, dict[str, Any]]:
     """One test episode of the ablation network with these switches, drawn; its table row if given.
 
     Args:
@@ -95,49 +112,61 @@ def ablation_view(scene: str, network: bool, reward: bool, action: bool, case: i
     fig = Figure(figsize=(5, 5), layout="constrained")
     ax = fig.subplots()
     plot_trajectory(*episode_case(records, 0), dt=config.time_step, ax=ax, legend=False)
-    switches = ", ".join(f"{k} {'on' if v else 'off'}" for k, v in
-                         (("Network", network), ("Reward", reward), ("Action", action)))
+    switches = ", ".join(
+        f"{k} {'on' if v else 'off'}"
+        for k, v in (("Network", network), ("Reward", reward), ("Action", action))
+    )
     ax.set_title(f"{switches}\n{records.outcome[0]} in {records.time[0]:.2f} s", fontsize=9)
     row = None
     if table is not None:
-        row = next((r for label, r in table.items()
-                    if label.split(" = ")[0] == f"{name} ({'tree search' if action else 'greedy'})"),
-                   None)
-    numbers = {"name": name, "planning": action, "outcome": str(records.outcome[0]),
-               "time": float(records.time[0]), "seed": int(records.seeds[0]), "row": row}
+        row = next(
+            (
+                r
+                for label, r in table.items()
+                if label.split(" = ")[0] == f"{name} ({'tree search' if action else 'greedy'})"
+            ),
+            None,
+        )
+    numbers = {
+        "name": name,
+        "planning": action,
+        "outcome": str(records.outcome[0]),
+        "time": float(records.time[0]),
+        "seed": int(records.seeds[0]),
+        "row": row,
+    }
     return fig, numbers
 
 
-def ablation_explorer(scene: str, table: dict[str, dict[str, Any]] | None = None,
-                      max_case: int = 19) -> widgets.VBox:
+def ablation_explorer(
+    scene: str, table: dict[str, dict[str, Any]] | None = None, max_case: int = 19
+) -> widgets.VBox:
     """Check boxes for Network / Reward / Action and a test-case slider around ``ablation_view``."""
-    boxes = {k: widgets.Checkbox(value=True, description=k) for k in ("Network", "Reward", "Action")}
-    case = widgets.IntSlider(value=0, min=0, max=max_case, description="test case",
-                             continuous_update=False)
-    out = widgets.Output()
+    switches = ("Network", "Reward", "Action")
+    controls = {k.lower(): widgets.Checkbox(value=True, description=k) for k in switches}
+    controls["case"] = widgets.IntSlider(
+        value=0, min=0, max=max_case, description="test case", continuous_update=False
+    )
 
-    def update(_: Any = None) -> dict[str, Any]:
-        fig, numbers = ablation_view(scene, boxes["Network"].value, boxes["Reward"].value,
-                                     boxes["Action"].value, case.value, table)
-        out.clear_output(wait=True)
-        with out:
-            display(fig)
-            print(f"test case {case.value} (seed {numbers['seed']}): {numbers['outcome']} in "
-                  f"{numbers['time']:.2f} s")
-            row = numbers["row"]
-            if row is not None:
-                print(f"the table's row, all {int(row['episodes'])} test episodes: success "
-                      f"{row['success_rate']:.3f}, nav. time {row['nav_time']:.2f} s, safety "
-                      f"{row['safe_rate']:.3f}")
-        return numbers
+    def view(network: bool, reward: bool, action: bool, case: int) -> tuple[Figure, dict[str, Any]]:
+        fig, numbers = ablation_view(scene, network, reward, action, case, table)
+        return fig, {**numbers, "case": case}
 
-    row = controls_row([*boxes.values(), case])
-    for widget in (*boxes.values(), case):
-        widget.observe(update, names="value")
-    update()
-    panel = widgets.VBox([row, out])
-    panel.update = update  # for tests and scripted use
-    return panel
+    def caption(numbers: dict[str, Any]) -> str:
+        line = (
+            f"test case {numbers['case']} (seed {numbers['seed']}): {numbers['outcome']} in "
+            f"{numbers['time']:.2f} s"
+        )
+        row = numbers["row"]
+        if row is not None:
+            line += (
+                f"\nthe table's row, all {int(row['episodes'])} test episodes: success "
+                f"{row['success_rate']:.3f}, nav. time {row['nav_time']:.2f} s, safety "
+                f"{row['safe_rate']:.3f}"
+            )
+        return line
+
+    return slider_explorer(view, controls, caption=caption)
 
 
 __all__ = ["ABLATIONS", "ablation_explorer", "ablation_view", "plot_metric_bars"]

@@ -16,7 +16,7 @@ step's reward and the blended value ``Q^d(parent, action)`` of eq. 25.
 * ``plot_q_polar``: 81 Q values as a polar heat map, speed (rings) x heading (robot frame, the goal
   straight up).
 * ``planning_view`` / ``planning_explorer``: one decision at width w and depth d, drawn and timed,
-  and the sliders around it (the view/explorer pattern of ``mibe_lab.viz.widgets``).
+  and the sliders around it (``mibe_lab.viz.explorer``).
 """
 
 from __future__ import annotations
@@ -38,8 +38,8 @@ from mibe_lab.config import PlanConfig, RewardConfig, TrainConfig, scenario_conf
 from mibe_lab.inductive_bias.tree_search import PlanResult, plan
 from mibe_lab.policies.learned import QPlanningPolicy
 from mibe_lab.sim.actions import NUM_HEADINGS, NUM_SPEEDS, speeds
+from mibe_lab.viz.explorer import draw_scene, slider_explorer
 from mibe_lab.viz.trajectories import GOAL_COLOR, ROBOT_COLOR, human_color
-from mibe_lab.viz.widgets import draw_scene, slider_explorer
 
 PATH_COLOR = GOAL_COLOR  # the chosen path, and the chosen action in the Q map
 VALUE_CMAP = "viridis"
@@ -55,16 +55,20 @@ are unreadable."""
 
 # --- reading a plan -----------------------------------------------------------------------------
 
+
 def _levels(result: PlanResult, env_index: int) -> list[dict[str, np.ndarray]]:
     """The tree of environment ``env_index`` as NumPy arrays, one dict of ``PlanLevel`` fields per level."""
     if not result.tree:
-        raise ValueError("the plan has no tree; call plan(..., keep_tree=True) "
-                         "(QPlanningPolicy(..., keep_tree=True))")
+        raise ValueError(
+            "the plan has no tree; call plan(..., keep_tree=True) (QPlanningPolicy(..., keep_tree=True))"
+        )
     batch = result.action.shape[0]
     if not 0 <= env_index < batch:
         raise IndexError(f"env_index={env_index!r}; the plan holds {batch} environments")
-    return [{name: value[env_index].detach().cpu().numpy() for name, value in level._asdict().items()}
-            for level in result.tree]
+    return [
+        {name: value[env_index].detach().cpu().numpy() for name, value in level._asdict().items()}
+        for level in result.tree
+    ]
 
 
 def tree_size(width: int, depth: int) -> int:
@@ -105,8 +109,10 @@ def action_label(action: int, v_pref: float = 1.0) -> str:
 
 def _node_positions(sizes: list[int]) -> list[np.ndarray]:
     """``(K_l, 2)`` graph positions: x = level, y = the centre of the node's share of the leaves."""
-    return [np.stack([np.full(k, float(level)), 1.0 - (np.arange(k) + 0.5) / k], -1)
-            for level, k in enumerate(sizes)]
+    return [
+        np.stack([np.full(k, float(level)), 1.0 - (np.arange(k) + 0.5) / k], -1)
+        for level, k in enumerate(sizes)
+    ]
 
 
 def _check_ax(ax: Axes | None, figsize: tuple[float, float], polar: bool = False) -> Axes:
@@ -120,8 +126,10 @@ def _check_ax(ax: Axes | None, figsize: tuple[float, float], polar: bool = False
 
 # --- the tree as a graph ------------------------------------------------------------------------
 
-def plot_tree(plan_result: PlanResult, env_index: int = 0, ax: Axes | None = None, *,
-              colorbar: bool = True) -> Axes:
+
+def plot_tree(
+    plan_result: PlanResult, env_index: int = 0, ax: Axes | None = None, *, colorbar: bool = True
+) -> Axes:
     """The search tree of one decision as a layered graph.
 
     Args:
@@ -141,17 +149,39 @@ def plot_tree(plan_result: PlanResult, env_index: int = 0, ax: Axes | None = Non
     path = chosen_path(plan_result, env_index)
     v_pref = float(levels[0]["robot"][0, 7])
     values = np.concatenate([level["value"] for level in levels])
-    segments = [np.stack([positions[lv - 1][levels[lv]["parent"]], positions[lv]], 1)
-                for lv in range(1, len(levels))]
-    ax.add_collection(LineCollection(np.concatenate([np.zeros((0, 2, 2)), *segments]), colors="0.6",
-                                     lw=0.8, zorder=1))
-    ax.plot(*np.stack([positions[lv][i] for lv, i in enumerate(path)]).T, color=PATH_COLOR, lw=2.5,
-            zorder=2, gid="chosen_path")
-    nodes = ax.scatter(*np.concatenate(positions).T, c=values, cmap=VALUE_CMAP, s=60, ec="black",
-                       lw=0.5, zorder=3, gid="tree_nodes")
+    segments = [
+        np.stack([positions[lv - 1][levels[lv]["parent"]], positions[lv]], 1) for lv in range(1, len(levels))
+    ]
+    ax.add_collection(
+        LineCollection(np.concatenate([np.zeros((0, 2, 2)), *segments]), colors="0.6", lw=0.8, zorder=1)
+    )
+    ax.plot(
+        *np.stack([positions[lv][i] for lv, i in enumerate(path)]).T,
+        color=PATH_COLOR,
+        lw=2.5,
+        zorder=2,
+        gid="chosen_path",
+    )
+    nodes = ax.scatter(
+        *np.concatenate(positions).T,
+        c=values,
+        cmap=VALUE_CMAP,
+        s=60,
+        ec="black",
+        lw=0.5,
+        zorder=3,
+        gid="tree_nodes",
+    )
     terminal = np.concatenate([level["terminal"] for level in levels])
-    ax.scatter(*np.concatenate(positions)[terminal].T, marker="x", s=30, color="black", lw=1.2,
-               zorder=4, gid="terminal_nodes")
+    ax.scatter(
+        *np.concatenate(positions)[terminal].T,
+        marker="x",
+        s=30,
+        color="black",
+        lw=1.2,
+        zorder=4,
+        gid="terminal_nodes",
+    )
     for lv in range(1, len(levels)):
         level, count = levels[lv], len(levels[lv]["q"])
         for i in range(count):
@@ -160,17 +190,33 @@ def plot_tree(plan_result: PlanResult, env_index: int = 0, ax: Axes | None = Non
                 continue
             # just left of the child: siblings' labels are a full node spacing apart there
             sep = "\n" if count <= 4 else "  "  # one line where the column is crowded
-            ax.annotate(f"{action_label(level['action'][i], v_pref)}{sep}$Q^{{{len(levels) - lv + 1}}}$"
-                        f" = {level['q'][i]:.3f}", positions[lv][i], xytext=(-7, 0),
-                        textcoords="offset points", ha="right", va="center",
-                        fontsize=7 if count <= 4 else 6, zorder=5,
-                        color=PATH_COLOR if on_path else "0.15",
-                        bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8})
-    ax.annotate(f"root\nV = {levels[0]['value'][0]:.3f}", positions[0][0], xytext=(0, 12),
-                textcoords="offset points", ha="center", va="bottom", fontsize=8)
-    ax.set_xticks(range(len(levels)),
-                  [f"{lv} step{'s' if lv != 1 else ''}\n(d = {len(levels) - lv})"
-                   for lv in range(len(levels))], fontsize=8)
+            ax.annotate(
+                f"{action_label(level['action'][i], v_pref)}{sep}$Q^{{{len(levels) - lv + 1}}}$"
+                f" = {level['q'][i]:.3f}",
+                positions[lv][i],
+                xytext=(-7, 0),
+                textcoords="offset points",
+                ha="right",
+                va="center",
+                fontsize=7 if count <= 4 else 6,
+                zorder=5,
+                color=PATH_COLOR if on_path else "0.15",
+                bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8},
+            )
+    ax.annotate(
+        f"root\nV = {levels[0]['value'][0]:.3f}",
+        positions[0][0],
+        xytext=(0, 12),
+        textcoords="offset points",
+        ha="center",
+        va="bottom",
+        fontsize=8,
+    )
+    ax.set_xticks(
+        range(len(levels)),
+        [f"{lv} step{'s' if lv != 1 else ''}\n(d = {len(levels) - lv})" for lv in range(len(levels))],
+        fontsize=8,
+    )
     ax.set_xlim(-0.35, len(levels) - 0.65)
     ax.set_ylim(-0.02, 1.08)
     ax.set_yticks([])
@@ -183,8 +229,10 @@ def plot_tree(plan_result: PlanResult, env_index: int = 0, ax: Axes | None = Non
 
 # --- the tree over the scene --------------------------------------------------------------------
 
-def plot_tree_in_space(plan_result: PlanResult, env_index: int = 0, ax: Axes | None = None, *,
-                       window: float | None = 2.0) -> Axes:
+
+def plot_tree_in_space(
+    plan_result: PlanResult, env_index: int = 0, ax: Axes | None = None, *, window: float | None = 2.0
+) -> Axes:
     """The robot's planned positions of every branch over the scene at the decision.
 
     Args:
@@ -208,31 +256,42 @@ def plot_tree_in_space(plan_result: PlanResult, env_index: int = 0, ax: Axes | N
         fade = 0.55 * (1 - (lv - 1) / depth)
         for i, (px, py, _, _, radius) in enumerate(levels[lv]["humans"]):
             rgb = to_rgb(human_color(i))
-            ax.add_patch(Circle((px, py), radius, fc=(*rgb, 0.25 * fade), ec=(*rgb, fade), lw=0.8,
-                                ls="--", zorder=2, gid=f"predicted {lv}"))
+            ax.add_patch(
+                Circle(
+                    (px, py),
+                    radius,
+                    fc=(*rgb, 0.25 * fade),
+                    ec=(*rgb, fade),
+                    lw=0.8,
+                    ls="--",
+                    zorder=2,
+                    gid=f"predicted {lv}",
+                )
+            )
     xy = [level["robot"][:, :2] for level in levels]
     segments = [np.stack([xy[lv - 1][levels[lv]["parent"]], xy[lv]], 1) for lv in range(1, depth)]
-    ax.add_collection(LineCollection(np.concatenate([np.zeros((0, 2, 2)), *segments]), colors="0.35",
-                                     lw=0.8, zorder=5))
+    ax.add_collection(
+        LineCollection(np.concatenate([np.zeros((0, 2, 2)), *segments]), colors="0.35", lw=0.8, zorder=5)
+    )
     path = chosen_path(plan_result, env_index)
     line = np.stack([xy[lv][i] for lv, i in enumerate(path)])
     ax.plot(*line.T, color=PATH_COLOR, lw=2.2, zorder=6, gid="chosen_path")
-    ax.add_patch(Circle(tuple(line[-1]), robot[4], fill=False, ec=ROBOT_COLOR, ls=":", lw=1.0,
-                        zorder=6))
+    ax.add_patch(Circle(tuple(line[-1]), robot[4], fill=False, ec=ROBOT_COLOR, ls=":", lw=1.0, zorder=6))
     all_xy = np.concatenate(xy)
     ax.scatter(*all_xy.T, s=9, color="0.1", zorder=7, gid="tree_nodes")
     terminal = np.concatenate([level["terminal"] for level in levels])
-    ax.scatter(*all_xy[terminal].T, marker="x", s=30, color=PATH_COLOR, lw=1.2, zorder=8,
-               gid="terminal_nodes")
+    ax.scatter(
+        *all_xy[terminal].T, marker="x", s=30, color=PATH_COLOR, lw=1.2, zorder=8, gid="terminal_nodes"
+    )
     ax.plot(*np.stack([robot[:2], robot[5:7]]).T, ls=":", color=GOAL_COLOR, lw=0.8, zorder=1)
     if window is not None:
         ax.set(xlim=(robot[0] - window, robot[0] + window), ylim=(robot[1] - window, robot[1] + window))
-    ax.set_title(f"{len(all_xy)} planned robot positions, humans predicted {depth - 1} steps",
-                 fontsize=9)
+    ax.set_title(f"{len(all_xy)} planned robot positions, humans predicted {depth - 1} steps", fontsize=9)
     return ax
 
 
 # --- Q over the action set ----------------------------------------------------------------------
+
 
 def q_grid(q: Any) -> tuple[float, np.ndarray]:
     """81 Q values -> ``(stop, (5 speeds, 16 headings) grid)``; index ``1 + 16 k + j``."""
@@ -250,9 +309,16 @@ def _action_polar_xy(action: int) -> tuple[float, float]:
     return 2 * np.pi * j / NUM_HEADINGS, k + 1.5
 
 
-def plot_q_polar(q: Any, ax: Axes | None = None, *, chosen: int | None = None,
-                 expanded: Any = (), v_pref: float = 1.0, title: str | None = None,
-                 colorbar: bool = True) -> Axes:
+def plot_q_polar(
+    q: Any,
+    ax: Axes | None = None,
+    *,
+    chosen: int | None = None,
+    expanded: Any = (),
+    v_pref: float = 1.0,
+    title: str | None = None,
+    colorbar: bool = True,
+) -> Axes:
     """81 Q values as a polar heat map: rings = speeds (stop in the centre), angle = heading.
 
     Headings are robot-centric (``mibe_lab.nets.base``): 0 is the goal direction, drawn straight
@@ -277,24 +343,50 @@ def plot_q_polar(q: Any, ax: Axes | None = None, *, chosen: int | None = None,
     theta = np.linspace(-np.pi / NUM_HEADINGS, 2 * np.pi - np.pi / NUM_HEADINGS, NUM_HEADINGS + 1)
     rings = np.arange(NUM_SPEEDS + 2, dtype=float)
     values = np.concatenate([np.full((1, NUM_HEADINGS), stop), grid])
-    mesh = ax.pcolormesh(theta, rings, values, cmap=VALUE_CMAP, shading="flat",
-                         norm=Normalize(values.min(), values.max()), ec="white", lw=0.3)
+    mesh = ax.pcolormesh(
+        theta,
+        rings,
+        values,
+        cmap=VALUE_CMAP,
+        shading="flat",
+        norm=Normalize(values.min(), values.max()),
+        ec="white",
+        lw=0.3,
+    )
     ax.set_yticks(rings[1:-1] + 0.5, [f"{s:.2f}" for s in speeds(v_pref)], fontsize=6)
     for label in ax.get_yticklabels():
         label.set_path_effects(_TEXT_HALO)
     ax.set_rlabel_position(-180 / NUM_HEADINGS)  # on a cell border, between two headings
-    ax.set_xticks(np.radians(np.arange(0, 360, 45)),
-                  ["goal", "+45°", "+90°", "+135°", "180°", "-135°", "-90°", "-45°"], fontsize=7)
+    ax.set_xticks(
+        np.radians(np.arange(0, 360, 45)),
+        ["goal", "+45°", "+90°", "+135°", "180°", "-135°", "-90°", "-45°"],
+        fontsize=7,
+    )
     ax.set_ylim(0, rings[-1])
     ax.grid(False)
     q_flat = np.concatenate([[stop], grid.ravel()])
-    ax.plot(*_action_polar_xy(int(np.argmax(q_flat))), marker="*", ms=12, color="white", mec="black",
-            ls="", zorder=5)
+    ax.plot(
+        *_action_polar_xy(int(np.argmax(q_flat))),
+        marker="*",
+        ms=12,
+        color="white",
+        mec="black",
+        ls="",
+        zorder=5,
+    )
     dots = [_action_polar_xy(int(a)) for a in np.asarray(expanded, dtype=int).ravel()]
     ax.plot(*np.reshape(dots, (-1, 2)).T, marker="o", ms=4, color="black", mec="white", ls="", zorder=5)
     if chosen is not None:
-        ax.plot(*_action_polar_xy(int(chosen)), marker="o", ms=13, mfc="none", mec=PATH_COLOR,
-                mew=2, ls="", zorder=6)
+        ax.plot(
+            *_action_polar_xy(int(chosen)),
+            marker="o",
+            ms=13,
+            mfc="none",
+            mec=PATH_COLOR,
+            mew=2,
+            ls="",
+            zorder=6,
+        )
     if title:
         ax.set_title(title, fontsize=9, pad=12)
     if colorbar:
@@ -304,20 +396,37 @@ def plot_q_polar(q: Any, ax: Axes | None = None, *, chosen: int | None = None,
 
 # --- the view and its explorer ------------------------------------------------------------------
 
+
 def _as_policy(policy_or_parts: Any) -> QPlanningPolicy:
     """A ``QPlanningPolicy``, or ``(net, predictor)`` wrapped in one for the general_dense scene."""
     if isinstance(policy_or_parts, QPlanningPolicy):
         return policy_or_parts
     if isinstance(policy_or_parts, tuple) and len(policy_or_parts) == 2:
         net, predictor = policy_or_parts
-        return QPlanningPolicy(net, predictor, scenario_config("general_dense"), RewardConfig(),
-                               PlanConfig(), gamma=TrainConfig.gamma)
-    raise TypeError("planning_view takes a QPlanningPolicy or a (q_network, predictor) tuple, "
-                    f"not {type(policy_or_parts).__name__}")
+        return QPlanningPolicy(
+            net,
+            predictor,
+            scenario_config("general_dense"),
+            RewardConfig(),
+            PlanConfig(),
+            gamma=TrainConfig.gamma,
+        )
+    raise TypeError(
+        "planning_view takes a QPlanningPolicy or a (q_network, predictor) tuple, "
+        f"not {type(policy_or_parts).__name__}"
+    )
 
 
-def plan_decision(policy_or_parts: Any, robot: Any, humans: Any, width: int, depth: int, *,
-                  hidden: torch.Tensor | None = None, keep_tree: bool = True) -> PlanResult:
+def plan_decision(
+    policy_or_parts: Any,
+    robot: Any,
+    humans: Any,
+    width: int,
+    depth: int,
+    *,
+    hidden: torch.Tensor | None = None,
+    keep_tree: bool = True,
+) -> PlanResult:
     """``tree_search.plan`` for one scene with the policy's Q network, predictor, reward and discount.
 
     The policy itself is not changed (its plan config, hidden state and ``last_plan`` stay).
@@ -335,14 +444,33 @@ def plan_decision(policy_or_parts: Any, robot: Any, humans: Any, width: int, dep
     r = torch.as_tensor(np.asarray(robot, dtype=np.float32).reshape(1, -1), device=policy.device)
     humans = np.asarray(humans, dtype=np.float32)
     h = torch.as_tensor(humans.reshape(1, *humans.shape[-2:]), device=policy.device)
-    return plan(policy.q_fn, policy.predictor, policy.reward_fn, r, h, width=width, depth=depth,
-                gamma_bar=policy.gamma_bar, hidden=hidden, dt=policy.env_config.time_step,
-                blend=policy.blend, keep_tree=keep_tree)
+    return plan(
+        policy.q_fn,
+        policy.predictor,
+        policy.reward_fn,
+        r,
+        h,
+        width=width,
+        depth=depth,
+        gamma_bar=policy.gamma_bar,
+        hidden=hidden,
+        dt=policy.env_config.time_step,
+        blend=policy.blend,
+        keep_tree=keep_tree,
+    )
 
 
-def planning_view(policy_or_parts: Any, robot: Any, humans: Any, width: int = 2, depth: int = 5, *,
-                  hidden: torch.Tensor | None = None, repeats: int = 5,
-                  window: float | None = 2.0) -> tuple[Figure, dict[str, Any]]:
+def planning_view(
+    policy_or_parts: Any,
+    robot: Any,
+    humans: Any,
+    width: int = 2,
+    depth: int = 5,
+    *,
+    hidden: torch.Tensor | None = None,
+    repeats: int = 5,
+    window: float | None = 2.0,
+) -> tuple[Figure, dict[str, Any]]:
     """One planning decision at width w and depth d: the tree, its branches in space, the root's Q.
 
     Args:
@@ -379,28 +507,61 @@ def planning_view(policy_or_parts: Any, robot: Any, humans: Any, width: int = 2,
     grid = fig.add_gridspec(2, 2, height_ratios=[1.15, 1.0])
     plot_tree(result, ax=fig.add_subplot(grid[0, :]))
     plot_tree_in_space(result, ax=fig.add_subplot(grid[1, 0]), window=window)
-    plot_q_polar(root_q, ax=fig.add_subplot(grid[1, 1], projection="polar"), chosen=action, expanded=top,
-                 v_pref=v_pref, title="network Q at the root (robot frame)\n"
-                 "☆ argmax Q, red ring: chosen, dots: expanded")
+    plot_q_polar(
+        root_q,
+        ax=fig.add_subplot(grid[1, 1], projection="polar"),
+        chosen=action,
+        expanded=top,
+        v_pref=v_pref,
+        title="network Q at the root (robot frame)\n☆ argmax Q, red ring: chosen, dots: expanded",
+    )
     latency = float(np.median(timings))
-    fig.suptitle(f"w = {width}, d = {depth}: {action_label(action, v_pref)} "
-                 f"(argmax Q: {action_label(int(root_q.argmax()), v_pref)}), {latency:.1f} ms",
-                 fontsize=11)
+    fig.suptitle(
+        f"w = {width}, d = {depth}: {action_label(action, v_pref)} "
+        f"(argmax Q: {action_label(int(root_q.argmax()), v_pref)}), {latency:.1f} ms",
+        fontsize=11,
+    )
     speed, heading = action_speed_heading(action, v_pref)
-    return fig, {"action": action, "greedy_action": int(root_q.argmax()), "speed": speed,
-                 "heading": heading, "value": float(result.value[0]), "latency_ms": latency, "q": q,
-                 "root_q": root_q, "nodes": tree_size(width, depth)}
+    return fig, {
+        "action": action,
+        "greedy_action": int(root_q.argmax()),
+        "speed": speed,
+        "heading": heading,
+        "value": float(result.value[0]),
+        "latency_ms": latency,
+        "q": q,
+        "root_q": root_q,
+        "nodes": tree_size(width, depth),
+    }
 
 
-def planning_explorer(policy_or_parts: Any, robot: Any, humans: Any, *,
-                      hidden: torch.Tensor | None = None, max_width: int = 4, max_depth: int = 6,
-                      window: float | None = 2.0) -> widgets.VBox:
+def planning_explorer(
+    policy_or_parts: Any,
+    robot: Any,
+    humans: Any,
+    *,
+    hidden: torch.Tensor | None = None,
+    max_width: int = 4,
+    max_depth: int = 6,
+    window: float | None = 2.0,
+) -> widgets.VBox:
     """Sliders over w and d for ``planning_view`` (the policy's defaults as starting values)."""
     policy = _as_policy(policy_or_parts)
     start = policy.plan_config
-    controls = {"width": widgets.IntSlider(min(start.width, max_width), 1, max_width, description="w",
-                                           continuous_update=False),
-                "depth": widgets.IntSlider(min(start.depth, max_depth), 1, max_depth, description="d",
-                                           continuous_update=False)}
-    return slider_explorer(planning_view, controls, policy_or_parts=policy, robot=robot, humans=humans,
-                     hidden=hidden, window=window)
+    controls = {
+        "width": widgets.IntSlider(
+            min(start.width, max_width), 1, max_width, description="w", continuous_update=False
+        ),
+        "depth": widgets.IntSlider(
+            min(start.depth, max_depth), 1, max_depth, description="d", continuous_update=False
+        ),
+    }
+    return slider_explorer(
+        planning_view,
+        controls,
+        policy_or_parts=policy,
+        robot=robot,
+        humans=humans,
+        hidden=hidden,
+        window=window,
+    )
