@@ -10,12 +10,19 @@ measured with a 95% interval, and a verdict:
   published size where one is given), ``not resolved`` when the interval contains 0, ``does not
   hold`` when it is significant the other way (or excludes the published size).
 
-Rates use the tables' Wilson intervals; navigation-time differences and the time std use a
-bootstrap over the successful test episodes (fixed seed, so the text is reproducible).
+The ranking claims (MIBE-DRL first in success, faster than every other method) and the ablation's
+gain claims are *paired*: method A's training seed k meets method B's seed k on the same test crowd
+(``episodes_<scene>.csv``'s ``seed`` column names the crowd), for every seed both have shipped, and
+``paired_bootstrap`` resamples the seeds, then the crowds within each drawn seed (hierarchical).
+Navigation times pair only the crowds where both runs succeeded; each claim says how many seeds
+and pairs it used. ORCA, not trained, meets every seed of the other method with its one run.
+Rates of single rows use the tables' Wilson intervals; the time std a bootstrap over the successful
+test episodes. Every bootstrap has a fixed seed, so the text is reproducible.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,11 +40,13 @@ from mibe_lab.results import (
     ABLATION_TABLES,
     CUMULATIVE,
     FIGURE_CASE,
+    SEEDS,
     TABLE_NAMES,
     Job,
     read_episodes,
     read_table,
     results_dir,
+    run_name,
 )
 
 BOOTSTRAP = 2000
@@ -87,33 +96,165 @@ def _fmt(value: float, interval: tuple[float, float], digits: int = 3) -> str:
     return f"{value:.{digits}f} [{interval[0]:.{digits}f}, {interval[1]:.{digits}f}]"
 
 
-def _ranking(table: dict, scene: str) -> list[Claim]:
+# ----------------------------------------------------------------------------- paired comparisons
+def paired_bootstrap(
+    diffs: Sequence[np.ndarray], seed: int = 0, draws: int = BOOTSTRAP
+) -> tuple[float, tuple[float, float]]:
+    """Mean paired difference over all pairs and its 95% hierarchical bootstrap interval.
+
+    ``diffs[k]`` holds the differences A - B of training seed k, one per test crowd (seed k of A
+    against seed k of B on that crowd). Each draw picks as many seeds as there are, with
+    replacement, then within every drawn seed as many of its pairs as it has, with replacement; the
+    statistic is the mean over all drawn pairs. The interval so carries the spread between training
+    seeds as well as between crowds; with one seed it is a bootstrap over crowds. Seeds without a
+    pair are left out; with none, nan.
+    """
+    groups = [np.asarray(d, dtype=float) for d in diffs if len(d)]
+    if not groups:
+        return float("nan"), (float("nan"), float("nan"))
+    sizes = np.array([len(g) for g in groups])
+    padded = np.zeros((len(groups), sizes.max()))
+    for i, g in enumerate(groups):
+        padded[i, : len(g)] = g
+    rng = np.random.default_rng(seed)
+    picked = rng.integers(0, len(groups), (draws, len(groups)))
+    n = sizes[picked]
+    crowd = (rng.random((draws, len(groups), sizes.max())) * n[..., None]).astype(np.int64)
+    used = np.arange(sizes.max()) < n[..., None]
+    stat = (padded[picked[..., None], crowd] * used).sum(axis=(1, 2)) / n.sum(axis=1)
+    lo, hi = np.percentile(stat, [2.5, 97.5])
+    return float(np.concatenate(groups).mean()), (float(lo), float(hi))
+
+
+def seed_runs(episodes: dict, scene: str, name: str, planning: bool | None = None) -> dict[int, str]:
+    """Training seed -> row label in ``episodes`` of ``name``'s runs (``<name>_seed<k>``).
+
+    ORCA is not trained: its one row stands for every seed.
+    """
+    if name == "orca":
+        return dict.fromkeys((0, *SEEDS), "orca") if "orca" in episodes else {}
+    labels = {k: Job(scene, run_name(name, k), planning).label for k in (0, *SEEDS)}
+    return {k: label for k, label in labels.items() if label in episodes}
+
+
+def paired_differences(
+    episodes: dict, runs_a: dict[int, str], runs_b: dict[int, str], metric: str
+) -> dict[int, np.ndarray]:
+    """Per training seed that both have, the differences A - B on each test crowd both met.
+
+    ``metric``: ``"success"`` (1 for a success, else 0: every crowd) or ``"time"`` (navigation
+    time: only the crowds where both runs succeeded). Crowds are matched by their seed.
+    """
+    if metric not in ("success", "time"):
+        raise ValueError(f"metric={metric!r}; allowed: 'success', 'time'")
+    out = {}
+    for k in sorted(runs_a.keys() & runs_b.keys()):
+        a = {e["seed"]: e for e in episodes[runs_a[k]]}
+        b = {e["seed"]: e for e in episodes[runs_b[k]]}
+        crowds = sorted(a.keys() & b.keys())
+        if metric == "success":
+            d = [float(a[c]["outcome"] == "success") - float(b[c]["outcome"] == "success") for c in crowds]
+        else:
+            both = [c for c in crowds if a[c]["outcome"] == b[c]["outcome"] == "success"]
+            d = [a[c]["time"] - b[c]["time"] for c in both]
+        out[k] = np.array(d, dtype=float)
+    return out
+
+
+@dataclass(frozen=True)
+class Paired:
+    """A paired comparison: estimate, 95% interval, seeds and pairs it used."""
+
+    estimate: float
+    interval: tuple[float, float]
+    seeds: int
+    pairs: int
+
+    def text(self, digits: int = 3, signed: bool = False) -> str:
+        """``estimate [lo, hi] (k seeds, n pairs)``."""
+        value = f"{self.estimate:+.{digits}f}" if signed else f"{self.estimate:.{digits}f}"
+        lo, hi = self.interval
+        return f"{value} [{lo:.{digits}f}, {hi:.{digits}f}] ({_seeds(self.seeds)}, {self.pairs} pairs)"
+
+
+def _seeds(k: int) -> str:
+    return f"{k} seed" if k == 1 else f"{k} seeds"
+
+
+def paired(episodes: dict, runs_a: dict[int, str], runs_b: dict[int, str], metric: str) -> Paired:
+    """``paired_differences`` of A - B, bootstrapped with ``paired_bootstrap``."""
+    diffs = paired_differences(episodes, runs_a, runs_b, metric)
+    estimate, interval = paired_bootstrap(list(diffs.values()))
+    used = [d for d in diffs.values() if len(d)]
+    return Paired(estimate, interval, len(used), sum(len(d) for d in used))
+
+
+def _against_all(results: dict[str, Paired], shift: float = 0.0) -> str:
+    """Verdict for "A beats every B by more than ``shift``" from the intervals of A - B per B.
+
+    Intersection-union: it holds only when every interval clears ``shift``; one interval wholly
+    below it refutes it (each interval at 95%, not corrected for the number of Bs).
+    """
+    verdicts = [_order_verdict(p.interval[0] - shift, p.interval[1] - shift) for p in results.values()]
+    if verdicts and all(v == "holds" for v in verdicts):
+        return "holds"
+    if "does not hold" in verdicts:
+        return "does not hold"
+    return "not resolved"
+
+
+def _pooled(episodes: dict, runs: dict[int, str]) -> tuple[float, float]:
+    """Success rate and mean navigation time over every episode of ``runs`` (each run once)."""
+    eps = [e for label in dict.fromkeys(runs.values()) for e in episodes[label]]
+    times = [e["time"] for e in eps if e["outcome"] == "success"]
+    success = len(times) / len(eps) if eps else float("nan")
+    return success, (float(np.mean(times)) if times else float("nan"))
+
+
+def _ranking(table: dict, episodes: dict, scene: str) -> list[Claim]:
+    """MIBE-DRL first in success: paired against every other method of ``table``, and the order."""
     out = []
     others = [m for m in table if m != "mibe"]
-    if "mibe" not in table or not others:
+    mine = seed_runs(episodes, scene, "mibe")
+    if "mibe" not in table or not others or not mine:
         return out
     missing = [m for m in METHODS if m not in table]
-    partial = f" (only {len(table)} of {len(METHODS)} methods in the table: {', '.join(missing)} " \
-              "missing)" if missing else ""
-    mibe = table["mibe"]
-    best = max(others, key=lambda m: table[m]["success_rate"])
-    b = table[best]
-    if mibe["success_rate_ci"][0] > b["success_rate_ci"][1]:
-        verdict = "holds"
-    elif b["success_rate_ci"][0] > mibe["success_rate_ci"][1]:
-        verdict = "does not hold"
-    else:
-        verdict = "not resolved" if mibe["success_rate"] >= b["success_rate"] else (
-            "does not hold (point estimate lower, intervals overlap)")
+    partial = (
+        f" (only {len(table)} of {len(METHODS)} methods in the table: {', '.join(missing)} missing)"
+        if missing
+        else ""
+    )
+    versus = {m: paired(episodes, mine, seed_runs(episodes, scene, m), "success") for m in others}
+    verdict = _against_all(versus)
     if partial and verdict == "holds":  # first among some methods is not first among all
         verdict = "not resolved"
-    out.append(Claim(f"{scene}: MIBE-DRL has the highest success rate", "MIBE-DRL first",
-                     f"MIBE {_fmt(mibe['success_rate'], mibe['success_rate_ci'])}; best other "
-                     f"{best} {_fmt(b['success_rate'], b['success_rate_ci'])}{partial}", verdict))
-    order = sorted(table, key=lambda m: (-table[m]["success_rate"], table[m]["nav_time"]))
-    first = "not resolved" if partial else "holds"
-    out.append(Claim(f"{scene}: ranking by success (ties by time)", "MIBE-DRL first",
-                     " > ".join(order) + partial, first if order[0] == "mibe" else "does not hold"))
+    success, _ = _pooled(episodes, mine)
+    out.append(
+        Claim(
+            f"{scene}: MIBE-DRL has the highest success rate (paired on the same crowds and seeds)",
+            "MIBE-DRL first",
+            f"MIBE {success:.3f} over {_seeds(len(mine))}; MIBE minus "
+            + "; ".join(f"{m} {p.text(signed=True)}" for m, p in versus.items())
+            + partial,
+            verdict,
+        )
+    )
+    pooled = {m: _pooled(episodes, seed_runs(episodes, scene, m)) for m in table}
+    order = sorted(table, key=lambda m: (-pooled[m][0], pooled[m][1]))
+    if order[0] == "mibe":
+        first = verdict
+    else:
+        first = "does not hold" if verdict == "does not hold" else "not resolved"
+    out.append(
+        Claim(
+            f"{scene}: ranking by success over every seed (ties by time)",
+            "MIBE-DRL first",
+            " > ".join(f"{m} ({len(set(seed_runs(episodes, scene, m).values()))})" for m in order)
+            + " (seeds per method; verdict from the paired test)"
+            + partial,
+            first,
+        )
+    )
     return out
 
 
@@ -123,27 +264,28 @@ def claims(folder: str | Path | None = None) -> list[Claim]:
     out: list[Claim] = []
     gd = read_table(TABLE_NAMES["general_dense"], folder)
     gd_ep = read_episodes("general_dense", folder)
-    out += _ranking(gd, "general_dense")
+    out += _ranking(gd, gd_ep, "general_dense")
     if "mibe" in gd:
         m = gd["mibe"]
-        out.append(Claim("general_dense: MIBE-DRL safety rate", f"{MIBE_GENERAL_DENSE['safe_rate']}",
-                         _fmt(m["safe_rate"], m["safe_rate_ci"]),
-                         _contains(m["safe_rate_ci"], MIBE_GENERAL_DENSE["safe_rate"])))
+        out.append(
+            Claim(
+                "general_dense: MIBE-DRL safety rate",
+                f"{MIBE_GENERAL_DENSE['safe_rate']}",
+                _fmt(m["safe_rate"], m["safe_rate_ci"]),
+                _contains(m["safe_rate_ci"], MIBE_GENERAL_DENSE["safe_rate"]),
+            )
+        )
         times = _times(gd_ep, "mibe")
         std_ci = bootstrap(np.std, times)
-        out.append(Claim("general_dense: MIBE-DRL navigation-time std (s)",
-                         f"{MIBE_GENERAL_DENSE['nav_time_std']}", _fmt(m["nav_time_std"], std_ci),
-                         _contains(std_ci, MIBE_GENERAL_DENSE["nav_time_std"])))
-        others = [k for k in gd if k != "mibe"]
-        fastest = min(others, key=lambda k: gd[k]["nav_time"])
-        gap = gd[fastest]["nav_time"] - m["nav_time"]
-        gap_ci = bootstrap(lambda a, b: a.mean() - b.mean(), _times(gd_ep, fastest), times)
-        out.append(Claim("general_dense: MIBE-DRL faster than every other method by >= 0.235 s",
-                         f">= {FASTER_THAN_BEST_BASELINE_S} s",
-                         f"fastest other: {fastest} {gd[fastest]['nav_time']:.2f} s; gap "
-                         f"{_fmt(gap, gap_ci, 2)} s",
-                         _order_verdict(gap_ci[0] - FASTER_THAN_BEST_BASELINE_S,
-                                        gap_ci[1] - FASTER_THAN_BEST_BASELINE_S)))
+        out.append(
+            Claim(
+                "general_dense: MIBE-DRL navigation-time std (s)",
+                f"{MIBE_GENERAL_DENSE['nav_time_std']}",
+                _fmt(m["nav_time_std"], std_ci),
+                _contains(std_ci, MIBE_GENERAL_DENSE["nav_time_std"]),
+            )
+        )
+        out += _faster(gd, gd_ep, "general_dense")
     for scene in ("general_dense", "dense"):
         try:
             episodes = gd_ep if scene == "general_dense" else read_episodes(scene, folder)
@@ -152,15 +294,20 @@ def claims(folder: str | Path | None = None) -> list[Claim]:
         if "mibe" in episodes:
             case = episodes["mibe"][FIGURE_CASE]
             times = _times(episodes, "mibe")
-            out.append(Claim(f"{scene}: qualitative case navigation time (s)",
-                             f"{CASE_TIMES_S[scene]}",
-                             f"test case {FIGURE_CASE}: {case['outcome']} in {case['time']:.2f} s; "
-                             f"median of successes {np.median(times):.2f} s",
-                             "holds" if case["outcome"] == "success"
-                             and case["time"] <= CASE_TIMES_S[scene] + 0.25 else "does not hold"))
+            out.append(
+                Claim(
+                    f"{scene}: qualitative case navigation time (s)",
+                    f"{CASE_TIMES_S[scene]}",
+                    f"test case {FIGURE_CASE}: {case['outcome']} in {case['time']:.2f} s; "
+                    f"median of successes {np.median(times):.2f} s",
+                    "holds"
+                    if case["outcome"] == "success" and case["time"] <= CASE_TIMES_S[scene] + 0.25
+                    else "does not hold",
+                )
+            )
     try:
         dense = read_table(TABLE_NAMES["dense"], folder)
-        out += _ranking(dense, "dense")
+        out += _ranking(dense, read_episodes("dense", folder), "dense")
     except FileNotFoundError:
         pass
     out += _ablation_claims(folder)
@@ -168,7 +315,33 @@ def claims(folder: str | Path | None = None) -> list[Claim]:
     return out
 
 
+def _faster(table: dict, episodes: dict, scene: str) -> list[Claim]:
+    """MIBE-DRL faster than every other method by the published margin, paired per crowd and seed."""
+    mine = seed_runs(episodes, scene, "mibe")
+    others = [m for m in table if m != "mibe"]
+    if not mine or not others:
+        return []
+    versus = {m: paired(episodes, seed_runs(episodes, scene, m), mine, "time") for m in others}
+    verdict = _against_all(versus, FASTER_THAN_BEST_BASELINE_S)
+    missing = [m for m in METHODS if m not in table]
+    if missing and verdict == "holds":
+        verdict = "not resolved"
+    partial = f" ({', '.join(missing)} missing)" if missing else ""
+    return [
+        Claim(
+            f"{scene}: MIBE-DRL faster than every other method by >= {FASTER_THAN_BEST_BASELINE_S} s "
+            "(paired, crowds where both succeeded)",
+            f">= {FASTER_THAN_BEST_BASELINE_S} s",
+            "other minus MIBE (s): "
+            + "; ".join(f"{m} {p.text(2, signed=True)}" for m, p in versus.items())
+            + partial,
+            verdict,
+        )
+    ]
+
+
 def _ablation_claims(folder: Path) -> list[Claim]:
+    """The cumulative ablation steps' navigation-time gains, paired per crowd and seed."""
     out = []
     for scene, gains in ABLATION_TIME_GAINS_S.items():
         try:
@@ -176,19 +349,24 @@ def _ablation_claims(folder: Path) -> list[Claim]:
             read_table(ABLATION_TABLES[scene], folder)
         except FileNotFoundError:
             continue
-        rows = {v: Job(scene, name, planning).label for (name, planning), v in CUMULATIVE.items()}
+        rows = {v: seed_runs(episodes, scene, name, planning) for (name, planning), v in CUMULATIVE.items()}
         steps = list(rows)
         for before, after in zip(steps, steps[1:], strict=False):
-            if after not in gains or rows[before] not in episodes or rows[after] not in episodes:
+            if after not in gains or not rows[before] or not rows[after]:
                 continue
-            a, b = _times(episodes, rows[before]), _times(episodes, rows[after])
-            gain = a.mean() - b.mean()
-            ci = bootstrap(lambda x, y: x.mean() - y.mean(), a, b)
-            sign = _order_verdict(*ci)
-            if sign == "holds" and not ci[0] <= gains[after] <= ci[1]:
-                sign = f"holds in sign, size {_contains(ci, gains[after])}"
-            out.append(Claim(f"{scene}: {after} shortens navigation time (s)",
-                             f"{gains[after]}", _fmt(gain, ci, 2), sign))
+            gain = paired(episodes, rows[before], rows[after], "time")
+            sign = _order_verdict(*gain.interval)
+            if sign == "holds" and not gain.interval[0] <= gains[after] <= gain.interval[1]:
+                sign = f"holds in sign, size {_contains(gain.interval, gains[after])}"
+            out.append(
+                Claim(
+                    f"{scene}: {after} shortens navigation time (s), {before} minus {after} paired on "
+                    f"the crowds where both succeeded ({_seeds(gain.seeds)}, {gain.pairs} pairs)",
+                    f"{gains[after]}",
+                    _fmt(gain.estimate, gain.interval, 2),
+                    sign,
+                )
+            )
     return out
 
 
@@ -203,12 +381,22 @@ def _sarl_claims(folder: Path) -> list[Claim]:
             continue
         row = table[method]
         note = "" if method == "orca" else " (our model trained on general_dense)"
-        out.append(Claim(f"crowdnav_classic: {method} success{note}", f"{pub['success_rate']:.2f}",
-                         _fmt(row["success_rate"], row["success_rate_ci"]),
-                         _contains(row["success_rate_ci"], pub["success_rate"])))
-        out.append(Claim(f"crowdnav_classic: {method} navigation time (s)", f"{pub['nav_time']:.2f}",
-                         _fmt(row["nav_time"], row["nav_time_ci"], 2),
-                         _contains(row["nav_time_ci"], pub["nav_time"])))
+        out.append(
+            Claim(
+                f"crowdnav_classic: {method} success{note}",
+                f"{pub['success_rate']:.2f}",
+                _fmt(row["success_rate"], row["success_rate_ci"]),
+                _contains(row["success_rate_ci"], pub["success_rate"]),
+            )
+        )
+        out.append(
+            Claim(
+                f"crowdnav_classic: {method} navigation time (s)",
+                f"{pub['nav_time']:.2f}",
+                _fmt(row["nav_time"], row["nav_time_ci"], 2),
+                _contains(row["nav_time_ci"], pub["nav_time"]),
+            )
+        )
     return out
 
 

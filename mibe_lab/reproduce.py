@@ -4,11 +4,13 @@ Every row meets the same fixed test episodes (``mibe_lab.evaluate.PHASE_SEEDS``)
 
 * ``table1_general_dense`` / ``table2_dense``: ORCA and each learned method with a shipped
   checkpoint ``data/checkpoints/<scene>/<method>.pt`` (Tables 1-2);
-* ``table1_seeds_general_dense``: the extra training seeds ``<method>_seed<k>.pt`` beside seed 0,
-  with mean and spread across seeds;
 * ``table3_ablation_general_dense`` / ``table4_ablation_dense``: the ablation networks
   (``train.methods.ABLATIONS``), each with tree search off and on: the 8 Network / Reward / Action
   combinations (Tables 3-4);
+* ``table1_seeds_general_dense``, ``table2_seeds_dense``, ``table3_seeds_ablation_general_dense``,
+  ``table4_seeds_ablation_dense``: the rows of Tables 1-4 over every shipped training seed
+  (``<name>_seed<k>.pt`` beside seed 0): mean ± sd per metric, pooled rates with Wilson intervals,
+  each run's budget (``mibe_lab.tables.seed_summary``);
 * ``table_crowdnav_classic``: ORCA and the ``general_dense`` checkpoints acting where humans stop at
   their goals (the SARL paper's invisible-robot setting; the models are not retrained there).
 
@@ -38,13 +40,14 @@ from mibe_lab.results import (
     SCENES,
     SHIELD_TABLES,
     Job,
-    ablation_names,
+    ablation_seed_names,
     available_methods,
     results_dir,
     run_budget,
     seed_names,
 )
 from mibe_lab.tables import rewrite_tables, save_figure, write_episodes, write_scene_tables
+from mibe_lab.train.methods import shipped_base
 
 __all__ = ["BATCH", "Job", "evaluate_job", "plan_jobs", "reproduce", "rewrite_tables", "run_jobs"]
 
@@ -52,14 +55,15 @@ BATCH = 25
 """Episodes simulated together. Fixed, so that re-evaluating the first batch reproduces the stored
 per-episode outcomes exactly (batched matrix products may round differently at other sizes)."""
 
+
 def plan_jobs(scene: str, shield: bool = False) -> list[Job]:
     """Every evaluation ``scene`` needs, without repeats (and each main row shielded if asked)."""
     jobs = [Job(scene, name) for name in available_methods(scene)]
     if shield and scene in SHIELD_TABLES:
         jobs += [Job(scene, name, shield=True) for name in available_methods(scene)]
     jobs += [Job(scene, n) for names in seed_names(scene).values() for n in names[1:]]
-    for name in ablation_names(scene):
-        jobs += [Job(scene, name, planning=False), Job(scene, name, planning=True)]
+    for runs in ablation_seed_names(scene).values():
+        jobs += [Job(scene, run, planning) for run in runs for planning in (False, True)]
     return list(dict.fromkeys(jobs))
 
 
@@ -75,8 +79,9 @@ def is_seed_copy(job: Job) -> bool:
     return "_seed" in job.name
 
 
-def stored_evaluations(jobs: list[Job], episodes: int, folder: Path
-                       ) -> dict[Job, tuple[EpisodeRecords, dict[str, Any]]]:
+def stored_evaluations(
+    jobs: list[Job], episodes: int, folder: Path
+) -> dict[Job, tuple[EpisodeRecords, dict[str, Any]]]:
     """The evaluations of ``jobs`` that ``folder`` already holds, for the same weights.
 
     A job counts when ``metrics_<scene>.json`` has its row with the same number of episodes and the
@@ -103,16 +108,23 @@ def stored_evaluations(jobs: list[Job], episodes: int, folder: Path
         dt = scenario_config(scene).time_step
         for job in (j for j in jobs if j.scene == scene and j.checkpoint is not None):
             m, eps = stored.get(job.label), rows.get(job.label, [])
-            if m is None or int(m.get("episodes", -1)) != episodes or len(eps) != episodes or \
-                    not job.checkpoint.exists() or m.get("checkpoint_sha") != checkpoint_sha(job.checkpoint):
+            if (
+                m is None
+                or int(m.get("episodes", -1)) != episodes
+                or len(eps) != episodes
+                or not job.checkpoint.exists()
+                or m.get("checkpoint_sha") != checkpoint_sha(job.checkpoint)
+            ):
                 continue
             time_s = np.array([float(r["time"]) for r in eps])
             records = EpisodeRecords(
                 seeds=np.array([int(r["seed"]) for r in eps]),
-                outcome=np.array([r["outcome"] for r in eps]), time=time_s,
+                outcome=np.array([r["outcome"] for r in eps]),
+                time=time_s,
                 steps=np.round(time_s / dt).astype(np.int64),
                 unsafe_steps=np.full(len(eps), -1, np.int64),  # not stored: the metrics are
-                min_separation=np.array([float(r["min_separation"]) for r in eps]))
+                min_separation=np.array([float(r["min_separation"]) for r in eps]),
+            )
             metrics = {k: tuple(v) if k.endswith("_ci") else v for k, v in m.items()}
             found[job] = (records, metrics)
     return found
@@ -142,24 +154,38 @@ def evaluate_job(job: Job, episodes: int) -> tuple[Job, EpisodeRecords, dict[str
         metrics["checkpoint_sha"] = checkpoint_sha(job.checkpoint)
     if job.shield:
         stats = policy.stats()
-        metrics.update(override_fraction=f"{stats['override_fraction']:.3f}",
-                       shield_ms_per_call=f"{stats['ms_per_call']:.2f}")
+        metrics.update(
+            override_fraction=f"{stats['override_fraction']:.3f}",
+            shield_ms_per_call=f"{stats['ms_per_call']:.2f}",
+        )
     keep = slice(FIGURE_CASE, FIGURE_CASE + 1)
-    records = replace(records, robot_path=records.robot_path[keep],
-                      human_path=records.human_path[keep], turning_points=records.turning_points[keep])
+    records = replace(
+        records,
+        robot_path=records.robot_path[keep],
+        human_path=records.human_path[keep],
+        turning_points=records.turning_points[keep],
+    )
     return job, records, metrics
 
 
 def _same_as(job: Job) -> Job | None:
-    """An equivalent evaluation: planning forced to what the checkpoint does anyway."""
-    if job.planning is True and job.name == "mibe":
-        return Job(job.scene, "mibe")
+    """An equivalent evaluation: planning forced to what the checkpoint does anyway.
+
+    MIBE-DRL's runs (every seed) plan by themselves; the other ablation networks act as told.
+    """
+    if job.planning is True and shipped_base(job.name) == "mibe":
+        return Job(job.scene, job.name)
     return None
 
 
-def run_jobs(jobs: list[Job], episodes: int, n_procs: int, progress: bool = True,
-             backend: str = "local",
-             address: str | None = None) -> dict[Job, tuple[EpisodeRecords, dict]]:
+def run_jobs(
+    jobs: list[Job],
+    episodes: int,
+    n_procs: int,
+    progress: bool = True,
+    backend: str = "local",
+    address: str | None = None,
+) -> dict[Job, tuple[EpisodeRecords, dict]]:
     """Evaluate ``jobs`` (``n_procs`` processes; 1 runs here), reusing equivalent evaluations.
 
     A progress bar counts the evaluations (with its ETA) and prints one line per finished one.
@@ -173,24 +199,28 @@ def run_jobs(jobs: list[Job], episodes: int, n_procs: int, progress: bool = True
     if address is not None and backend != "ray":
         raise ValueError(f"address={address!r} needs backend='ray' (got {backend!r})")
     unique = [j for j in jobs if _same_as(j) not in jobs]
-    bar = tqdm(total=len(unique), desc="evaluations", unit="eval", disable=not progress,
-               dynamic_ncols=True)
+    bar = tqdm(total=len(unique), desc="evaluations", unit="eval", disable=not progress, dynamic_ncols=True)
 
     def report(job: Job, metrics: dict[str, Any]) -> None:
         nan = float("nan")
-        bar.write(f"{job.scene:15} {job.label:32} success {metrics.get('success_rate', nan):.3f}  "
-                  f"time {metrics.get('nav_time', nan):.2f} s  ({metrics.get('wall_s', nan):.0f} s)")
+        bar.write(
+            f"{job.scene:15} {job.label:32} success {metrics.get('success_rate', nan):.3f}  "
+            f"time {metrics.get('nav_time', nan):.2f} s  ({metrics.get('wall_s', nan):.0f} s)"
+        )
         bar.update(1)
 
     done = []
     # slowest first (tree search, then many humans) so the processes finish together
-    order = sorted(unique, key=lambda j: (j.planning is False, j.method not in ("mibe", "sg_dqn",
-                                          "rgl"), j.scene != "dense"))
+    order = sorted(
+        unique,
+        key=lambda j: (j.planning is False, j.method not in ("mibe", "sg_dqn", "rgl"), j.scene != "dense"),
+    )
     if backend == "ray":
         from mibe_lab.cluster import map_unordered
 
-        for result in map_unordered(evaluate_job, [(j, episodes) for j in order], address=address,
-                                    num_cpus=n_procs):
+        for result in map_unordered(
+            evaluate_job, [(j, episodes) for j in order], address=address, num_cpus=n_procs
+        ):
             done.append(result)
             report(result[0], result[2])
     elif n_procs <= 1:
@@ -213,9 +243,17 @@ def run_jobs(jobs: list[Job], episodes: int, n_procs: int, progress: bool = True
     return results
 
 
-def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
-              jobs: int = 1, backend: str = "local", address: str | None = None,
-              shield: bool = False, all_seeds: bool = False, stored: Path | None = None) -> dict:
+def reproduce(
+    out: Path,
+    episodes: int = 500,
+    scenes: tuple[str, ...] = SCENES,
+    jobs: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    shield: bool = False,
+    all_seeds: bool = False,
+    stored: Path | None = None,
+) -> dict:
     """Evaluate every shipped checkpoint on ``scenes``; print and write the tables and figures.
 
     The extra training seeds' rows (``is_seed_copy``) are taken from ``stored`` (default
@@ -239,13 +277,21 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
     out.mkdir(parents=True, exist_ok=True)
     all_jobs = [job for scene in scenes for job in plan_jobs(scene, shield)]
     start = time.perf_counter()
-    reused = {} if all_seeds else stored_evaluations(
-        [j for j in all_jobs if is_seed_copy(j)], episodes, Path(stored or results_dir()))
+    reused = (
+        {}
+        if all_seeds
+        else stored_evaluations(
+            [j for j in all_jobs if is_seed_copy(j)], episodes, Path(stored or results_dir())
+        )
+    )
     if reused:
-        print(f"{len(reused)} extra-seed rows taken from {stored or results_dir()} (same weights and "
-              "episodes; --all-seeds evaluates them again)")
-    results = run_jobs([j for j in all_jobs if j not in reused], episodes, jobs, backend=backend,
-                       address=address)
+        print(
+            f"{len(reused)} extra-seed rows taken from {stored or results_dir()} (same weights and "
+            "episodes; --all-seeds evaluates them again)"
+        )
+    results = run_jobs(
+        [j for j in all_jobs if j not in reused], episodes, jobs, backend=backend, address=address
+    )
     results.update(reused)
     for job, (_, metrics) in results.items():
         metrics.update(run_budget(job.scene, job.label))
@@ -254,12 +300,15 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
     for scene in scenes:
         dt = scenario_config(scene).time_step
         main = {n: results[Job(scene, n)] for n in available_methods(scene)}
-        scene_tables = write_scene_tables(out, scene, {j.label: results[j][1] for j in all_jobs
-                                                       if j.scene == scene}, episodes)
+        scene_tables = write_scene_tables(
+            out, scene, {j.label: results[j][1] for j in all_jobs if j.scene == scene}, episodes
+        )
         tables.update(scene_tables)
-        fig = plot_comparison({f"{n} ({r.outcome[FIGURE_CASE]})": episode_case(r, 0)
-                               for n, (r, _) in main.items()},
-                              ncols=min(4, len(main)), dt=dt)
+        fig = plot_comparison(
+            {f"{n} ({r.outcome[FIGURE_CASE]})": episode_case(r, 0) for n, (r, _) in main.items()},
+            ncols=min(4, len(main)),
+            dt=dt,
+        )
         fig.suptitle(f"{scene}: test case {FIGURE_CASE}, every method")
         save_figure(fig, out / f"{FIGURE_NAMES[scene]}.png")
         if f"{scene}/ablation" in scene_tables:
@@ -281,6 +330,8 @@ def reproduce(out: Path, episodes: int = 500, scenes: tuple[str, ...] = SCENES,
         text = claims_markdown(out)
         (out / "claims.md").write_text(text + "\n")
         print(f"\nthe paper's claims against these tables (mibe_lab.comparison)\n{text}")
-    print(f"\n{len(results) - len(reused)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
-          f"wrote tables and figures to {out}")
+    print(
+        f"\n{len(results) - len(reused)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
+        f"wrote tables and figures to {out}"
+    )
     return tables

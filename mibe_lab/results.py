@@ -25,35 +25,90 @@ from mibe_lab.train.methods import ABLATIONS, method_of
 
 SCENES = SCENARIOS
 """The scenes ``make reproduce`` evaluates: every preset."""
-CSV_FIELDS = ("method", "episodes", "success_rate", "success_rate_ci", "collision_rate",
-              "collision_rate_ci", "timeout_rate", "timeout_rate_ci", "nav_time", "nav_time_ci",
-              "safe_rate", "safe_rate_ci", "nav_time_std", "min_separation",
-              "discomfort_frequency")
+CSV_FIELDS = (
+    "method",
+    "episodes",
+    "success_rate",
+    "success_rate_ci",
+    "collision_rate",
+    "collision_rate_ci",
+    "timeout_rate",
+    "timeout_rate_ci",
+    "nav_time",
+    "nav_time_ci",
+    "safe_rate",
+    "safe_rate_ci",
+    "nav_time_std",
+    "min_separation",
+    "discomfort_frequency",
+)
 ABLATION_FIELDS = ("network", "reward", "action")
 BUDGET_FIELDS = ("train_episodes", "env_steps", "updates", "wall_min")
 """How much experience and time each row's checkpoint was trained with (from its shipped log)."""
 FIGURE_CASE = 0
 """Index of the test episode drawn in each scene's figure."""
-TABLE_NAMES = {"general_dense": "table1_general_dense", "dense": "table2_dense",
-               "crowdnav_classic": "table_crowdnav_classic"}
+TABLE_NAMES = {
+    "general_dense": "table1_general_dense",
+    "dense": "table2_dense",
+    "crowdnav_classic": "table_crowdnav_classic",
+}
 ABLATION_TABLES = {"general_dense": "table3_ablation_general_dense", "dense": "table4_ablation_dense"}
-SEED_TABLES = {"general_dense": "table1_seeds_general_dense"}
+SEED_TABLES = {"general_dense": "table1_seeds_general_dense", "dense": "table2_seeds_dense"}
+"""Tables 1-2 over the training seeds: one row per method (``SEED_FIELDS``), written beside
+``seeds_<scene>.json``."""
+ABLATION_SEED_TABLES = {
+    "general_dense": "table3_seeds_ablation_general_dense",
+    "dense": "table4_seeds_ablation_dense",
+}
+"""Tables 3-4 over the training seeds (``<ablation>_seed<k>``), beside ``seeds_ablation_<scene>.json``."""
+SEED_METRICS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "safe_rate", "nav_time_std")
+"""The per-run metrics a seed table gives as mean and sample standard deviation over the seeds."""
+POOLED_RATES = ("success_rate", "collision_rate", "timeout_rate")
+"""The episode rates a seed table also pools over every seed's test episodes (with a Wilson interval)."""
+SEED_FIELDS = (
+    "seeds",
+    "runs",
+    "episodes",
+    *(f"{key}_{stat}" for key in SEED_METRICS for stat in ("mean", "sd")),
+    "pooled_episodes",
+    *(f"pooled_{key}{ci}" for key in POOLED_RATES for ci in ("", "_ci")),
+)
+"""Columns of a seed table between the row name (and ablation switches) and ``BUDGET_FIELDS``:
+``runs`` the shipped names pooled (seed 0 / 1 / 2), ``episodes`` the test episodes of one run,
+``<metric>_sd`` blank for a row of one seed, and the ``BUDGET_FIELDS`` one value per run, ``" / "``
+between them."""
 SHIELD_TABLES = {"general_dense": "table_shield_general_dense", "dense": "table_shield_dense"}
 SHIELD_FIELDS = ("override_fraction", "shield_ms_per_call")
 """Extra columns of the shield tables: steps the shield changed the action, its time per batched act
 (a batch of episodes)."""
-FIGURE_NAMES = {"general_dense": "fig7_general_dense", "dense": "fig8_dense",
-                "crowdnav_classic": "fig_crowdnav_classic"}
+FIGURE_NAMES = {
+    "general_dense": "fig7_general_dense",
+    "dense": "fig8_dense",
+    "crowdnav_classic": "fig_crowdnav_classic",
+}
 TRANSFER_FROM = {"crowdnav_classic": "general_dense"}
 """Scenes without checkpoints of their own evaluate those of another scene."""
 SEEDS = (1, 2)
 """Extra training seeds (``<name>_seed<k>``) the seed tables look for beside seed 0."""
-CUMULATIVE = {("mibe_plain_position", False): "baseline", ("mibe_position", False): "+Network",
-              ("mibe", False): "+Reward", ("mibe", True): "+Action"}
+CUMULATIVE = {
+    ("mibe_plain_position", False): "baseline",
+    ("mibe_position", False): "+Network",
+    ("mibe", False): "+Reward",
+    ("mibe", True): "+Action",
+}
 """The paper's cumulative ablation rows: which (network, planning) each one is."""
-_TABLE_SCENE = {stem: scene for names in (TABLE_NAMES, ABLATION_TABLES, SEED_TABLES, SHIELD_TABLES)
-                for scene, stem in names.items()}
-"""Scene of every table, whose ``metrics_<scene>.json`` holds its rows at full precision."""
+_TABLE_SCENE = {
+    stem: scene
+    for names in (TABLE_NAMES, ABLATION_TABLES, SEED_TABLES, ABLATION_SEED_TABLES, SHIELD_TABLES)
+    for scene, stem in names.items()
+}
+"""Scene of every table."""
+_FULL_PRECISION = {
+    **{stem: f"seeds_{scene}.json" for scene, stem in SEED_TABLES.items()},
+    **{stem: f"seeds_ablation_{scene}.json" for scene, stem in ABLATION_SEED_TABLES.items()},
+}
+"""The JSON beside each seed table that holds its rows at full precision (the other tables:
+``metrics_<scene>.json``)."""
 
 
 @dataclass(frozen=True)
@@ -89,9 +144,15 @@ class Job:
         return checkpoint_path(TRANSFER_FROM.get(self.scene, self.scene), self.name)
 
 
-INTERVAL_FIELDS = ("success_rate_ci", "collision_rate_ci", "timeout_rate_ci", "nav_time_ci",
-                   "safe_rate_ci")
-TEXT_FIELDS = ("method", "network", "reward", "action")
+INTERVAL_FIELDS = (
+    "success_rate_ci",
+    "collision_rate_ci",
+    "timeout_rate_ci",
+    "nav_time_ci",
+    "safe_rate_ci",
+    *(f"pooled_{key}_ci" for key in POOLED_RATES),
+)
+TEXT_FIELDS = ("method", "network", "reward", "action", "runs")
 _INTERVAL = re.compile(r"^(nan|\d+(?:\.\d*)?)-(nan|\d+(?:\.\d*)?)$")
 """``write_table``'s "lo-hi" (both ends >= 0, fixed-point, or nan)."""
 
@@ -102,7 +163,11 @@ def results_dir() -> Path:
 
 
 def _parse(key: str, value: str) -> Any:
+    if key.endswith("_sd") and value == "":  # a seed table's row of one seed: no spread
+        return float("nan")
     if key in TEXT_FIELDS or value in ("", "-"):  # "-": no training budget (ORCA)
+        return value
+    if key in BUDGET_FIELDS and " / " in value:  # a seed table's budget, one value per run
         return value
     if key in INTERVAL_FIELDS:
         match = _INTERVAL.match(value)
@@ -116,27 +181,27 @@ def read_table(stem: str, folder: str | Path | None = None) -> dict[str, dict[st
     """Rows of ``<folder>/<stem>.csv`` (default ``data/results``) keyed by row name, numbers parsed.
 
     The CSV holds 4 decimals; where the folder has the scene's ``metrics_<scene>.json`` (what
-    ``make reproduce`` writes beside it), the numbers come at full precision from there, so that
-    anything computed or rounded from a table agrees with the ``.md`` tables written from the same
-    metrics.
+    ``make reproduce`` writes beside it; ``seeds_<scene>.json`` / ``seeds_ablation_<scene>.json``
+    for the seed tables), the numbers come at full precision from there, so that anything computed
+    or rounded from a table agrees with the ``.md`` tables written from the same metrics.
 
     Raises:
         FileNotFoundError: naming the missing table and the command that writes it.
     """
     path = Path(folder or results_dir()) / f"{stem}.csv"
     if not path.exists():
-        raise FileNotFoundError(f"no result table {path}; `make reproduce` (or mibe-lab reproduce "
-                                f"--out {path.parent}) writes it")
+        raise FileNotFoundError(
+            f"no result table {path}; `make reproduce` (or mibe-lab reproduce --out {path.parent}) writes it"
+        )
     with path.open() as handle:
-        rows = {row["method"]: {k: _parse(k, v) for k, v in row.items()}
-                for row in csv.DictReader(handle)}
+        rows = {row["method"]: {k: _parse(k, v) for k, v in row.items()} for row in csv.DictReader(handle)}
     scene = _TABLE_SCENE.get(stem)
-    metrics = path.parent / f"metrics_{scene}.json"
+    metrics = path.parent / _FULL_PRECISION.get(stem, f"metrics_{scene}.json")
     if scene is None or not metrics.exists():
         return rows
     stored = json.loads(metrics.read_text())
     for label, row in rows.items():
-        full = stored.get(label.split(" = ")[0])  # ablation rows: "<job label> = <row name>"
+        full = stored.get(label, stored.get(label.split(" = ")[0]))  # "<job label> = <row name>"
         if full is None or int(full.get("episodes", -1)) != int(row["episodes"]):
             continue
         for key in row.keys() & full.keys():
@@ -156,8 +221,13 @@ def read_episodes(scene: str, folder: str | Path | None = None) -> dict[str, lis
     with path.open() as handle:
         for row in csv.DictReader(handle):
             out.setdefault(row["method"], []).append(
-                {"seed": int(row["seed"]), "outcome": row["outcome"], "time": float(row["time"]),
-                 "min_separation": float(row["min_separation"])})
+                {
+                    "seed": int(row["seed"]),
+                    "outcome": row["outcome"],
+                    "time": float(row["time"]),
+                    "min_separation": float(row["min_separation"]),
+                }
+            )
     return out
 
 
@@ -194,13 +264,20 @@ def training_summary(scene: str, name: str) -> dict[str, Any]:
     best = max(val, key=lambda r: float(r["success_rate"]))  # first of the ties, as best.pt
     config = json.loads((settings.DATA_DIR / "checkpoints" / scene / f"{name}.json").read_text())
     last = train[-1]
-    return {"name": name, "method": config["method"], "seed": config["seed"],
-            "episodes": int(last["episode"]), "env_steps": int(last["env_steps"]),
-            "updates": int(last["updates"]), "wall_min": float(last["wall_s"]) / 60,
-            "best_val_success": float(best["success_rate"]), "best_episode": int(best["episode"]),
-            "best_wall_min": float(best["wall_s"]) / 60,
-            "multi_interaction": config["net"]["multi_interaction"],
-            "reward": config["reward"]["kind"]}
+    return {
+        "name": name,
+        "method": config["method"],
+        "seed": config["seed"],
+        "episodes": int(last["episode"]),
+        "env_steps": int(last["env_steps"]),
+        "updates": int(last["updates"]),
+        "wall_min": float(last["wall_s"]) / 60,
+        "best_val_success": float(best["success_rate"]),
+        "best_episode": int(best["episode"]),
+        "best_wall_min": float(best["wall_s"]) / 60,
+        "multi_interaction": config["net"]["multi_interaction"],
+        "reward": config["reward"]["kind"],
+    }
 
 
 # ----------------------------------------------------------------------------- shipped rows
@@ -210,17 +287,29 @@ def available_methods(scene: str) -> list[str]:
     return ["orca"] + [m for m in METHODS if m != "orca" and checkpoint_path(source, m).exists()]
 
 
+def run_name(name: str, seed: int) -> str:
+    """The shipped name of ``name``'s training seed ``seed``: ``name`` itself for seed 0."""
+    return name if seed == 0 else f"{name}_seed{seed}"
+
+
+def seed_of(name: str) -> int:
+    """The training seed of a shipped name (``mibe`` 0, ``mibe_seed2`` 2; ORCA, untrained, 0)."""
+    return int(name.split("_seed")[1]) if "_seed" in name else 0
+
+
+def _with_seeds(scene: str, name: str) -> list[str]:
+    return [name] + [run_name(name, k) for k in SEEDS if checkpoint_path(scene, run_name(name, k)).exists()]
+
+
 def seed_names(scene: str) -> dict[str, list[str]]:
-    """Method -> its shipped seed checkpoints (seed 0 first), for methods with extra seeds."""
+    """Every row of ``scene``'s main table -> its shipped runs, seed 0 first (the seed table's rows).
+
+    A method with no extra seed has one run; so has ORCA (not trained). Extra seeds count only
+    beside a shipped seed 0 (the row is the main table's).
+    """
     if scene not in SEED_TABLES:
         return {}
-    found = {}
-    for method in METHODS:
-        extra = [f"{method}_seed{k}" for k in SEEDS
-                 if checkpoint_path(scene, f"{method}_seed{k}").exists()]
-        if extra and checkpoint_path(scene, method).exists():
-            found[method] = [method, *extra]
-    return found
+    return {m: ["orca"] if m == "orca" else _with_seeds(scene, m) for m in available_methods(scene)}
 
 
 def ablation_names(scene: str) -> list[str]:
@@ -230,6 +319,11 @@ def ablation_names(scene: str) -> list[str]:
     return [n for n in ABLATIONS if checkpoint_path(scene, n).exists()]
 
 
+def ablation_seed_names(scene: str) -> dict[str, list[str]]:
+    """Every shipped ablation network of ``scene`` -> its shipped runs (``<ablation>_seed<k>``)."""
+    return {name: _with_seeds(scene, name) for name in ablation_names(scene)}
+
+
 def run_budget(scene: str, label: str) -> dict[str, Any]:
     """``BUDGET_FIELDS`` of a table row (``-`` for ORCA or a checkpoint without shipped logs)."""
     name = label.split(" (")[0]
@@ -237,5 +331,9 @@ def run_budget(scene: str, label: str) -> dict[str, Any]:
         summary = training_summary(TRANSFER_FROM.get(scene, scene), name)
     except FileNotFoundError:
         return dict.fromkeys(BUDGET_FIELDS, "-")
-    return {"train_episodes": summary["episodes"], "env_steps": summary["env_steps"],
-            "updates": summary["updates"], "wall_min": f"{summary['wall_min']:.1f}"}
+    return {
+        "train_episodes": summary["episodes"],
+        "env_steps": summary["env_steps"],
+        "updates": summary["updates"],
+        "wall_min": f"{summary['wall_min']:.1f}",
+    }

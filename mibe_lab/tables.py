@@ -3,23 +3,33 @@
 ``write_scene_tables`` turns one scene's metrics (keyed by ``Job.label``) into its main, seed,
 shield and ablation tables (names in ``mibe_lab.results``); ``rewrite_tables`` rebuilds every table
 of a results folder from its stored ``metrics_<scene>.json`` without evaluating anything.
+
+Tables 1-4 give one row per method or ablation row, from its seed-0 run; their seed tables
+(``SEED_TABLES``, ``ABLATION_SEED_TABLES``) give the same rows over every shipped training seed
+(``seed_summary``): mean ± sd per metric, the pooled rates with Wilson intervals, and each run's
+training budget.
 """
 
 from __future__ import annotations
 
 import csv
+import math
 import statistics
 from pathlib import Path
 from typing import Any
 
-from mibe_lab.evaluate import EpisodeRecords, format_table, save_metrics
+from mibe_lab.evaluate import EpisodeRecords, format_table, save_metrics, wilson_interval
 from mibe_lab.results import (
     ABLATION_FIELDS,
+    ABLATION_SEED_TABLES,
     ABLATION_TABLES,
     BUDGET_FIELDS,
     CSV_FIELDS,
     CUMULATIVE,
+    POOLED_RATES,
     SCENES,
+    SEED_FIELDS,
+    SEED_METRICS,
     SEED_TABLES,
     SHIELD_FIELDS,
     SHIELD_TABLES,
@@ -27,6 +37,7 @@ from mibe_lab.results import (
     TRANSFER_FROM,
     Job,
     ablation_names,
+    ablation_seed_names,
     available_methods,
     run_budget,
     seed_names,
@@ -34,8 +45,9 @@ from mibe_lab.results import (
 from mibe_lab.train.methods import ABLATIONS
 
 
-def write_table(rows: dict[str, dict[str, Any]], stem: Path, extra: tuple[str, ...] = (),
-                note: str = "") -> None:
+def write_table(
+    rows: dict[str, dict[str, Any]], stem: Path, extra: tuple[str, ...] = (), note: str = ""
+) -> None:
     """Write ``stem.csv`` and ``stem.md`` (atomically) for metrics rows keyed by row name."""
     stem.parent.mkdir(parents=True, exist_ok=True)
     tmp = stem.with_suffix(".csv.tmp")
@@ -54,8 +66,9 @@ def write_table(rows: dict[str, dict[str, Any]], stem: Path, extra: tuple[str, .
             writer.writerow(row)
     tmp.replace(stem.with_suffix(".csv"))
     md = stem.with_suffix(".md.tmp")
-    md.write_text(format_table(rows, extra=extra, trailing=BUDGET_FIELDS)
-                  + ("\n\n" + note if note else "") + "\n")
+    md.write_text(
+        format_table(rows, extra=extra, trailing=BUDGET_FIELDS) + ("\n\n" + note if note else "") + "\n"
+    )
     md.replace(stem.with_suffix(".md"))
 
 
@@ -66,47 +79,154 @@ def write_episodes(per_episode: dict[str, EpisodeRecords], path: Path) -> None:
         writer = csv.writer(handle)
         writer.writerow(["method", "seed", "outcome", "time", "min_separation"])
         for method, rec in per_episode.items():
-            for seed, outcome, t, sep in zip(rec.seeds, rec.outcome, rec.time, rec.min_separation,
-                                             strict=True):
+            for seed, outcome, t, sep in zip(
+                rec.seeds, rec.outcome, rec.time, rec.min_separation, strict=True
+            ):
                 writer.writerow([method, int(seed), outcome, f"{t:.2f}", f"{sep:.6f}"])
     tmp.replace(path)
 
 
-def seed_summary(rows: dict[str, dict[str, Any]], names: list[str]) -> dict[str, float]:
-    """Mean and sample standard deviation across seeds of the headline metrics."""
-    out: dict[str, float] = {"seeds": len(names)}
-    for key in ("success_rate", "collision_rate", "timeout_rate", "nav_time", "safe_rate",
-                "nav_time_std"):
-        values = [rows[n][key] for n in names]
+def seed_summary(rows: dict[str, dict[str, Any]], names: list[str]) -> dict[str, Any]:
+    """One row over the training runs ``names`` (row labels of ``rows``, seed 0 first).
+
+    ``SEED_FIELDS``: the mean and sample standard deviation over the runs of every ``SEED_METRICS``
+    metric (the sd is nan for one run: no spread to show), the ``POOLED_RATES`` over all runs' test
+    episodes together with their Wilson intervals (counting every episode as independent, so they
+    leave the spread between seeds out), and each run's ``BUDGET_FIELDS`` joined by ``" / "``.
+
+    Raises:
+        ValueError: when ``names`` is empty or the runs were tested on different numbers of episodes.
+    """
+    if not names:
+        raise ValueError("seed_summary needs at least one run")
+    episodes = {int(rows[n]["episodes"]) for n in names}
+    if len(episodes) != 1:
+        raise ValueError(f"runs {names} have different numbers of test episodes {sorted(episodes)}")
+    per_run = episodes.pop()
+    out: dict[str, Any] = {"seeds": len(names), "runs": " / ".join(names), "episodes": per_run}
+    for key in SEED_METRICS:
+        values = [float(rows[n][key]) for n in names]
         out[f"{key}_mean"] = statistics.fmean(values)
         out[f"{key}_sd"] = statistics.stdev(values) if len(values) > 1 else float("nan")
+    pooled = per_run * len(names)
+    out["pooled_episodes"] = pooled
+    for key in POOLED_RATES:
+        count = sum(round(float(rows[n][key]) * per_run) for n in names)
+        out[f"pooled_{key}"] = count / pooled
+        out[f"pooled_{key}_ci"] = wilson_interval(count, pooled)
+    for key in BUDGET_FIELDS:
+        out[key] = " / ".join(str(rows[n].get(key, "-")) for n in names)
     return out
 
 
-def _seed_markdown(summaries: dict[str, dict[str, float]]) -> str:
-    lines = ["| method | seeds | success | collision | nav. time (s) | safety rate | time std |",
-             "|---|---|---|---|---|---|---|"]
+SEED_NOTE = (
+    "mean ± sample standard deviation over the training seeds, one run per seed (seeds = 1: a single "
+    "run, no spread shown); pooled: the rate over every seed's test episodes together (episodes x "
+    "seeds) with its 95% Wilson interval, which counts every episode as independent and so leaves "
+    "the spread between seeds out; budgets: one value per run, seed 0 / 1 / 2 (`runs` in the CSV); "
+    "ORCA is not trained (one deterministic row)"
+)
+
+
+def _seed_cell(s: dict[str, Any], key: str, digits: int) -> str:
+    mean, sd = s[f"{key}_mean"], s[f"{key}_sd"]
+    return f"{mean:.{digits}f}" if math.isnan(sd) else f"{mean:.{digits}f} ± {sd:.{digits}f}"
+
+
+def seed_markdown(summaries: dict[str, dict[str, Any]], extra: tuple[str, ...] = ()) -> str:
+    """A seed table (``seed_summary`` rows keyed by row name) as Markdown, without its note."""
+    names = "".join(f" {k} |" for k in extra)
+    lines = [
+        f"| method |{names} seeds | success | collision | timeout | nav. time (s) | safety rate | "
+        "time std | pooled success | pooled collision | pooled timeout | train episodes | env steps | "
+        "updates | wall min |",
+        "|---|" + "---|" * (len(extra) + 15),
+    ]
     for method, s in summaries.items():
-        def cell(key: str, digits: int = 3, s: dict = s) -> str:
-            return f"{s[key + '_mean']:.{digits}f} ± {s[key + '_sd']:.{digits}f}"
-        lines.append(f"| {method} | {int(s['seeds'])} | {cell('success_rate')} | "
-                     f"{cell('collision_rate')} | {cell('nav_time', 2)} | {cell('safe_rate')} | "
-                     f"{cell('nav_time_std')} |")
-    return "\n".join(lines) + "\n\nmean ± sample standard deviation across training seeds"
+        cells = "".join(f" {s[k]} |" for k in extra)
+        digits = {"nav_time": 2}
+        metrics = " | ".join(_seed_cell(s, key, digits.get(key, 3)) for key in SEED_METRICS)
+        pooled = " | ".join(
+            f"{s[f'pooled_{key}']:.3f} [{s[f'pooled_{key}_ci'][0]:.3f}, {s[f'pooled_{key}_ci'][1]:.3f}]"
+            for key in POOLED_RATES
+        )
+        budget = " | ".join(str(s[key]) for key in BUDGET_FIELDS)
+        lines.append(f"| {method} |{cells} {int(s['seeds'])} | {metrics} | {pooled} | {budget} |")
+    return "\n".join(lines)
+
+
+def write_seed_table(
+    summaries: dict[str, dict[str, Any]],
+    stem: Path,
+    extra: tuple[str, ...] = (),
+    runs: dict[str, dict[str, Any]] | None = None,
+) -> None:
+    """Write a seed table ``stem.csv`` / ``stem.md`` (atomically) from ``seed_summary`` rows.
+
+    The CSV has one row per method or ablation row (``SEED_FIELDS``, a blank sd for one seed); the
+    Markdown adds the note and, from ``runs`` (metrics keyed by run label), every run of the rows
+    with more than one seed, as the main tables show them.
+    """
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    fields = ("method", *extra, *SEED_FIELDS, *BUDGET_FIELDS)
+    tmp = stem.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=fields)
+        writer.writeheader()
+        for method, s in summaries.items():
+            row = {"method": method, **{k: s[k] for k in fields[1:]}}
+            for k, v in row.items():
+                if isinstance(v, tuple):
+                    row[k] = f"{v[0]:.4f}-{v[1]:.4f}"
+                elif isinstance(v, float):
+                    row[k] = "" if math.isnan(v) and k.endswith("_sd") else f"{v:.4f}"
+            writer.writerow(row)
+    tmp.replace(stem.with_suffix(".csv"))
+    text = seed_markdown(summaries, extra) + "\n\n" + SEED_NOTE
+    several = [label for s in summaries.values() if s["seeds"] > 1 for label in s["runs"].split(" / ")]
+    if runs and several:
+        text += "\n\nevery run of the rows with more than one seed:\n\n" + format_table(
+            {label: runs[label] for label in several}, trailing=BUDGET_FIELDS
+        )
+    md = stem.with_suffix(".md.tmp")
+    md.write_text(text + "\n")
+    md.replace(stem.with_suffix(".md"))
+
+
+def _switches(name: str, planning: bool) -> dict[str, str]:
+    multi_interaction, kind = ABLATIONS[name]
+    return {
+        "network": "yes" if multi_interaction else "-",
+        "reward": "yes" if kind == "mibe" else "-",
+        "action": "yes" if planning else "-",
+    }
+
+
+def ablation_row_name(scene: str, name: str, planning: bool) -> str:
+    """A Table 3-4 row: the seed-0 job label, `` = <row>`` for the paper's cumulative rows."""
+    label = Job(scene, name, planning).label
+    return label + (f" = {CUMULATIVE[(name, planning)]}" if (name, planning) in CUMULATIVE else "")
 
 
 def _ablation_rows(results: dict[str, dict[str, Any]], scene: str) -> dict[str, dict[str, Any]]:
     rows = {}
     for name in ablation_names(scene):
-        multi_interaction, kind = ABLATIONS[name]
         for planning in (False, True):
             metrics = dict(results[Job(scene, name, planning).label])
-            metrics.update(network="yes" if multi_interaction else "-",
-                           reward="yes" if kind == "mibe" else "-", action="yes" if planning else "-")
-            label = Job(scene, name, planning).label
-            if (name, planning) in CUMULATIVE:
-                label += f" = {CUMULATIVE[(name, planning)]}"
-            rows[label] = metrics
+            metrics.update(_switches(name, planning))
+            rows[ablation_row_name(scene, name, planning)] = metrics
+    return rows
+
+
+def _ablation_seed_rows(results: dict[str, dict[str, Any]], scene: str) -> dict[str, dict[str, Any]]:
+    rows = {}
+    for name, runs in ablation_seed_names(scene).items():
+        for planning in (False, True):
+            labels = [Job(scene, run, planning).label for run in runs]
+            rows[ablation_row_name(scene, name, planning)] = {
+                **seed_summary(results, labels),
+                **_switches(name, planning),
+            }
     return rows
 
 
@@ -120,33 +240,47 @@ def save_figure(fig: Any, path: Path) -> None:
     tmp.replace(path)
 
 
-def write_scene_tables(out: Path, scene: str, metrics: dict[str, dict[str, Any]],
-                       episodes: int) -> dict[str, dict[str, dict[str, Any]]]:
+def write_scene_tables(
+    out: Path, scene: str, metrics: dict[str, dict[str, Any]], episodes: int
+) -> dict[str, dict[str, dict[str, Any]]]:
     """Write (and print) ``scene``'s main, seed and ablation tables from metrics keyed by row label.
 
-    Returns ``{scene: rows}`` plus ``{"<scene>/ablation": rows}`` when the scene has an ablation.
+    Returns ``{scene: rows}``, plus ``"<scene>/seeds"`` (``seed_summary`` rows), ``"<scene>/shield"``,
+    ``"<scene>/ablation"`` and ``"<scene>/ablation seeds"`` where the scene has them.
     """
     out.mkdir(parents=True, exist_ok=True)
     rows = {n: metrics[Job(scene, n).label] for n in available_methods(scene)}
-    note = ("" if scene not in TRANSFER_FROM else
-            f"learned methods: checkpoints trained on {TRANSFER_FROM[scene]}, not retrained here")
+    note = (
+        ""
+        if scene not in TRANSFER_FROM
+        else f"learned methods: checkpoints trained on {TRANSFER_FROM[scene]}, not retrained here"
+    )
     write_table(rows, out / TABLE_NAMES[scene], note=note)
     print(f"\n{scene}: {episodes} test episodes ({note or 'Tables 1-2'})")
     print(format_table(rows))
     tables = {scene: rows}
     seeds = seed_names(scene)
     if seeds:
-        seed_rows = {n: metrics[Job(scene, n).label] for names in seeds.values() for n in names}
-        summaries = {m: seed_summary(seed_rows, names) for m, names in seeds.items()}
-        write_table(seed_rows, out / SEED_TABLES[scene], note=_seed_markdown(summaries))
+        summaries = {
+            m: seed_summary(metrics, [Job(scene, n).label for n in names]) for m, names in seeds.items()
+        }
+        write_seed_table(summaries, out / SEED_TABLES[scene], runs=metrics)
         save_metrics(summaries, out / f"seeds_{scene}.json")
-        print(f"\n{scene}: training seeds\n{_seed_markdown(summaries)}")
-    shielded = {n: metrics[Job(scene, n, shield=True).label] for n in available_methods(scene)
-                if Job(scene, n, shield=True).label in metrics}
+        print(f"\n{scene}: over the training seeds\n{seed_markdown(summaries)}")
+        tables[f"{scene}/seeds"] = summaries
+    shielded = {
+        n: metrics[Job(scene, n, shield=True).label]
+        for n in available_methods(scene)
+        if Job(scene, n, shield=True).label in metrics
+    }
     if shielded:
-        write_table(shielded, out / SHIELD_TABLES[scene], extra=SHIELD_FIELDS,
-                    note="every method wrapped in the safety shield (mibe_lab.policies.shield, default "
-                         "ShieldConfig); compare with the table without it")
+        write_table(
+            shielded,
+            out / SHIELD_TABLES[scene],
+            extra=SHIELD_FIELDS,
+            note="every method wrapped in the safety shield (mibe_lab.policies.shield, default "
+            "ShieldConfig); compare with the table without it",
+        )
         print(f"\n{scene}: with the safety shield")
         print(format_table(shielded, extra=SHIELD_FIELDS))
         tables[f"{scene}/shield"] = shielded
@@ -156,6 +290,12 @@ def write_scene_tables(out: Path, scene: str, metrics: dict[str, dict[str, Any]]
         print(f"\n{scene}: ablation (Network / Reward / Action)")
         print(format_table(ablation, extra=ABLATION_FIELDS))
         tables[f"{scene}/ablation"] = ablation
+        summaries = _ablation_seed_rows(metrics, scene)
+        write_seed_table(summaries, out / ABLATION_SEED_TABLES[scene], extra=ABLATION_FIELDS, runs=metrics)
+        save_metrics(summaries, out / f"seeds_ablation_{scene}.json")
+        print(f"\n{scene}: ablation over the training seeds")
+        print(seed_markdown(summaries, extra=ABLATION_FIELDS))
+        tables[f"{scene}/ablation seeds"] = summaries
     return tables
 
 

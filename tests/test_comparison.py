@@ -27,20 +27,170 @@ def test_claims_need_the_tables(tmp_path):
         claims(tmp_path)
 
 
-def _row(success, lo, hi, time=12.0):
-    return {"success_rate": success, "success_rate_ci": (lo, hi), "nav_time": time}
+# ----------------------------------------------------------------------------- paired comparisons
+def test_paired_bootstrap_detects_a_known_shift():
+    from mibe_lab.comparison import paired_bootstrap
+
+    # every pair differs by exactly 0.5 s: no resample can say otherwise
+    assert paired_bootstrap([np.full(100, 0.5)] * 3) == (0.5, (0.5, 0.5))
+    rng = np.random.default_rng(3)
+    noisy = [0.5 + rng.normal(0.0, 0.3, 400) for _ in range(3)]
+    estimate, (lo, hi) = paired_bootstrap(noisy)
+    assert estimate == pytest.approx(np.concatenate(noisy).mean())
+    assert 0.4 < lo < 0.5 < hi < 0.6 and _order_verdict(lo, hi) == "holds"
+    assert paired_bootstrap(noisy) == (estimate, (lo, hi))  # fixed seed
+
+
+def test_paired_bootstrap_of_no_shift_is_not_resolved():
+    from mibe_lab.comparison import paired_bootstrap
+
+    symmetric = [np.array([-1.0, 1.0] * 150)] * 3  # mean exactly 0
+    estimate, (lo, hi) = paired_bootstrap(symmetric)
+    assert estimate == 0.0 and lo < 0 < hi and _order_verdict(lo, hi) == "not resolved"
+    assert np.isnan(paired_bootstrap([np.zeros(0)])[0])
+
+
+def test_paired_bootstrap_resamples_the_seeds():
+    """Seeds +1, -1, +1 with no spread within a seed: the mean is 1/3, but one draw in 27 picks
+    seed 1 three times (mean -1, above the 2.5% tail) and 8 in 27 never pick it (mean +1): the
+    interval is [-1, 1]. A bootstrap over crowds alone would give the point 1/3."""
+    from mibe_lab.comparison import paired_bootstrap
+
+    seeds = [np.ones(50), -np.ones(50), np.ones(50)]
+    estimate, interval = paired_bootstrap(seeds)
+    assert estimate == pytest.approx(1 / 3) and interval == (-1.0, 1.0)
+    one_seed = paired_bootstrap([np.concatenate(seeds)])  # the same pairs as one seed
+    assert 0 < one_seed[1][0] < 1 / 3 < one_seed[1][1] < 0.6
+
+
+def _episodes(outcomes, times, first_crowd=2_000_000):
+    return [
+        {"seed": first_crowd + i, "outcome": o, "time": float(t), "min_separation": 0.1}
+        for i, (o, t) in enumerate(zip(outcomes, times, strict=True))
+    ]
+
+
+def test_pairing_is_by_crowd_and_seed():
+    from mibe_lab.comparison import paired, paired_differences
+
+    rng = np.random.default_rng(0)
+    crowds = 300
+    hard = rng.uniform(9.0, 16.0, (2, crowds))  # crowds differ far more than the methods do
+    episodes = {}
+    for k, suffix in enumerate(("", "_seed1")):
+        ok = ["success"] * crowds
+        episodes[f"a{suffix}"] = _episodes(ok, hard[k] + 0.1 + rng.normal(0, 0.05, crowds))
+        episodes[f"b{suffix}"] = _episodes(ok, hard[k])
+    runs_a, runs_b = {0: "a", 1: "a_seed1"}, {0: "b", 1: "b_seed1"}
+    same = paired(episodes, runs_a, runs_b, "time")
+    assert same.seeds == 2 and same.pairs == 2 * crowds
+    assert 0.09 < same.interval[0] < 0.1 < same.interval[1] < 0.11  # the 0.1 s shift, sharply
+    # the rows' order in the file does not matter: crowds are matched by their seed
+    reversed_rows = {**episodes, "b": episodes["b"][::-1]}
+    assert paired(reversed_rows, runs_a, runs_b, "time") == same
+    # another method's times on other crowds: the same values, unpaired, hide the shift
+    perm = rng.permutation(crowds)
+    shuffled = dict(episodes)
+    for name in ("b", "b_seed1"):
+        shuffled[name] = [
+            {**e, "time": episodes[name][j]["time"]} for e, j in zip(episodes[name], perm, strict=True)
+        ]
+    broken = paired(shuffled, runs_a, runs_b, "time")
+    assert broken.interval[1] - broken.interval[0] > 20 * (same.interval[1] - same.interval[0])
+    assert _order_verdict(*broken.interval) == "not resolved"
+    # seed k meets seed k only; a seed only one method has is left out
+    only_a = paired(episodes, {**runs_a, 2: "a"}, runs_b, "time")
+    assert only_a == same
+    diffs = paired_differences(episodes, runs_a, {0: "b_seed1", 1: "b"}, "time")
+    assert not np.allclose(diffs[0], paired_differences(episodes, runs_a, runs_b, "time")[0])
+
+
+def test_navigation_time_pairs_only_crowds_both_succeeded():
+    from mibe_lab.comparison import paired, paired_differences
+
+    episodes = {
+        "a": _episodes(["success", "success", "collision", "success"], [10, 11, 3, 12]),
+        "b": _episodes(["success", "timeout", "success", "success"], [9, 30, 9, 10]),
+    }
+    assert list(paired_differences(episodes, {0: "a"}, {0: "b"}, "time")[0]) == [1.0, 2.0]
+    assert list(paired_differences(episodes, {0: "a"}, {0: "b"}, "success")[0]) == [0.0, 1.0, -1.0, 0.0]
+    one = paired(episodes, {0: "a"}, {0: "b"}, "time")
+    assert (one.seeds, one.pairs, one.estimate) == (1, 2, 1.5) and "1 seed, 2 pairs" in one.text(2)
+    with pytest.raises(ValueError, match="metric="):
+        paired_differences(episodes, {0: "a"}, {0: "b"}, "safety")
+
+
+def _method_episodes(success_by_method, crowds=400, seeds=(0,)):
+    """Episodes where method m succeeds on the first success * crowds crowds of every seed."""
+    from mibe_lab.results import run_name
+
+    episodes = {}
+    for m, success in success_by_method.items():
+        for k in (0,) if m == "orca" else seeds:
+            ok = int(round(success * crowds))
+            outcomes = ["success"] * ok + ["collision"] * (crowds - ok)
+            episodes[run_name(m, k)] = _episodes(outcomes, [12.0] * crowds)
+    return episodes
 
 
 def test_a_ranking_over_part_of_the_methods_is_not_resolved():
     from mibe_lab.comparison import _ranking
 
-    partial = {"orca": _row(0.4, 0.35, 0.45), "mibe": _row(0.99, 0.98, 1.0)}
-    first, order = _ranking(partial, "dense")
+    partial = _method_episodes({"orca": 0.4, "mibe": 0.99})
+    first, order = _ranking(dict.fromkeys(partial), partial, "dense")
     assert first.verdict == order.verdict == "not resolved"
     assert "only 2 of 7 methods" in first.ours and "sarl" in first.ours
     # beaten by a method that is there: that does not depend on the missing ones
-    beaten = {**partial, "sarl": _row(1.0, 0.99, 1.0), "mibe": _row(0.8, 0.76, 0.83)}
-    assert [c.verdict for c in _ranking(beaten, "dense")] == ["does not hold", "does not hold"]
-    full = {m: _row(0.5, 0.45, 0.55) for m in ("orca", "cadrl", "lstm_rl", "sarl", "rgl", "sg_dqn")}
-    full["mibe"] = _row(0.99, 0.98, 1.0)
-    assert [c.verdict for c in _ranking(full, "dense")] == ["holds", "holds"]
+    beaten = _method_episodes({"orca": 0.4, "sarl": 1.0, "mibe": 0.8})
+    verdicts = [c.verdict for c in _ranking(dict.fromkeys(beaten), beaten, "dense")]
+    assert verdicts == ["does not hold", "does not hold"]
+    full = _method_episodes({m: 0.5 for m in ("orca", "cadrl", "lstm_rl", "sarl", "rgl", "sg_dqn")})
+    full.update(_method_episodes({"mibe": 0.99}))
+    first, order = _ranking(dict.fromkeys(full), full, "dense")
+    assert [first.verdict, order.verdict] == ["holds", "holds"]
+    assert "sarl +0.490" in first.ours and "(1 seed, 400 pairs)" in first.ours
+    assert order.ours.startswith("mibe (1) > ")
+
+
+def test_ranking_pairs_seed_k_with_seed_k_and_orca_with_every_seed():
+    from mibe_lab.comparison import _ranking
+
+    episodes = _method_episodes({"orca": 0.4, "sg_dqn": 0.9, "mibe": 0.95}, seeds=(0, 1, 2))
+    episodes.update(_method_episodes({"sarl": 0.9}))  # one seed only
+    first, order = _ranking({m: None for m in ("orca", "sarl", "sg_dqn", "mibe")}, episodes, "dense")
+    assert "MIBE 0.950 over 3 seeds" in first.ours
+    parts = dict(part.split(" ", 1) for part in first.ours.split("MIBE minus ")[1].split("; "))
+    assert parts["orca"].startswith("+0.550 [") and "(3 seeds, 1200 pairs)" in parts["orca"]
+    assert parts["sg_dqn"].startswith("+0.050 [") and "(3 seeds, 1200 pairs)" in parts["sg_dqn"]
+    assert parts["sarl"].startswith("+0.050 [") and "(1 seed, 400 pairs)" in parts["sarl"]
+    assert first.verdict == "not resolved"  # holds among 4 of 7 methods only
+    assert order.ours.startswith("mibe (3) > ") and "orca (1)" in order.ours
+
+
+def test_ablation_gain_is_paired_and_says_how(tmp_path):
+    import csv
+
+    from mibe_lab.comparison import _ablation_claims
+    from mibe_lab.results import CUMULATIVE, Job, run_name
+
+    rng = np.random.default_rng(0)
+    hard = rng.uniform(10.0, 16.0, 200)
+    # each cumulative step 0.8 s faster on every crowd (+Action: the paper's 0.788, within noise)
+    with (tmp_path / "episodes_dense.csv").open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["method", "seed", "outcome", "time", "min_separation"])
+        for step, (name, planning) in enumerate(CUMULATIVE):
+            for k in (0, 1, 2) if name == "mibe" else (0,):
+                label = Job("dense", run_name(name, k), planning).label
+                times = hard - 0.8 * step + rng.normal(0, 0.05, hard.size)
+                for i, t in enumerate(times):
+                    outcome = "collision" if i < 10 * step else "success"
+                    writer.writerow([label, 2_000_000 + i, outcome, f"{t:.2f}", "0.1"])
+    (tmp_path / "table4_ablation_dense.csv").write_text("method\nx\n")
+    gains = {c.claim.split(": ")[1].split(" shortens")[0]: c for c in _ablation_claims(tmp_path)}
+    assert set(gains) == {"+Network", "+Reward", "+Action"}
+    network, action = gains["+Network"], gains["+Action"]
+    assert "(1 seed, 190 pairs)" in network.claim and "both succeeded" in network.claim
+    assert "(3 seeds, 510 pairs)" in action.claim  # 170 crowds both succeeded, seeds 0-2
+    assert network.verdict == "holds in sign, size differs (ours lower)"  # 0.80 against 0.875
+    assert action.verdict == "holds" and action.ours.startswith("0.80 [")

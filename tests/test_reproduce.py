@@ -1,4 +1,5 @@
 import csv
+import math
 
 import pytest
 
@@ -10,16 +11,33 @@ from mibe_lab.settings import DATA_DIR
 def test_reproduce_writes_tables_and_figures(tmp_path):
     results = reproduce(tmp_path, episodes=4, scenes=("general_dense",))
     assert "orca" in results["general_dense"]
-    for name in ("table1_general_dense.csv", "table1_general_dense.md", "metrics_general_dense.json",
-                 "fig7_general_dense.png", "episodes_general_dense.csv"):
+    for name in (
+        "table1_general_dense.csv",
+        "table1_general_dense.md",
+        "metrics_general_dense.json",
+        "fig7_general_dense.png",
+        "episodes_general_dense.csv",
+    ):
         assert (tmp_path / name).stat().st_size > 0
     rows = list(csv.DictReader((tmp_path / "table1_general_dense.csv").open()))
     assert [r["method"] for r in rows] == available_methods("general_dense")
-    assert float(rows[0]["success_rate"]) + float(rows[0]["collision_rate"]) + \
-        float(rows[0]["timeout_rate"]) == 1.0
+    assert (
+        float(rows[0]["success_rate"]) + float(rows[0]["collision_rate"]) + float(rows[0]["timeout_rate"])
+        == 1.0
+    )
     assert "| claim | published |" in (tmp_path / "claims.md").read_text()
     labels = {r["method"] for r in csv.DictReader((tmp_path / "episodes_general_dense.csv").open())}
     assert labels == {job.label for job in plan_jobs("general_dense")}
+    # the seed tables: every row of Tables 1 and 3, over however many seeds it has
+    seeds = read_table("table1_seeds_general_dense", tmp_path)
+    assert list(seeds) == available_methods("general_dense")
+    for name, row in seeds.items():
+        assert (
+            int(row["seeds"]) == len(row["runs"].split(" / ")) and row["pooled_episodes"] == 4 * row["seeds"]
+        )
+        assert math.isnan(row["success_rate_sd"]) == (row["seeds"] == 1), name
+    ablation = read_table("table3_ablation_general_dense", tmp_path)
+    assert list(read_table("table3_seeds_ablation_general_dense", tmp_path)) == list(ablation)
     _a_second_run_takes_the_extra_seeds_from_the_first(tmp_path)
 
 
@@ -41,8 +59,13 @@ def _a_second_run_takes_the_extra_seeds_from_the_first(first):
     finally:
         rp.evaluate_job = real
     assert evaluated and not any(rp.is_seed_copy(j) for j in evaluated)
-    for name in ("table1_general_dense.csv", "table1_seeds_general_dense.md",
-                 "table3_ablation_general_dense.csv", "episodes_general_dense.csv", "claims.md"):
+    for name in (
+        "table1_general_dense.csv",
+        "table1_seeds_general_dense.md",
+        "table3_ablation_general_dense.csv",
+        "episodes_general_dense.csv",
+        "claims.md",
+    ):
         assert (second / name).read_text() == (first / name).read_text(), name
     # new weights behind a name: evaluated again
     real_sha = rp.checkpoint_sha
@@ -51,6 +74,37 @@ def _a_second_run_takes_the_extra_seeds_from_the_first(first):
         assert rp.stored_evaluations(seeds, 4, first) == {}
     finally:
         rp.checkpoint_sha = real_sha
+
+
+def test_shipped_tables_rebuild_from_the_stored_outputs(tmp_path):
+    """``mibe-lab reproduce --tables-only`` on a copy of data/results rewrites every table as shipped."""
+    import shutil
+
+    from mibe_lab.tables import rewrite_tables
+
+    shipped = DATA_DIR / "results"
+    if not (shipped / "metrics_general_dense.json").exists():
+        pytest.skip("no shipped results")
+    copy = tmp_path / "results"
+    shutil.copytree(shipped, copy, ignore=shutil.ignore_patterns("*.png"))
+    rewrite_tables(copy)
+    for path in sorted(shipped.glob("*")):
+        if path.suffix in (".csv", ".md", ".json") and (copy / path.name).exists():
+            assert (copy / path.name).read_text() == path.read_text(), path.name
+
+
+def test_seed_copies_of_the_ablation_are_planned_greedy_and_planning():
+    from mibe_lab.results import ablation_seed_names
+
+    jobs = plan_jobs("general_dense")
+    for runs in ablation_seed_names("general_dense").values():
+        for run in runs:
+            assert Job("general_dense", run, False) in jobs and Job("general_dense", run, True) in jobs
+    # a MIBE-DRL run forced to plan is that run: evaluated once
+    from mibe_lab.reproduce import _same_as
+
+    assert _same_as(Job("dense", "mibe_seed2", True)) == Job("dense", "mibe_seed2")
+    assert _same_as(Job("dense", "mibe_position_seed2", True)) is None
 
 
 def test_reproduce_rejects_unknown_scene(tmp_path):
@@ -70,8 +124,9 @@ def test_forced_tree_search_on_mibe_reuses_its_evaluation(monkeypatch):
     import mibe_lab.reproduce as reproduce_module
 
     calls = []
-    monkeypatch.setattr(reproduce_module, "evaluate_job",
-                        lambda job, episodes: calls.append(job) or (job, None, {"job": job}))
+    monkeypatch.setattr(
+        reproduce_module, "evaluate_job", lambda job, episodes: calls.append(job) or (job, None, {"job": job})
+    )
     plain, forced = Job("general_dense", "mibe"), Job("general_dense", "mibe", planning=True)
     results = run_jobs([plain, forced, Job("general_dense", "mibe", planning=False)], 5, 1)
     assert plain in calls and forced not in calls and len(calls) == 2
@@ -112,7 +167,8 @@ def test_shielded_rows_are_opt_in_and_report_the_shield(tmp_path):
     both = plan_jobs("general_dense", shield=True)
     assert not any(j.shield for j in plain)
     assert {j.label for j in both} - {j.label for j in plain} == {
-        f"{n} (shield)" for n in available_methods("general_dense")}
+        f"{n} (shield)" for n in available_methods("general_dense")
+    }
     job, records, metrics = evaluate_job(Job("general_dense", "orca", shield=True), 3)
     assert job.label == "orca (shield)" and len(records.outcome) == 3
     assert 0.0 <= float(metrics["override_fraction"]) <= 1.0 and float(metrics["shield_ms_per_call"]) > 0

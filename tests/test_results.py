@@ -1,3 +1,4 @@
+import csv
 import math
 
 import pytest
@@ -78,3 +79,102 @@ def test_training_summary_of_the_shipped_mibe():
     val = training_log("general_dense", "mibe")
     assert summary["best_val_success"] == max(float(r["success_rate"]) for r in val)
     assert summary["method"] == "mibe" and summary["episodes"] >= summary["best_episode"]
+
+
+# ----------------------------------------------------------------------------- seed tables
+def _run(success, collision, nav_time, safe=0.99, std=1.5, budget=(10000, 500000, 30000, "12.0")):
+    timeout = round(1.0 - success - collision, 10)
+    return {
+        "episodes": 500,
+        "success_rate": success,
+        "collision_rate": collision,
+        "timeout_rate": timeout,
+        "nav_time": nav_time,
+        "safe_rate": safe,
+        "nav_time_std": std,
+        **dict(zip(("train_episodes", "env_steps", "updates", "wall_min"), budget, strict=True)),
+    }
+
+
+def _three_seeds():
+    return {
+        "m": _run(0.98, 0.02, 12.0, budget=(10000, 500000, 30000, "12.0")),
+        "m_seed1": _run(0.99, 0.01, 13.0, budget=(9000, 450000, 28000, "11.5")),
+        "m_seed2": _run(0.97, 0.02, 14.0, budget=(8000, 400000, 25000, "10.0")),
+    }
+
+
+def test_seed_summary_by_hand():
+    from mibe_lab.tables import seed_summary
+
+    s = seed_summary(_three_seeds(), ["m", "m_seed1", "m_seed2"])
+    assert s["seeds"] == 3 and s["runs"] == "m / m_seed1 / m_seed2" and s["episodes"] == 500
+    # mean and sample sd: (0.98, 0.99, 0.97) -> 0.98 ± 0.01; (12, 13, 14) s -> 13 ± 1
+    assert s["success_rate_mean"] == pytest.approx(0.98) and s["success_rate_sd"] == pytest.approx(0.01)
+    assert s["nav_time_mean"] == pytest.approx(13.0) and s["nav_time_sd"] == pytest.approx(1.0)
+    # timeouts 0, 0, 0.01: mean 1/300, sd sqrt(((1/300)^2 * 2 + (2/300)^2) / 2) = 0.005774
+    assert s["timeout_rate_sd"] == pytest.approx(0.0057735, abs=1e-6)
+    # pooled: 490 + 495 + 485 = 1470 successes of 1500 episodes; Wilson by hand
+    assert s["pooled_episodes"] == 1500 and s["pooled_success_rate"] == pytest.approx(0.98)
+    assert s["pooled_success_rate_ci"] == pytest.approx((0.971593, 0.985955), abs=1e-6)
+    # the pooled interval is narrower than the one of 490 / 500 alone
+    assert s["pooled_success_rate_ci"][1] - s["pooled_success_rate_ci"][0] < 0.989101 - 0.963580
+    assert s["pooled_collision_rate"] == pytest.approx(25 / 1500)
+    assert s["pooled_timeout_rate"] == pytest.approx(5 / 1500)
+    # every run's budget, seed 0 / 1 / 2
+    assert s["train_episodes"] == "10000 / 9000 / 8000" and s["wall_min"] == "12.0 / 11.5 / 10.0"
+
+
+def test_seed_summary_rejects_mixed_episode_counts():
+    from mibe_lab.tables import seed_summary
+
+    runs = _three_seeds()
+    runs["m_seed2"]["episodes"] = 400
+    with pytest.raises(ValueError, match="different numbers of test episodes"):
+        seed_summary(runs, list(runs))
+    with pytest.raises(ValueError, match="at least one run"):
+        seed_summary(runs, [])
+
+
+def test_seed_table_round_trip_and_a_one_seed_row(tmp_path):
+    from mibe_lab.tables import seed_summary, write_seed_table
+
+    runs = {**_three_seeds(), "solo": _run(0.9, 0.1, 11.0), "orca": _run(0.4, 0.6, 10.0, budget=("-",) * 4)}
+    for row in runs.values():  # the per-run listing shows intervals
+        row.update(nav_time_ci=(row["nav_time"] - 0.1, row["nav_time"] + 0.1))
+        for key in ("success_rate", "collision_rate", "timeout_rate", "safe_rate"):
+            row[f"{key}_ci"] = (max(0.0, row[key] - 0.01), min(1.0, row[key] + 0.01))
+    summaries = {
+        "m": seed_summary(runs, ["m", "m_seed1", "m_seed2"]),
+        "solo": seed_summary(runs, ["solo"]),
+        "orca": seed_summary(runs, ["orca"]),
+    }
+    write_seed_table(summaries, tmp_path / "table2_seeds_dense", runs=runs)
+    text = (tmp_path / "table2_seeds_dense.md").read_text()
+    rows = list(csv.DictReader((tmp_path / "table2_seeds_dense.csv").open()))
+    solo = next(r for r in rows if r["method"] == "solo")
+    # one seed says so: seeds = 1, every sd blank, the mean is the run itself
+    assert solo["seeds"] == "1" and all(solo[k] == "" for k in solo if k.endswith("_sd"))
+    assert float(solo["success_rate_mean"]) == 0.9 and solo["pooled_episodes"] == "500"
+    assert "| solo | 1 | 0.900 | 0.100 | 0.000 | 11.00 |" in text
+    assert "| m | 3 | 0.980 ± 0.010 |" in text and "13.00 ± 1.00" in text
+    assert "0.980 [0.972, 0.986]" in text and "10000 / 9000 / 8000" in text
+    # the runs of the multi-seed row are listed, the one-seed rows are not listed again
+    assert "| m_seed2 |" in text and "| solo | 0.900" not in text
+    back = read_table("table2_seeds_dense", tmp_path)
+    assert back["m"]["pooled_success_rate_ci"] == pytest.approx((0.9716, 0.9860), abs=1e-4)
+    assert back["m"]["updates"] == "30000 / 28000 / 25000" and back["orca"]["updates"] == "-"
+    assert math.isnan(back["solo"]["success_rate_sd"]) and back["m"]["nav_time_sd"] == pytest.approx(1.0)
+
+
+def test_seed_rows_of_every_method_and_ablation():
+    """Every main-table method is a seed-table row, one run or several, seed 0 first."""
+    from mibe_lab.results import ablation_seed_names, available_methods, run_name, seed_names, seed_of
+
+    assert run_name("mibe", 0) == "mibe" and run_name("mibe_position", 2) == "mibe_position_seed2"
+    assert seed_of("mibe_position_seed2") == 2 and seed_of("sg_dqn") == 0
+    names = seed_names("general_dense")
+    assert list(names) == available_methods("general_dense") and names.get("orca", ["orca"]) == ["orca"]
+    for base, runs in {**names, **ablation_seed_names("general_dense")}.items():
+        assert runs[0] == base and [seed_of(r) for r in runs] == sorted(seed_of(r) for r in runs)
+    assert seed_names("crowdnav_classic") == {}
