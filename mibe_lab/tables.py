@@ -140,7 +140,7 @@ def seed_markdown(summaries: dict[str, dict[str, Any]], extra: tuple[str, ...] =
         f"| method |{names} seeds | success | collision | timeout | nav. time (s) | safety rate | "
         "time std | pooled success | pooled collision | pooled timeout | train episodes | env steps | "
         "updates | wall min |",
-        "|---|" + "---|" * (len(extra) + 15),
+        "|---|" + "---|" * (len(extra) + 1 + len(SEED_METRICS) + len(POOLED_RATES) + len(BUDGET_FIELDS)),
     ]
     for method, s in summaries.items():
         cells = "".join(f" {s[k]} |" for k in extra)

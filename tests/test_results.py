@@ -157,6 +157,8 @@ def test_seed_table_round_trip_and_a_one_seed_row(tmp_path):
     assert solo["seeds"] == "1" and all(solo[k] == "" for k in solo if k.endswith("_sd"))
     assert float(solo["success_rate_mean"]) == 0.9 and solo["pooled_episodes"] == "500"
     assert "| solo | 1 | 0.900 | 0.100 | 0.000 | 11.00 |" in text
+    head = text.split("\n\n")[0].splitlines()  # header, delimiter, one line per row: as many columns
+    assert len(head) == 5 and len({line.count("|") for line in head}) == 1
     assert "| m | 3 | 0.980 ± 0.010 |" in text and "13.00 ± 1.00" in text
     assert "0.980 [0.972, 0.986]" in text and "10000 / 9000 / 8000" in text
     # the runs of the multi-seed row are listed, the one-seed rows are not listed again
