@@ -28,9 +28,9 @@
 # `humans (B, N, 5)`: `B` episodes are always simulated at once.
 
 # %%
+# %matplotlib inline
 import matplotlib.pyplot as plt
 import numpy as np
-from IPython.display import HTML
 
 from mibe_lab import settings
 from mibe_lab.config import scenario_config
@@ -38,7 +38,10 @@ from mibe_lab.evaluate import compute_metrics, format_table, run_episodes
 from mibe_lab.frames import HUMAN_FIELDS, ROBOT_FIELDS
 from mibe_lab.policies import make_policy
 from mibe_lab.sim.crowd import CrowdSim
-from mibe_lab.viz.trajectories import animate_episode, animation_html, plot_trajectory
+from mibe_lab.viz.notebook import compact_figures
+from mibe_lab.viz.trajectories import animate_episode, plot_trajectory, save_gif
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 print("fast mode:", settings.FAST)
 
@@ -94,18 +97,35 @@ ax = plot_trajectory(records.robot_path[case], records.human_path[case],
 plt.show()
 
 # %% [markdown]
-# The same episode as an animation (JavaScript player, no ffmpeg needed):
+# The same episode as an animation. `save_gif` writes it once to `data/figures` (a small GIF that any viewer plays, no JavaScript), and the notebook shows the file instead of storing it:
 
 # %%
-anim = animate_episode(records.robot_path[case], records.human_path[case], records.turning_points[case])
-HTML(animation_html(anim))
+gif = settings.DATA_DIR / "figures/00_orca_episode.gif"
+if not gif.exists():  # written once; delete the file to draw it again
+    anim = animate_episode(records.robot_path[case], records.human_path[case], records.turning_points[case])
+    save_gif(anim, gif, dpi=60)
+print(f"ORCA, test case {case}: {gif.relative_to(settings.DATA_DIR.parent)}")
+
+# %% [markdown]
+# ![ORCA driving the robot through test case 0, animated](../data/figures/00_orca_episode.gif)
 
 # %% [markdown]
 # ## Evaluating ORCA
 # `run_episodes` plays fixed-seed *test* episodes (seed $2{,}000{,}000 + i$ for episode $i$) so every
 # method meets the same crowds. The paper reports 500; in fast mode we play 50. Rates carry 95%
-# Wilson intervals; navigation time is the mean over successes; the safety rate is the fraction of
+# Wilson intervals (below); navigation time is the mean over successes; the safety rate is the fraction of
 # steps in which every human stays farther than $d_{safe} = 0.2$ m.
+#
+# **The Wilson interval.** A rate $\hat p = k/n$ from $n$ episodes is uncertain. The textbook interval
+# $\hat p \pm z\sqrt{\hat p(1-\hat p)/n}$ (Wald) collapses to a point at $k = 0$ or $k = n$ and can leave
+# $[0, 1]$. The Wilson score interval (Wilson 1927) holds every rate $p$ that a $z$-test would not
+# reject given $k$, which gives
+#
+# $$\frac{\hat p + \frac{z^2}{2n} \pm z\sqrt{\frac{\hat p(1-\hat p)}{n} + \frac{z^2}{4n^2}}}{1 + \frac{z^2}{n}},
+# \qquad z = 1.96 \text{ for } 95\%:$$
+#
+# always inside $[0, 1]$, never empty, and close to Wald's when $n\hat p$ is large. At 500 episodes a
+# rate of 0.43 is known to about $\pm 0.043$ (`mibe_lab.evaluate.wilson_interval`).
 
 # %%
 episodes = settings.fast_or(500, 50)
@@ -126,13 +146,34 @@ print(format_table(table))
 # * Episodes end on collision (closest approach *during* the step), success (within the robot
 #   radius of the goal) or timeout.
 # * ORCA as a robot policy collides often here because reciprocity is broken.
-#
+
+# %% [markdown]
 # ## Exercises
-# 1. CrowdNav's imitation demonstrator pads ORCA's radius with a *safety space* of 0.15 m. Build
-#    `make_policy("orca", config, safety_space=0.15)` and evaluate it on 50 episodes. Does it collide
-#    less? The cell below checks your answer.
+# 1. **The Wilson interval.** Write `wilson_interval(successes, trials)` returning `(low, high)` for
+#    $z = 1.96$ (the formula above). `check_wilson_interval` compares it with the library on hand-made
+#    and random cases and says what is wrong.
+# 2. **Padding.** CrowdNav's imitation demonstrator pads ORCA's radius with a *safety space* of
+#    0.15 m. Build `make_policy("orca", config, safety_space=0.15)` and evaluate it on 50 episodes.
+#    Does it collide less?
 
 # %%
+from mibe_lab.exercises import check_wilson_interval, solutions
+
+
+def wilson_interval(successes, trials):
+    raise NotImplementedError  # your code here
+
+
+passed = check_wilson_interval(wilson_interval)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.wilson_interval`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_wilson_interval(solutions.wilson_interval)
+# 2. padding
 padded = make_policy("orca", config, safety_space=0.15)
 m_pad = compute_metrics(run_episodes(padded, config, 50))
 m_raw = compute_metrics(run_episodes(make_policy("orca", config), config, 50))

@@ -38,8 +38,11 @@ from mibe_lab.evaluate import compute_metrics, format_table, run_episodes
 from mibe_lab.policies import make_policy
 from mibe_lab.sim.crowd import CrowdSim, preferred_velocity
 from mibe_lab.sim.orca import orca_half_planes, orca_velocities
+from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.orca_plot import orca_decision, orca_explorer, orca_view, plot_half_planes
 from mibe_lab.viz.trajectories import human_color
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 # %% [markdown]
 # ## 1. Velocity obstacles, truncated at the time horizon
@@ -365,41 +368,61 @@ display(fig)
 #   that ill-conditioned fallback.
 # * The robot is invisible to ORCA humans, so a robot that runs ORCA does half the avoidance and
 #   nobody does the other half: it collides in most test crowds, and padding helps only partly.
-#
+
+# %% [markdown]
 # ## Exercises
-# 1. **Truncation.** In the head-on scene of two agents (at $(\mp 1, 0)$, velocities
+# 1. **Inside every half-plane.** Write `permitted(directions, points, velocity)`: True when
+#    `velocity` lies on the permitted side (left, $\det(d, v - \text{point}) \ge 0$) of every line.
+#    `check_permitted` tries it on the lines of random crowds.
+# 2. **Truncation.** In the head-on scene of two agents (at $(\mp 1, 0)$, velocities
 #    $(\pm 1, 0)$, radii $0.3$) contact would happen after $0.7$ s. Show that with $\tau = 0.5$ s
 #    neither agent changes its velocity, while with $\tau = 1$ s both swerve.
-# 2. **Half each.** In the same scene with $\tau = 5$ s, show that the two velocity changes are
+# 3. **Half each.** In the same scene with $\tau = 5$ s, show that the two velocity changes are
 #    exactly opposite and that each equals $\tfrac12 u$, where $u = 2\,(\text{point} - v_A)$ from
 #    `orca_half_planes`.
-# 3. **The constraints hold.** For every human of the crowd scene above whose linear program is
+# 4. **The constraints hold.** For every human of the crowd scene above whose linear program is
 #    feasible, check that its new velocity lies on the permitted side of each of its half-planes.
-# 4. **Padding.** On 200 test episodes, check that `safety_space=0.3` gives the ORCA robot fewer
+# 5. **Padding.** On 200 test episodes, check that `safety_space=0.3` gives the ORCA robot fewer
 #    collisions than no padding.
 #
-# The cell below checks all four.
+# The checker takes exercise 1; the hidden solution cell works 2-5.
 
 # %%
-# 1. truncation at tau
+from mibe_lab.exercises import check_permitted, solutions
+
+
+def permitted(directions, points, velocity):
+    raise NotImplementedError  # your code here
+
+
+passed = check_permitted(permitted)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.permitted`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_permitted(solutions.permitted)
+# 2. truncation at tau
 head_pos = np.array([[[-1.0, 0.0], [1.0, 0.0]]])
 head_vel = np.array([[[1.0, 0.0], [-1.0, 0.0]]])
 args = (head_pos, head_vel, head_vel, np.full((1, 2), 0.3), np.ones((1, 2)))
 assert np.allclose(orca_velocities(*args, time_horizon=0.5), head_vel)
 assert not np.allclose(orca_velocities(*args, time_horizon=1.0), head_vel)
-# 2. each agent takes half of u
+# 3. each agent takes half of u
 swerve = orca_velocities(*args, time_horizon=5.0)[0] - head_vel[0]
 assert np.allclose(swerve[0], -swerve[1], atol=1e-6)
 line = orca_half_planes(head_pos[0], head_vel[0], np.full(2, 0.3), 0, time_horizon=5.0)
 u = 2 * (line["points"][0] - head_vel[0, 0])
 assert np.allclose(swerve[0], u / 2, atol=1e-6)
-# 3. every feasible human's new velocity respects its half-planes
+# 4. every feasible human's new velocity respects its half-planes
 for i in range(len(humans)):
     dec = orca_decision(positions, velocities, radii, i, pref[i], config.v_pref, **orca_settings)
     if dec["feasible"]:
         off = dec["new_velocity"] - dec["points"]
         assert np.all(dec["directions"][:, 0] * off[:, 1] - dec["directions"][:, 1] * off[:, 0] >= -1e-5)
-# 4. padding lowers the collision rate
+# 5. padding lowers the collision rate
 rate = {s: compute_metrics(run_episodes(make_policy("orca", config, safety_space=s), config, 200))["collision_rate"]
         for s in (0.0, 0.3)}
 assert rate[0.3] < rate[0.0]

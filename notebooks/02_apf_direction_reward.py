@@ -40,22 +40,22 @@ from mibe_lab.inductive_bias.apf import (
     surface_distance,
 )
 from mibe_lab.policies import make_policy
-from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.rollout import reference_scene
 from mibe_lab.viz.apf_plot import apf_explorer, apf_view, heading_rewards
+from mibe_lab.viz.notebook import compact_figures
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 # %% [markdown]
 # ## A scene
-# A `general_dense` test crowd (seed $2{,}000{,}000$) after 8 steps (2 s) of the ORCA robot. We keep
-# a single scene: `robot (1, 9)`, `humans (1, 5, 5)`.
+# The notebooks' reference scene, `mibe_lab.rollout.reference_scene()`: `general_dense` test crowd 0
+# (seed $2{,}000{,}000$) after 8 steps (2 s) of the ORCA robot. We keep a single scene:
+# `robot (1, 9)`, `humans (1, 5, 5)`.
 
 # %%
 # NBVAL_CHECK_OUTPUT
 config = scenario_config("general_dense")
-sim, orca = CrowdSim(config, 1), make_policy("orca", config)
-sim.reset([2_000_000])
-orca.reset(1)
-for _ in range(8):
-    sim.step(orca.act(sim.robot, sim.humans))
+sim = reference_scene(config)
 robot, humans = sim.robot.copy(), sim.humans.copy()
 print("robot position", np.round(robot[0, :2], 2), "goal", robot[0, 5:7])
 print("surface distance to each human (m):", np.round(surface_distance(robot, humans)[0], 2))
@@ -201,23 +201,39 @@ apf_explorer(robot[0], humans[0])
 # * $d_i$ and $d_{huma}$ are read surface to surface or centre to centre (`RewardConfig.apf_distance`);
 #   the surface reading turns the force away from the goal far more often. Contact is clamped, the
 #   force is evaluated before the step and a stopped robot is judged by its heading.
-#
+
+# %% [markdown]
 # ## Exercises
-# 1. With $\phi = 0$ the crowd is ignored. Show that the best heading is then the one closest to the
+# 1. **Eq. 15 by hand.** Write `repulsive_force(p_robot, p_human, radius_sum, phi, d_huma)`: the push of
+#    one human on the robot, with $d_i$ the surface distance $|p_0 - p_i| - (r_0 + r_i)$.
+#    `check_repulsive_force` compares it with `apf.repulsive_force`.
+# 2. With $\phi = 0$ the crowd is ignored. Show that the best heading is then the one closest to the
 #    goal direction.
-# 2. Recompute $\mathbf F_{repu,i}$ of the closest human by hand from eq. 15 and compare with
-#    `repulsive_force`.
 # 3. Why is $r_{dire}$ never below $-\zeta$? Check it on every heading for $\zeta = 0.3$.
-#
-# The cell below checks all three.
 
 # %%
-# 1. no repulsion: the best heading points at the goal
+from mibe_lab.exercises import check_repulsive_force, solutions
+
+
+def repulsive_force_of(p_robot, p_human, radius_sum, phi, d_huma):
+    raise NotImplementedError  # your code here
+
+
+passed = check_repulsive_force(repulsive_force_of)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.repulsive_force`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_repulsive_force(solutions.repulsive_force)
+# 2. no repulsion: the best heading points at the goal
 _, goal_only = heading_rewards(RewardConfig(phi=0.0), robot[0], humans[0])
 goal_angle = np.arctan2(*(robot[0, 5:7] - robot[0, :2])[::-1])
 gaps = np.abs(np.angle(np.exp(1j * (headings - goal_angle))))
 assert goal_only.argmax() == gaps.argmin()
-# 2. eq. 15 by hand for the closest human
+# 1. eq. 15 by hand for the closest human, against the library
 i = int(surface_distance(robot, humans)[0].argmin())
 offset = robot[0, :2] - humans[0, i, :2]
 d = np.linalg.norm(offset) - robot[0, 4] - humans[0, i, 4]

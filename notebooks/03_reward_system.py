@@ -48,7 +48,10 @@ from mibe_lab.evaluate import run_episodes
 from mibe_lab.inductive_bias.rewards import TERMS, reward_terms
 from mibe_lab.policies import make_policy
 from mibe_lab.sim.events import step_events
+from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.reward_plot import REWARD_KINDS_SHOWN, episode_reward_terms, reward_explorer, reward_view
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 # %% [markdown]
 # ## Recorded episodes
@@ -172,16 +175,35 @@ reward_explorer(records, dt)
 #   planners and this notebook compute identical numbers.
 # * Compared with CrowdNav's sparse reward, MIBE's is dense: every step carries progress and
 #   direction information.
-#
+
+# %% [markdown]
 # ## Exercises
-# 1. With $\zeta = 0$ the MIBE reward equals the `mibe_position` ablation. Check it on every episode.
-# 2. Along the successful episode, the progress terms add up to $\vartheta$ times the distance
+# 1. **The safety term.** Write `safety_reward(separation, d_safe)`, eq. 21-22 for one step: the sum of
+#    $d_i - d_{safe}$ over the humans with $d_i \le d_{safe}$. `check_safety_reward` compares it with
+#    `rewards.safety_reward`.
+# 2. With $\zeta = 0$ the MIBE reward equals the `mibe_position` ablation. Check it on every episode.
+# 3. Along the successful episode, the progress terms add up to $\vartheta$ times the distance
 #    gained before the arrival step. Check it.
-# 3. On the collision step of a collision episode the position reward is exactly $\tau$. Check it.
-#
-# The cell below checks all three.
+# 4. On the collision step of a collision episode the position reward is exactly $\tau$. Check it.
 
 # %%
+from mibe_lab.exercises import check_safety_reward, solutions
+
+
+def safety_reward(separation, d_safe):
+    raise NotImplementedError  # your code here
+
+
+passed = check_safety_reward(safety_reward)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.safety_reward`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_safety_reward(solutions.safety_reward)
+# 2.-4.
 for i in range(len(records.outcome)):
     paths = records.robot_path[i], records.human_path[i]
     no_dire = episode_reward_terms(RewardConfig(zeta=0.0), *paths, dt)["total"]

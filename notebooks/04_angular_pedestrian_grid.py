@@ -37,23 +37,21 @@ from IPython.display import display
 from mibe_lab.config import scenario_config
 from mibe_lab.frames import robot_centric, to_world
 from mibe_lab.inductive_bias.angular_grid import angular_grid, append_angular_grid, sector_index
-from mibe_lab.policies import make_policy
-from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.rollout import reference_scene
 from mibe_lab.viz.grid_plot import angular_grid_explorer, angular_grid_view
+from mibe_lab.viz.notebook import compact_figures
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 # %% [markdown]
 # ## A scene
-# A `dense` test crowd (5 circle-crossing and 5 square-crossing humans, seed $2{,}000{,}000$) after
-# 8 steps of the ORCA robot.
+# The reference scene (`mibe_lab.rollout.reference_scene`) of the `dense` scene: test crowd 0 (5
+# circle-crossing and 5 square-crossing humans, seed $2{,}000{,}000$) after 8 steps of the ORCA robot.
 
 # %%
 # NBVAL_CHECK_OUTPUT
 config = scenario_config("dense")
-sim, orca = CrowdSim(config, 1), make_policy("orca", config)
-sim.reset([2_000_000])
-orca.reset(1)
-for _ in range(8):
-    sim.step(orca.act(sim.robot, sim.humans))
+sim = reference_scene(config)
 robot, humans = sim.robot.copy(), sim.humans.copy()
 print("robot", np.round(robot[0, :2], 2), "humans:")
 print(np.round(humans[0, :, :2], 2))
@@ -165,27 +163,44 @@ angular_grid_explorer(robot[0], humans[0])
 # * It depends on positions only and is computed in the robot-centric frame, so it is invariant to
 #   rotating or shifting the world.
 # * Absent humans get the "isolated" grid $d_{huma}$ and are invisible to the others.
-#
+
+# %% [markdown]
 # ## Exercises
-# 1. Compute $I_{i,u}$ of the sector holding human `centre`'s nearest neighbour by hand from the
-#    robot-centric positions.
-# 2. With $U = 1$ the grid is a single number. What is it? Check it for every human.
-# 3. Verify the invariance for a rotation by $\pi$ (a mirrored scene).
-#
-# The cell below checks all three.
+# 1. **One human's grid.** Write `angular_grid_of(offsets, sectors, radius)`: the APG of a human whose
+#    neighbours sit at `offsets` `(M, 2)` from it (robot-centric), sector $u$ holding the angles
+#    $[2\pi u/U, 2\pi(u+1)/U)$ from the $x$-axis. `check_angular_grid` compares it with `angular_grid`.
+# 2. Compute $I_{i,u}$ of the sector holding human `centre`'s nearest neighbour by hand.
+# 3. With $U = 1$ the grid is a single number. What is it? Check it for every human.
+# 4. Verify the invariance for a rotation by $\pi$ (a mirrored scene).
 
 # %%
-# 1. nearest neighbour by hand
+from mibe_lab.exercises import check_angular_grid, solutions
+
+
+def angular_grid_of(offsets, sectors, radius):
+    raise NotImplementedError  # your code here
+
+
+passed = check_angular_grid(angular_grid_of)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.angular_grid`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_angular_grid(solutions.angular_grid)
+# 2. nearest neighbour by hand
 distances = np.hypot(*offsets.T)
 distances[centre] = np.inf
 j = int(distances.argmin())
 assert np.isclose(grid[0, centre, sectors[j]], min(distances[j], 3.0))
-# 2. U = 1: the nearest neighbour anywhere, capped at d_huma
+# 3. U = 1: the nearest neighbour anywhere, capped at d_huma
 one = angular_grid(positions, sectors=1)[0, :, 0]
 pair = np.hypot(*(positions[0, :, None] - positions[0, None]).transpose(2, 0, 1))
 np.fill_diagonal(pair, np.inf)
 assert np.allclose(one, np.minimum(pair.min(1), 3.0))
-# 3. a half turn
+# 4. a half turn
 c, s = np.cos(np.pi), np.sin(np.pi)
 robot_h, humans_h = robot.copy(), humans.copy()
 for cols in (slice(0, 2), slice(2, 4), slice(5, 7)):

@@ -41,6 +41,9 @@ from mibe_lab import settings
 from mibe_lab.config import NetConfig, scenario_config
 from mibe_lab.inductive_bias.temporal import TemporalModule
 from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.viz.notebook import compact_figures
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 print("fast mode:", settings.FAST)
 
@@ -186,16 +189,36 @@ plt.show()
 # * `TemporalModule.step` (online) and `forward_window` (training) compute the same thing.
 # * From positions alone, memory is what makes a forecast possible: the GRU beats a one-frame model
 #   by an order of magnitude in test MSE.
-#
+
+# %% [markdown]
 # ## Exercises
-# 1. The GRU was given 4 frames. Is 2 enough to know a velocity? Train a 2-frame model with the same
+# 1. **One GRU step.** Write `gru_cell(x, h, w_ih, w_hh, b_ih, b_hh)`, the $G$ of eq. 7-8 for one
+#    input, in PyTorch's layout (rows: reset gate $r$, update gate $z$, candidate $n$):
+#    $r = \sigma(W_{ir}x + b_{ir} + W_{hr}h + b_{hr})$, $z = \sigma(W_{iz}x + b_{iz} + W_{hz}h + b_{hz})$,
+#    $n = \tanh(W_{in}x + b_{in} + r \odot (W_{hn}h + b_{hn}))$, $h' = (1 - z)\odot n + z \odot h$.
+#    `check_gru_cell` compares it with `torch.nn.GRUCell`.
+# 2. The GRU was given 4 frames. Is 2 enough to know a velocity? Train a 2-frame model with the same
 #    budget and compare it with the one-frame model.
-# 2. The hidden state is the memory: check that `step` started from the memory after the first 4
+# 3. The hidden state is the memory: check that `step` started from the memory after the first 4
 #    steps reproduces the 5th step of `forward_window`.
-#
-# The cell below checks both.
 
 # %%
+from mibe_lab.exercises import check_gru_cell, solutions
+
+
+def gru_cell(x, h, w_ih, w_hh, b_ih, b_hh):
+    raise NotImplementedError  # your code here
+
+
+passed = check_gru_cell(gru_cell)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.gru_cell`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+assert check_gru_cell(solutions.gru_cell)
+# 2. and 3.
 _, mse_two = train_forecaster(2, updates)
 print(f"2 frames: test MSE {mse_two:.4f} m^2")
 assert mse_two < 0.5 * mse_one, "two frames already reveal the velocity"

@@ -44,8 +44,11 @@ from mibe_lab.inductive_bias.graph_attention import GraphAttention
 from mibe_lab.inductive_bias.temporal import TemporalModule
 from mibe_lab.nets.base import featurize
 from mibe_lab.policies import make_policy
-from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.rollout import reference_scene
 from mibe_lab.viz.attention_plot import attention_explorer, attention_view
+from mibe_lab.viz.notebook import compact_figures
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 # %% [markdown]
 # **How the equations are read** (`graph_attention` module docstring, each choice tested):
@@ -87,17 +90,14 @@ def robot_attention(robot, humans):
 
 
 # %% [markdown]
-# A `general_dense` test scene after 8 steps of the ORCA robot, and the attention of the untrained
+# The reference scene (`mibe_lab.rollout.reference_scene()`: `general_dense` test crowd 0 after 8
+# steps of the ORCA robot), and the attention of the untrained
 # module: close to uniform ($1/6$ for the robot and 5 humans), unrelated to the geometry.
 
 # %%
 # NBVAL_CHECK_OUTPUT
 config = scenario_config("general_dense")
-sim, orca = CrowdSim(config, 1), make_policy("orca", config)
-sim.reset([2_000_000])
-orca.reset(1)
-for _ in range(8):
-    sim.step(orca.act(sim.robot, sim.humans))
+sim = reference_scene(config)
 robot, humans = sim.robot.copy(), sim.humans.copy()
 distance = np.hypot(*(humans[0, :, :2] - robot[0, :2]).T) - humans[0, :, 4] - robot[0, 4]
 print("surface distance robot -> humans 1..5 (m):", np.round(distance, 2))
@@ -179,7 +179,15 @@ display(fig)
 # the LeakyReLU is linear the softmax of each row cancels the row term. So the training, which only
 # shaped the robot's row, raised the key $k_n$ of "the human closest to the robot" for all rows
 # alike: in robot-centric features, "close to the robot" is a property of the human's own node.
-# Richer tasks, and a second layer, give rows their own patterns.
+# This is not a quirk of the toy task but the known **static attention** limit of GAT (Brody, Alon
+# and Yahav, *How attentive are graph attention networks?*, ICLR 2022): with
+# $e_{m,n} = \mathrm{LeakyReLU}(a_q\cdot q_m + a_k\cdot k_n)$ and a LeakyReLU that only rescales, every
+# row ranks the keys by the same $a_k\cdot k_n$, so all nodes attend to the same "best" node and a
+# node cannot prefer a different neighbour than the others do. **GATv2** moves the nonlinearity
+# between the projection and the attention vector,
+# $e_{m,n} = a^\top \mathrm{LeakyReLU}\big(W [M_m \,\|\, M_n]\big)$, which makes the ranking depend
+# on the query (*dynamic* attention) at the same cost. MIBE-DRL, RGL and SG-D3QN use the GAT form;
+# stacking layers (the paper's 2) and residual connections give rows some freedom back.
 #
 # ## Explore
 # Move the robot through the crowd and watch the trained attention follow the closest pedestrian.
@@ -199,16 +207,36 @@ attention_explorer(robot_attention, robot[0], humans[0])
 # * Untrained, the weights are near uniform; trained on a task whose answer lives in one node, the
 #   robot's row concentrates on that node.
 # * Rows sum to 1 over present nodes; absent humans receive exactly 0.
-#
+# * GAT's attention is *static*: every row ranks the nodes alike (GATv2 makes it dynamic).
+
+# %% [markdown]
 # ## Exercises
-# 1. Check eq. 9 with the literal concatenation: $e_{m,n} = \mathrm{LeakyReLU}(a^\top [q_m \| k_n])$
-#    equals `GraphAttentionLayer.scores`.
-# 2. Mark human 1 absent with a mask: its column must be 0 and every present row must still sum
-#    to 1.
-#
-# The cell below checks both.
+# 1. **Eq. 9-10 written out.** Write `attention_weights(layer, nodes, mask)` for one scene: the
+#    literal concatenation $e_{m,n} = \mathrm{LeakyReLU}(a^\top [q_m \| k_n], 0.2)$ with the layer's
+#    `f_q`, `f_k`, `f_att`, then a softmax over the present nodes of each row (`mask` `(K,)`; absent
+#    nodes get weight 0, and their own rows are 0). `check_attention_weights` compares it with the
+#    layer's own weights.
+# 2. Mark human 1 absent with a mask in the pipeline above: its column must be 0 and every present
+#    row must still sum to 1.
 
 # %%
+from mibe_lab.exercises import check_attention_weights, solutions
+
+
+def attention_weights(layer, nodes, mask):
+    raise NotImplementedError  # your code here
+
+
+passed = check_attention_weights(attention_weights)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.attention_weights`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_attention_weights(solutions.attention_weights)
+# the same on this scene's memories, and 2.
 layer = attention.layers[0]
 with torch.no_grad():
     features = featurize(robot, humans)

@@ -25,6 +25,13 @@
 # | spatial interaction | eq. 9-11 | graph attention between agents: $h_m^t = \sigma\big(\sum_n \chi_{m,n} W M_n^t\big)$ |
 # | Q head | "estimating Q-values based on this feature response" | a dueling head on the robot's $h_0^t$: $Q = V + A - \overline{A}$ over the 81 actions |
 #
+# **The dueling head** (Wang et al., *Dueling network architectures for deep RL*, 2016) writes Q as
+# a state value plus per-action advantages from two streams on the same features,
+# $Q(s, a) = V(s) + A(s, a) - \frac{1}{|\mathcal A|}\sum_{a'} A(s, a')$. Subtracting the mean makes
+# the split unique (else any constant could move between $V$ and $A$), so the mean of $Q$ over the
+# 81 actions is $V$; and $V$ learns from every transition, whichever action was taken, which helps
+# when many actions are nearly equally good (most of the 81, most of the time).
+#
 # The class is `mibe_lab.nets.MIBE`: it only wires `append_angular_grid`, `TemporalModule` and
 # `GraphAttention` together. This notebook traces one forward pass stage by stage, counts the
 # parameters, draws what a (trained, if shipped) network computes for one scene, and flips the
@@ -41,33 +48,30 @@ from mibe_lab.config import NetConfig, PlanConfig, RewardConfig, TrainConfig, sc
 from mibe_lab.inductive_bias.angular_grid import angular_grid
 from mibe_lab.nets import MIBE, ConstantVelocityPredictor
 from mibe_lab.nets.base import featurize
-from mibe_lab.policies import make_policy
 from mibe_lab.policies.learned import QPlanningPolicy
 from mibe_lab.policies.loading import policy_from_checkpoint
-from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.rollout import reference_scene
 from mibe_lab.viz.attention_plot import plot_attention
+from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.tree_plot import action_label, plot_q_polar
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 torch.set_num_threads(1)  # small networks: one thread is fastest
 print("fast mode:", settings.FAST)
 
 # %% [markdown]
 # ## A scene with a history
-# A `general_dense` test crowd (seed 2,000,000: five circle-crossing humans) and 8 steps of the
-# ORCA robot, so that there is a 9-state history for the GRU to remember.
+# The reference scene (`mibe_lab.rollout.reference_scene`): `general_dense` test crowd 0 (seed
+# 2,000,000: five circle-crossing humans) after 8 steps of the ORCA robot, so that there is a 9-state
+# history for the GRU to remember. `reference_scene(steps=k)` is the same crowd after $k$ steps.
 
 # %%
 # NBVAL_CHECK_OUTPUT
 config = scenario_config("general_dense")
-sim, orca = CrowdSim(config, 1), make_policy("orca", config)
-sim.reset([2_000_000])
-orca.reset(1)
-robot_history, human_history = [sim.robot[0].copy()], [sim.humans[0].copy()]
-for _ in range(8):
-    sim.step(orca.act(sim.robot, sim.humans))
-    robot_history.append(sim.robot[0].copy())
-    human_history.append(sim.humans[0].copy())
-robot_history, human_history = np.stack(robot_history), np.stack(human_history)  # (9, 9), (9, 5, 5)
+history = [reference_scene(config, steps=k) for k in range(9)]
+robot_history = np.stack([s.robot[0] for s in history])  # (9, 9)
+human_history = np.stack([s.humans[0] for s in history])  # (9, 5, 5)
 robot, humans = robot_history[-1], human_history[-1]
 print("history:", robot_history.shape, human_history.shape, "| robot now at", np.round(robot[:2], 2))
 distance = np.hypot(*(humans[:, :2] - robot[:2]).T) - humans[:, 4] - robot[4]
@@ -236,18 +240,37 @@ print(f"largest change of a Q value: {np.abs(q_now - q_fresh_start).max():.3f}")
 # * 120,338 parameters, half of them in the dueling head. `multi_interaction=False` drops the APG
 #   and the GRU (94,610 parameters, no memory), the ablation of Tables 3-4.
 # * Q is indexed in the robot's frame, so the polar map reads the same in any scene orientation.
-#
+
+# %% [markdown]
 # ## Exercises
-# 1. The last 12 columns of the APG-extended states are the grid of eq. 5-6: check that they equal
+# 1. **The dueling head.** Write `dueling_q(value, advantage)`: `value` `(B,)` and `advantage`
+#    `(B, A)` in, $Q = V + A - \overline{A}$ `(B, A)` out. `check_dueling_q` compares it with a
+#    `DuelingHead`.
+# 2. The last 12 columns of the APG-extended states are the grid of eq. 5-6: check that they equal
 #    `angular_grid` of the robot-centric human positions.
-# 2. The dueling head subtracts the mean advantage, so the mean of Q over the 81 actions is the
+# 3. The dueling head subtracts the mean advantage, so the mean of Q over the 81 actions is the
 #    value stream $V$: check it with `fresh.head.value`.
-# 3. The ablation has no memory: its Q of the last state of a window does not depend on the
+# 4. The ablation has no memory: its Q of the last state of a window does not depend on the
 #    earlier states.
-#
-# The cell below checks all three.
 
 # %%
+from mibe_lab.exercises import check_dueling_q, solutions
+
+
+def dueling_q(value, advantage):
+    raise NotImplementedError  # your code here
+
+
+passed = check_dueling_q(dueling_q)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.dueling_q`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_dueling_q(solutions.dueling_q)
+# 2.-4.
 with torch.no_grad():
     grid = angular_grid(f.humans[..., :2].numpy(), sectors=12, radius=3.0)  # (1, N, 12)
     assert np.allclose(extended[0, 0, :, 7:].numpy(), grid[0], atol=1e-5)

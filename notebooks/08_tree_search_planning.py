@@ -60,7 +60,8 @@ from mibe_lab.nets.base import featurize
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.learned import QPlanningPolicy
 from mibe_lab.policies.loading import policy_from_checkpoint
-from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.rollout import reference_scene
+from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.tree_plot import (
     action_label,
     chosen_path,
@@ -71,6 +72,8 @@ from mibe_lab.viz.tree_plot import (
     plot_tree_in_space,
     tree_size,
 )
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 torch.set_num_threads(1)  # small networks: one thread is fastest
 print("fast mode:", settings.FAST)
@@ -107,22 +110,17 @@ print(f"planning: w = {policy.plan_config.width}, d = {policy.plan_config.depth}
 
 # %% [markdown]
 # ## One decision
-# The scene of notebook 07: test crowd 2,000,000 after 8 ORCA steps. The network first runs over
+# The scene of notebook 07, `mibe_lab.rollout.reference_scene()`: test crowd 0 (seed 2,000,000)
+# after 8 ORCA steps. The network first runs over
 # the 8 earlier states, so the search starts from a memory of the episode so far (the shipped
 # policies rebuild theirs from the last 3 states at every step, `memory="window"`, the window they
 # were trained on).
 
 # %%
 # NBVAL_CHECK_OUTPUT
-sim, orca = CrowdSim(config, 1), make_policy("orca", config)
-sim.reset([2_000_000])
-orca.reset(1)
-robot_history, human_history = [sim.robot[0].copy()], [sim.humans[0].copy()]
-for _ in range(8):
-    sim.step(orca.act(sim.robot, sim.humans))
-    robot_history.append(sim.robot[0].copy())
-    human_history.append(sim.humans[0].copy())
-robot_history, human_history = np.stack(robot_history), np.stack(human_history)
+history = [reference_scene(config, steps=k) for k in range(9)]  # the scene after k = 0..8 steps
+robot_history = np.stack([s.robot[0] for s in history])  # (9, 9)
+human_history = np.stack([s.humans[0] for s in history])  # (9, 5, 5)
 robot, humans = robot_history[-1], human_history[-1]
 print("robot at", np.round(robot[:2], 2), "| humans at\n", np.round(humans[:, :2], 2))
 
@@ -274,16 +272,35 @@ print(format_table(rows))
 # * $d = 1$ is exactly the argmax of the plain Q, for any width.
 # * Depth costs more than width for small trees: each extra level is another sequential network
 #   call.
-#
+
+# %% [markdown]
 # ## Exercises
-# 1. Count the cost: wrap `policy.q_fn` so that it records the rows it is asked for, plan one
+# 1. **One blend of eq. 25.** Write `eq25_blend(q, reward, child_value, depth, gamma_bar, terminal)`:
+#    $Q^d = \frac1d Q + \frac{d-1}{d}(r + \bar\gamma V)$ at remaining depth $d$, the future dropped
+#    when the step ends the episode. `check_eq25_blend` checks it on hand-computed and random edges.
+# 2. Count the cost: wrap `policy.q_fn` so that it records the rows it is asked for, plan one
 #    decision at $w = 3$, $d = 4$ and check that it evaluates $\sum_{l<4} 3^l = 40$ states in 4 calls.
-# 2. SG-D3QN's code blends with fixed halves instead (`plan(..., blend="half")`). Check the
+# 3. SG-D3QN's code blends with fixed halves instead (`plan(..., blend="half")`). Check the
 #    docstring's claim that the two readings agree at $d = 2$, and see that they differ at $d = 3$.
-#
-# The cell below checks both.
 
 # %%
+from mibe_lab.exercises import check_eq25_blend, solutions
+
+
+def eq25_blend(q, reward, child_value, depth, gamma_bar, terminal):
+    raise NotImplementedError  # your code here
+
+
+passed = check_eq25_blend(eq25_blend)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.eq25_blend`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_eq25_blend(solutions.eq25_blend)
+# 2. and 3.
 rows_seen = []
 
 

@@ -29,8 +29,7 @@
 #    transitions, the same for every method: `updates_per_step` over `num_envs`; the recipe study
 #    below chose 2). Value networks (CADRL,
 #    LSTM-RL, SARL) regress $V(s) \leftarrow r + \bar\gamma V_{target}(s')$; Q networks (RGL, SG-DQN,
-#    MIBE) use double-DQN targets (the online network picks the next action, the target network values
-#    it, which curbs the overestimation of a plain max) $Q(s,a) \leftarrow r + \bar\gamma\, Q_{target}(s', \arg\max_{a'}
+#    MIBE) use **double-DQN** targets (below) $Q(s,a) \leftarrow r + \bar\gamma\, Q_{target}(s', \arg\max_{a'}
 #    Q(s', a'))$, with the discount of eq. 4, $\bar\gamma = \gamma^{\Delta t \cdot v_{pref}}$,
 #    $\gamma = 0.9$. The state predictor (the environment model of the tree search, eq. 25) learns
 #    from the same transitions.
@@ -38,6 +37,14 @@
 #    crowds), acting exactly as at test time (with its tree search); the best validation success is
 #    kept as `best.pt`, and `last.pt` every 200 episodes lets an
 #    interrupted run resume where it stopped.
+#
+# **Double DQN** (van Hasselt, Guez and Silver, 2016). The plain DQN target
+# $r + \bar\gamma \max_{a'} Q_{target}(s', a')$ uses the same noisy estimates to *choose* the next action
+# and to *value* it; the max of noisy values is biased upwards, and the bias compounds through
+# bootstrapping. Double DQN chooses with the online network and values with the target network (a
+# copy updated less often), $y = r + \bar\gamma\, Q_{target}\big(s', \arg\max_{a'} Q_{online}(s', a')\big)$,
+# with no future after a terminal step: an action whose value is overestimated by one network is
+# rarely overestimated by the other.
 #
 # The methods differ only in their network, their reward and how they act (`mibe_lab.train.methods`).
 #
@@ -60,6 +67,9 @@ from mibe_lab.train import methods
 from mibe_lab.train.methods import LEARNED_METHODS, default_config
 from mibe_lab.train.trainer import Trainer
 from mibe_lab.viz.curves import plot_learning_curve, plot_logs
+from mibe_lab.viz.notebook import compact_figures
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 torch.set_num_threads(1)  # small networks: one thread is fastest
 print("fast mode:", settings.FAST)
@@ -211,8 +221,40 @@ Markdown(report())
 #   checkpoint, as the CrowdNav family does, and never look at the test crowds while training.
 # * **Imitation helps the value methods start.** CADRL, LSTM-RL, SARL and RGL begin after imitating
 #   2000 ORCA episodes, so their first validation is already far from zero.
+
+# %% [markdown]
+# ## Summary
+# * One loop trains every learned method: batched collection with epsilon-greedy exploration, a replay
+#   buffer of history windows, two gradient steps per batched step, validation on fixed crowds and
+#   resumable checkpoints.
+# * Q methods regress double-DQN targets with the discount of eq. 4; value methods regress $V$.
+# * Every method gets the same experience (10,000 episodes); what is not pinned down by the paper
+#   (memory, update ratio) was decided on validation crowds by the recipe study.
+# * Validation curves are noisy and some runs drift: the shipped weights are the best validation
+#   checkpoint, and the test tables (notebook 11) are the numbers to read.
 #
 # ## Exercises
-# 1. Train SG-DQN instead (`default_config("sg_dqn", ...)`) with the same small budget: does its
+# 1. **The double-DQN target.** Write `double_dqn_target(reward, q_online_next, q_target_next,
+#    terminal, gamma_bar)` for a minibatch: `reward`, `terminal` `(B,)`, the next states' Q values
+#    `(B, A)` from both networks. `check_double_dqn_target` checks it against the formula above.
+# 2. Train SG-DQN instead (`default_config("sg_dqn", ...)`) with the same small budget: does its
 #    training success rise faster than MIBE-DRL's? Which of the three switches differ between them?
-# 2. Set `epsilon_decay_episodes` to the live run's budget and compare the curves.
+# 3. Set `epsilon_decay_episodes` to the live run's budget and compare the curves.
+
+# %%
+from mibe_lab.exercises import check_double_dqn_target, solutions
+
+
+def double_dqn_target(reward, q_online_next, q_target_next, terminal, gamma_bar):
+    raise NotImplementedError  # your code here
+
+
+passed = check_double_dqn_target(double_dqn_target)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.double_dqn_target`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_double_dqn_target(solutions.double_dqn_target)

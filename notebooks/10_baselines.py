@@ -46,7 +46,10 @@ from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import run_case
 from mibe_lab.policies import METHODS, make_policy
 from mibe_lab.results import checkpoint_path, read_table
+from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.trajectories import episode_case, plot_comparison
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 torch.set_num_threads(1)
 config = scenario_config("general_dense")
@@ -123,9 +126,32 @@ plot_metric_bars(table, title="general dense, 500 test episodes")
 #   **action** (one-step lookahead or Q with shallow tree search).
 # * They share everything else with MIBE-DRL here: simulator, actions, training loop, budget per
 #   run, test crowds, so the tables compare the methods and not their code bases.
-#
+
+# %% [markdown]
 # ## Exercises
-# 1. Swap the scene: `scenario_config("dense")` with the dense checkpoints (where shipped): which
+# 1. **One-step lookahead.** Write `lookahead_action(reward, next_value, terminal, gamma_bar)`: the
+#    index of the action with the largest $r(s, a) + \bar\gamma V(s'_a)$ over the 81 propagated
+#    states, with no future for an action that ends the episode (a collision or the goal).
+#    `check_lookahead_action` checks it.
+# 2. Swap the scene: `scenario_config("dense")` with the dense checkpoints (where shipped): which
 #    baseline degrades most with 10 humans?
-# 2. SARL with the humans' velocities zeroed in its input (edit `humans[:, :, 2:4]` before `act`):
+# 3. SARL with the humans' velocities zeroed in its input (edit `humans[:, :, 2:4]` before `act`):
 #    how much does its trajectory change?
+
+# %%
+from mibe_lab.exercises import check_lookahead_action, solutions
+
+
+def lookahead_action(reward, next_value, terminal, gamma_bar):
+    raise NotImplementedError  # your code here
+
+
+passed = check_lookahead_action(lookahead_action)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.lookahead_action`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_lookahead_action(solutions.lookahead_action)

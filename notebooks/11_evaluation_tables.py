@@ -37,14 +37,17 @@
 # %%
 # %matplotlib inline
 import torch
-from IPython.display import Image, Markdown, display
+from IPython.display import Markdown, display
 
 from mibe_lab import settings
 from mibe_lab.comparison import claims_markdown
 from mibe_lab.evaluate import format_table
 from mibe_lab.reproduce import BATCH, evaluate_job, plan_jobs
 from mibe_lab.results import read_episodes, read_table, results_dir
+from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.results_plot import plot_metric_bars
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 torch.set_num_threads(1)
 print("fast mode:", settings.FAST)
@@ -76,13 +79,12 @@ plot_metric_bars(table2, keys=("success_rate", "nav_time", "safe_rate", "nav_tim
 # %% [markdown]
 # ## Figs 7-8: one test case, every method
 # Test case 0 of each scene, drawn by `make reproduce` in the paper's style (time labels every 4 s,
-# humans' starts as pentagons, turning points as squares).
-
-# %%
-display(Image(filename=str(results_dir() / "fig7_general_dense.png"), width=900))
-
-# %%
-display(Image(filename=str(results_dir() / "fig8_dense.png"), width=900))
+# humans' starts as pentagons, turning points as squares). The shipped files
+# `data/results/fig7_general_dense.png` and `fig8_dense.png`, shown by reference:
+#
+# ![Fig. 7: test case 0 of the general dense scene, every method](../data/results/fig7_general_dense.png)
+#
+# ![Fig. 8: test case 0 of the dense scene, every method](../data/results/fig8_dense.png)
 
 # %% [markdown]
 # ## Three training seeds
@@ -141,8 +143,45 @@ for job in [j for j in plan_jobs("general_dense") if j.planning is None and "_se
 display(Markdown(claims_markdown()))
 
 # %% [markdown]
+# ## Summary
+# * Tables 1-2 score every method on the same 500 test crowds per scene: rates with 95% Wilson
+#   intervals, navigation time with the interval of its mean, the safety rate over steps and the
+#   time's standard deviation.
+# * The stored numbers come from the shipped models: re-running the first batch of test episodes
+#   reproduces them episode by episode.
+# * Three training seeds show how far one run can move a method; a gap between two methods smaller
+#   than that spread is not a finding.
+# * `mibe_lab.comparison` checks the paper's claims with intervals; `data/results/comparison.md`
+#   discusses where we differ.
+#
 # ## Exercises
-# 1. The safety rate's interval is narrow because it counts steps, and steps of one episode are not
-#    independent. Recompute it per episode from `read_episodes` (`min_separation > 0.2`) and compare.
+# 1. **A per-episode safety rate.** The safety rate's interval is narrow because it counts steps, and
+#    steps of one episode are not independent. Write `episode_safety(min_separation, d_safe)`: the
+#    fraction of episodes whose closest approach stays farther than $d_{safe}$, with its Wilson
+#    interval, as `(rate, low, high)`. `check_episode_safety` checks it; then apply it to
+#    `read_episodes` (`min_separation`) and compare with the tables' step-based rate.
 # 2. Evaluate one checkpoint with a different planning depth: `mibe-lab evaluate --method mibe
 #    --checkpoint data/checkpoints/general_dense/mibe.pt --planning-depth 3 --episodes 100`.
+
+# %%
+from mibe_lab.exercises import check_episode_safety, solutions
+
+
+def episode_safety(min_separation, d_safe):
+    raise NotImplementedError  # your code here
+
+
+passed = check_episode_safety(episode_safety)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.episode_safety`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_episode_safety(solutions.episode_safety)
+episodes = read_episodes("general_dense")
+print("general dense, 500 test episodes: safe episodes (closest approach > 0.2 m) against safe steps")
+for label, row in table1.items():
+    rate, low, high = solutions.episode_safety([e["min_separation"] for e in episodes[label]], 0.2)
+    print(f"{label:8s} episodes {rate:.3f} [{low:.3f}, {high:.3f}] | steps {row['safe_rate']:.3f}")

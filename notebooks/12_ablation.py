@@ -33,15 +33,18 @@
 # %matplotlib inline
 import matplotlib.pyplot as plt
 import torch
-from IPython.display import Image, Markdown, display
+from IPython.display import Markdown, display
 
 from mibe_lab import settings
 from mibe_lab.comparison import claims
 from mibe_lab.evaluate import format_table
-from mibe_lab.results import ABLATION_FIELDS, read_table, results_dir, training_log
+from mibe_lab.results import ABLATION_FIELDS, read_table, training_log
 from mibe_lab.train.methods import ABLATIONS
 from mibe_lab.viz.curves import plot_logs
+from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.results_plot import ablation_explorer, ablation_view, plot_metric_bars
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 torch.set_num_threads(1)
 print("fast mode:", settings.FAST)
@@ -84,10 +87,9 @@ for c in claims():
 # %% [markdown]
 # ## Fig. 9: without and with the inductive biases
 # The same test case (0) in both scenes, the ablation baseline on the left and MIBE-DRL on the right,
-# as drawn by `make reproduce`.
-
-# %%
-display(Image(filename=str(results_dir() / "fig9_ablation.png"), width=700))
+# as drawn by `make reproduce` (`data/results/fig9_ablation.png`, shown by reference):
+#
+# ![Fig. 9: the ablation baseline and MIBE-DRL on test case 0 of both scenes](../data/results/fig9_ablation.png)
 
 # %% [markdown]
 # ## How the four networks trained
@@ -184,9 +186,41 @@ for label, name, planning in (("ORCA", "orca", None), ("SG-DQN (its own reward)"
 #   the training noise of one run (notebook 11's seed table shows its size for the full method).
 #   Action is compared on the *same* model, so its difference is the search alone.
 # * `data/results/comparison.md` discusses why our gains differ from the paper's.
+
+# %% [markdown]
+# ## Summary
+# * Each inductive bias is a switch: Network (APG + GRU + GAT or plain GAT), Reward (eq. 24 or the
+#   position reward alone) and Action (tree search or greedy); four trained models per scene, each
+#   acting both ways, give all 8 combinations and the paper's cumulative rows.
+# * A component's effect is the difference of two rows that differ only in it, read with the
+#   intervals; Action compares one model with itself, Network and Reward also carry training noise.
+# * The direction reward is as large as everything the position reward pays, and it pays for
+#   following the APF force around people: it makes the robot safer and slower.
 #
 # ## Exercises
-# 1. Find a test case where tree search changes the outcome of the baseline network
+# 1. **The discounted return.** Write `discounted_return(rewards, gamma_bar)`:
+#    $\sum_k \bar\gamma^k r_k$ over one episode's rewards, the first step undiscounted (what the
+#    learner maximises, and what `rewards.discounted_terms` sums per term). `check_discounted_return`
+#    checks it.
+# 2. Find a test case where tree search changes the outcome of the baseline network
 #    (`ablation_view(..., network=False, reward=False, action=...)` for cases 0-19).
-# 2. Which switch changes the safety rate most in the dense scene, and is that difference larger
+# 3. Which switch changes the safety rate most in the dense scene, and is that difference larger
 #    than the intervals?
+
+# %%
+from mibe_lab.exercises import check_discounted_return, solutions
+
+
+def discounted_return(rewards, gamma_bar):
+    raise NotImplementedError  # your code here
+
+
+passed = check_discounted_return(discounted_return)
+
+# %% [markdown]
+# ### Solution
+# A worked answer is `mibe_lab.exercises.solutions.discounted_return`; the hidden cell below checks it with the same checker (expand it once you have tried).
+
+# %% jupyter={"source_hidden": true}
+# NBVAL_CHECK_OUTPUT
+assert check_discounted_return(solutions.discounted_return)

@@ -46,7 +46,10 @@ from mibe_lab.reproduce import FIGURE_CASE
 from mibe_lab.results import checkpoint_path, read_table
 from mibe_lab.sim.actions import action_table
 from mibe_lab.viz.explorer import draw_scene, slider_explorer
+from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.trajectories import episode_case, plot_comparison
+
+compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 torch.set_num_threads(1)  # small networks: one thread is fastest
 GENERAL, DENSE = scenario_config("general_dense"), scenario_config("dense")

@@ -18,6 +18,7 @@ from mibe_lab.viz.notebook import RUN_METADATA, strip_run_metadata
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 IPYNB = sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))
+MAX_TOTAL_BYTES = 2_000_000
 FIX = "run `make notebooks-sync` (jupytext --sync) and commit both files"
 
 
@@ -58,6 +59,17 @@ def test_no_run_metadata(path):
     notebook = json.loads(path.read_text(encoding="utf-8"))
     assert not strip_run_metadata(notebook), (
         f"{path.name} stores cell run metadata ({', '.join(RUN_METADATA)}): {FIX}"
+    )
+
+
+def test_all_notebooks_together_are_small():
+    sizes = {p.name: p.stat().st_size for p in IPYNB}
+    total = sum(sizes.values())
+    largest = ", ".join(f"{n} {s / 1e6:.2f} MB" for n, s in sorted(sizes.items(), key=lambda x: -x[1])[:3])
+    assert total <= MAX_TOTAL_BYTES, (
+        f"the notebooks weigh {total / 1e6:.2f} MB together (limit {MAX_TOTAL_BYTES / 1e6:.0f} MB; "
+        f"largest: {largest}): show shipped figures by reference and keep `compact_figures()` "
+        "in the first cell"
     )
 
 
