@@ -36,11 +36,18 @@ TARGET_MINUTES = 3.0
 
 def _policy(checkpoint: Path, config, width: int, depth: int) -> QPlanningPolicy:
     if checkpoint.exists():
-        return policy_from_checkpoint(checkpoint, config, method="mibe", planning_width=width,
-                                      planning_depth=depth)
+        return policy_from_checkpoint(
+            checkpoint, config, method="mibe", planning_width=width, planning_depth=depth
+        )
     torch.manual_seed(0)
-    return QPlanningPolicy(MIBE().eval(), ConstantVelocityPredictor(dt=config.time_step), config,
-                           RewardConfig(), PlanConfig(width=width, depth=depth), gamma=TrainConfig().gamma)
+    return QPlanningPolicy(
+        MIBE().eval(),
+        ConstantVelocityPredictor(dt=config.time_step),
+        config,
+        RewardConfig(),
+        PlanConfig(width=width, depth=depth),
+        gamma=TrainConfig().gamma,
+    )
 
 
 def main() -> None:
@@ -53,12 +60,17 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     config = scenario_config("general_dense")
-    weights = (f"checkpoint {args.checkpoint}" if args.checkpoint.exists() else
-               f"RANDOM weights (torch.manual_seed(0)) + constant-velocity predictor: no checkpoint "
-               f"at {args.checkpoint}")
+    weights = (
+        f"checkpoint {args.checkpoint}"
+        if args.checkpoint.exists()
+        else f"RANDOM weights (torch.manual_seed(0)) + constant-velocity predictor: no checkpoint "
+        f"at {args.checkpoint}"
+    )
     print(f"MIBE on {args.episodes} general_dense test episodes (batch {args.batch_size}); {weights}")
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} thread; {os.cpu_count()} CPUs, "
-          f"load average {os.getloadavg()[0]:.2f} before")
+    print(
+        f"torch {torch.__version__}, {torch.get_num_threads()} thread; {os.cpu_count()} CPUs, "
+        f"load average {os.getloadavg()[0]:.2f} before"
+    )
     for depth in args.depths:
         policy = _policy(args.checkpoint, config, args.width, depth)
         start = time.perf_counter()
@@ -67,12 +79,18 @@ def main() -> None:
         m = compute_metrics(records)
         verdict = "met" if seconds <= 60 * TARGET_MINUTES else "MISSED"
         target = f" (target <= {TARGET_MINUTES:g} min: {verdict})" if depth == 5 else ""
-        print(f"\nw = {args.width}, d = {depth}: {seconds / 60:.2f} min = {args.episodes / seconds:.2f} "
-              f"episodes/s{target}")
-        print(f"  {int(records.steps.sum()):,} episode steps ({records.steps.sum() / seconds:,.0f}/s), "
-              f"longest episode {int(records.steps.max())} steps, mean {np.mean(records.steps):.1f}")
-        print(f"  success {m['success_rate']:.3f}, collision {m['collision_rate']:.3f}, "
-              f"timeout {m['timeout_rate']:.3f}; load average now {os.getloadavg()[0]:.2f}")
+        print(
+            f"\nw = {args.width}, d = {depth}: {seconds / 60:.2f} min = {args.episodes / seconds:.2f} "
+            f"episodes/s{target}"
+        )
+        print(
+            f"  {int(records.steps.sum()):,} episode steps ({records.steps.sum() / seconds:,.0f}/s), "
+            f"longest episode {int(records.steps.max())} steps, mean {np.mean(records.steps):.1f}"
+        )
+        print(
+            f"  success {m['success_rate']:.3f}, collision {m['collision_rate']:.3f}, "
+            f"timeout {m['timeout_rate']:.3f}; load average now {os.getloadavg()[0]:.2f}"
+        )
 
 
 if __name__ == "__main__":

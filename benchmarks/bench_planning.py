@@ -44,12 +44,14 @@ class _StandInQ(torch.nn.Module):
 
     def __init__(self, width: int = 64) -> None:
         super().__init__()
-        self.embed = torch.nn.Sequential(torch.nn.Linear(13, 150), torch.nn.ReLU(),
-                                         torch.nn.Linear(150, width), torch.nn.ReLU())
+        self.embed = torch.nn.Sequential(
+            torch.nn.Linear(13, 150), torch.nn.ReLU(), torch.nn.Linear(150, width), torch.nn.ReLU()
+        )
         self.gru = torch.nn.GRUCell(width, width)
         self.score = torch.nn.Linear(width, 1)
-        self.head = torch.nn.Sequential(torch.nn.Linear(width, 128), torch.nn.ReLU(),
-                                        torch.nn.Linear(128, 81))
+        self.head = torch.nn.Sequential(
+            torch.nn.Linear(width, 128), torch.nn.ReLU(), torch.nn.Linear(128, 81)
+        )
 
     def q_values(self, robot, humans, mask=None, hidden=None):
         b, t, n, _ = humans.shape
@@ -92,8 +94,9 @@ def _times(fn, repeats: int) -> np.ndarray:
 
 
 def _policy(net, predictor, config, depth: int, width: int = 2) -> QPlanningPolicy:
-    return QPlanningPolicy(net, predictor, config, RewardConfig(), PlanConfig(width=width, depth=depth),
-                           gamma=0.9)
+    return QPlanningPolicy(
+        net, predictor, config, RewardConfig(), PlanConfig(width=width, depth=depth), gamma=0.9
+    )
 
 
 def _breakdown(policy: QPlanningPolicy, robot, humans, repeats: int) -> dict[str, float]:
@@ -106,6 +109,7 @@ def _breakdown(policy: QPlanningPolicy, robot, humans, repeats: int) -> dict[str
             out = fn(*args, **kwargs)
             spent[name] += (time.perf_counter() - start) * 1e3
             return out
+
         return wrapper
 
     policy.q_fn = timed("Q network (incl. featurize)", policy.q_fn)
@@ -125,32 +129,38 @@ def main() -> None:
     torch.set_num_threads(1)
     net, predictor, what = _networks()
     config = scenario_config("general_dense" if args.humans == 5 else "dense")
-    print(f"networks: {what}; {args.humans} humans; torch {torch.__version__}, 1 thread; "
-          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs (other processes slow "
-          "the median: compare the minimum)")
+    print(
+        f"networks: {what}; {args.humans} humans; torch {torch.__version__}, 1 thread; "
+        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs (other processes slow "
+        "the median: compare the minimum)"
+    )
 
     robot, humans = _states(1, args.humans)
     policy = _policy(net, predictor, config, depth=5)
     t = _times(lambda: policy.act(robot, humans), args.repeats)
-    print(f"\nbatch 1, w=2, d=5: median {np.median(t):.2f} ms, min {t.min():.2f} ms, "
-          f"p90 {np.percentile(t, 90):.2f} ms per decision (target <= 10 ms)")
-    for name, ms in _breakdown(_policy(net, predictor, config, depth=5), robot, humans,
-                               args.repeats).items():
+    print(
+        f"\nbatch 1, w=2, d=5: median {np.median(t):.2f} ms, min {t.min():.2f} ms, "
+        f"p90 {np.percentile(t, 90):.2f} ms per decision (target <= 10 ms)"
+    )
+    for name, ms in _breakdown(_policy(net, predictor, config, depth=5), robot, humans, args.repeats).items():
         print(f"  {name:34s} {ms:6.2f} ms")
 
     robot16, humans16 = _states(16, args.humans)
     policy = _policy(net, predictor, config, depth=5)
     t16 = _times(lambda: policy.act(robot16, humans16), max(args.repeats // 4, 10))
-    print(f"\nbatch 16, w=2, d=5: median {np.median(t16):.2f} ms per call = "
-          f"{16 / np.median(t16) * 1e3:,.0f} decisions/s (best {16 / t16.min() * 1e3:,.0f}/s; "
-          f"batch 1: {1 / np.median(t) * 1e3:,.0f}/s)")
+    print(
+        f"\nbatch 16, w=2, d=5: median {np.median(t16):.2f} ms per call = "
+        f"{16 / np.median(t16) * 1e3:,.0f} decisions/s (best {16 / t16.min() * 1e3:,.0f}/s; "
+        f"batch 1: {1 / np.median(t) * 1e3:,.0f}/s)"
+    )
 
     print("\nbatch 1, w=2:  depth | median ms | min ms | p90 ms")
     for depth in range(1, 6):
         policy = _policy(net, predictor, config, depth=depth)
         t = _times(lambda policy=policy: policy.act(robot, humans), args.repeats)
-        print(f"               {depth:5d} | {np.median(t):9.2f} | {t.min():6.2f} | "
-              f"{np.percentile(t, 90):6.2f}")
+        print(
+            f"               {depth:5d} | {np.median(t):9.2f} | {t.min():6.2f} | {np.percentile(t, 90):6.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -102,33 +102,44 @@ def bench_reset(humans: int, batch: int = 256) -> float:
 
 def compile_time() -> float:
     """Wall time of the first ORCA call in a fresh process with an empty numba cache."""
-    code = ("import time, numpy as np; t = time.perf_counter();"
-            "from mibe_lab.sim.orca import orca_velocities as f;"
-            "f(np.zeros((1, 2, 2)) + [[[0, 0], [1, 0]]], np.zeros((1, 2, 2)), np.zeros((1, 2, 2)),"
-            "np.full((1, 2), 0.3), np.ones((1, 2)));"
-            "print(time.perf_counter() - t)")
+    code = (
+        "import time, numpy as np; t = time.perf_counter();"
+        "from mibe_lab.sim.orca import orca_velocities as f;"
+        "f(np.zeros((1, 2, 2)) + [[[0, 0], [1, 0]]], np.zeros((1, 2, 2)), np.zeros((1, 2, 2)),"
+        "np.full((1, 2), 0.3), np.ones((1, 2)));"
+        "print(time.perf_counter() - t)"
+    )
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                             check=True)
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        )
     return float(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
     assert orca_velocities is not None
     print(f"numba compile + import (fresh cache): {compile_time():.2f} s")
-    print(f"{'humans':>6} {'batch':>6} {'ORCA env-steps/s':>18} {'full step (still)':>18} "
-          f"{'full step (ORCA robot)':>23}")
+    print(
+        f"{'humans':>6} {'batch':>6} {'ORCA env-steps/s':>18} {'full step (still)':>18} "
+        f"{'full step (ORCA robot)':>23}"
+    )
     for humans in SCENES:
         for batch in BATCHES:
-            print(f"{humans:>6} {batch:>6} {bench_orca(batch, humans):>18,.0f} "
-                  f"{bench_step(batch, humans):>18,.0f} {bench_step(batch, humans, 'orca'):>23,.0f}")
+            print(
+                f"{humans:>6} {batch:>6} {bench_orca(batch, humans):>18,.0f} "
+                f"{bench_step(batch, humans):>18,.0f} {bench_step(batch, humans, 'orca'):>23,.0f}"
+            )
     print("CrowdNav reference (full loop, ORCA robot, batch 1): 3,535 (5 humans), 1,429 (10)")
-    print(f"{'humans':>6} {'ORCA robot act, batch 1 (us)':>29} {'env.step (us)':>14} "
-          f"{'reset per episode, batch 256 (us)':>34}")
+    print(
+        f"{'humans':>6} {'ORCA robot act, batch 1 (us)':>29} {'env.step (us)':>14} "
+        f"{'reset per episode, batch 256 (us)':>34}"
+    )
     for humans in SCENES:
-        print(f"{humans:>6} {bench_robot_act(humans):>29.1f} {bench_env_step(humans):>14.1f} "
-              f"{bench_reset(humans):>34.1f}")
+        print(
+            f"{humans:>6} {bench_robot_act(humans):>29.1f} {bench_env_step(humans):>14.1f} "
+            f"{bench_reset(humans):>34.1f}"
+        )
 
 
 if __name__ == "__main__":

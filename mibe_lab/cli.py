@@ -21,12 +21,19 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.checkpoint is not None:
         from mibe_lab.policies.loading import policy_from_checkpoint
 
-        policy = policy_from_checkpoint(args.checkpoint, config, method=args.method,
-                                        planning_depth=args.planning_depth,
-                                        planning_width=args.planning_width, memory=args.memory)
+        policy = policy_from_checkpoint(
+            args.checkpoint,
+            config,
+            method=args.method,
+            planning_depth=args.planning_depth,
+            planning_width=args.planning_width,
+            memory=args.memory,
+        )
     elif args.method != "orca":
-        raise ValueError(f"method {args.method!r} is learned: pass --checkpoint PATH "
-                         "(e.g. data/checkpoints/<scene>/<method>.pt or runs/NAME/best.pt)")
+        raise ValueError(
+            f"method {args.method!r} is learned: pass --checkpoint PATH "
+            "(e.g. data/checkpoints/<scene>/<method>.pt or runs/NAME/best.pt)"
+        )
     else:
         policy = make_policy(args.method, config)
     if not args.shield and (args.shield_horizon is not None or args.shield_margin is not None):
@@ -35,8 +42,11 @@ def _evaluate(args: argparse.Namespace) -> int:
         from mibe_lab.config import ShieldConfig
         from mibe_lab.policies.shield import Shielded
 
-        shield = {k: v for k, v in (("horizon_steps", args.shield_horizon),
-                                    ("margin", args.shield_margin)) if v is not None}
+        shield = {
+            k: v
+            for k, v in (("horizon_steps", args.shield_horizon), ("margin", args.shield_margin))
+            if v is not None
+        }
         policy = Shielded(policy, config, ShieldConfig(**shield))
     records = run_episodes(policy, config, args.episodes, phase=args.phase, seed=args.seed)
     metrics = compute_metrics(records)
@@ -58,11 +68,20 @@ def _train(args: argparse.Namespace) -> int:
     from mibe_lab.train.methods import run_config
     from mibe_lab.train.trainer import Trainer
 
-    overrides = {k: v for k, v in (("episodes", args.episodes), ("max_minutes", args.max_minutes),
-                                   ("num_envs", args.num_envs)) if v is not None}
+    overrides = {
+        k: v
+        for k, v in (
+            ("episodes", args.episodes),
+            ("max_minutes", args.max_minutes),
+            ("num_envs", args.num_envs),
+        )
+        if v is not None
+    }
     if args.resume and args.set:
-        raise ValueError(f"--set {' '.join(args.set)} with --resume: a resumed run keeps its config "
-                         "(only --episodes, --max-minutes and --num-envs may change)")
+        raise ValueError(
+            f"--set {' '.join(args.set)} with --resume: a resumed run keeps its config "
+            "(only --episodes, --max-minutes and --num-envs may change)"
+        )
     if args.resume:
         # the run's own config, with only the budget flags given here changed
         from mibe_lab.checkpoint import checkpoint_config, load_checkpoint
@@ -70,9 +89,15 @@ def _train(args: argparse.Namespace) -> int:
         stored = checkpoint_config(load_checkpoint(args.out / "last.pt", method=args.method))
         config = dataclasses.replace(stored, train=dataclasses.replace(stored.train, **overrides))
     else:
-        config = run_config(args.method, args.scenario, args.seed,
-                            multi_interaction=not args.no_multi_interaction,
-                            reward_kind=args.reward_kind, budget=overrides, set_items=args.set)
+        config = run_config(
+            args.method,
+            args.scenario,
+            args.seed,
+            multi_interaction=not args.no_multi_interaction,
+            reward_kind=args.reward_kind,
+            budget=overrides,
+            set_items=args.set,
+        )
     trainer = Trainer(config, args.out, resume=args.resume, progress=not args.no_progress)
     summary = trainer.train()
     from mibe_lab.viz.curves import plot_learning_curve
@@ -108,8 +133,15 @@ def _reproduce(args: argparse.Namespace) -> int:
             os.environ["MIBE_LAB_DATA"] = str(settings.CAMPAIGN_DIR)
             settings.DATA_DIR = settings.CAMPAIGN_DIR
         episodes = args.episodes or settings.fast_or(500, 50)
-        reproduce(Path(args.out), episodes=episodes, jobs=args.jobs, backend=args.backend,
-                  address=args.address, shield=args.shield, all_seeds=args.all_seeds)
+        reproduce(
+            Path(args.out),
+            episodes=episodes,
+            jobs=args.jobs,
+            backend=args.backend,
+            address=args.address,
+            shield=args.shield,
+            all_seeds=args.all_seeds,
+        )
     except ConnectionError as error:  # an unreachable --address
         print(f"mibe-lab: error: {error}", file=sys.stderr)
         return 2
@@ -142,15 +174,30 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--checkpoint", type=Path, help="trained checkpoint of a learned method")
     ev.add_argument("--planning-depth", type=int, default=None, help="tree-search depth d")
     ev.add_argument("--planning-width", type=int, default=None, help="tree-search width w")
-    ev.add_argument("--memory", choices=("window", "episode"), default="window",
-                    help="recurrent networks: rebuild the memory from the training window at every "
-                         "step (default) or carry it through the episode")
-    ev.add_argument("--shield", action="store_true",
-                    help="wrap the policy in the safety shield (mibe_lab.policies.shield)")
-    ev.add_argument("--shield-horizon", type=int, default=None,
-                    help="shield look-ahead in time steps (default: ShieldConfig)")
-    ev.add_argument("--shield-margin", type=float, default=None,
-                    help="shield extra clearance in m (default: ShieldConfig)")
+    ev.add_argument(
+        "--memory",
+        choices=("window", "episode"),
+        default="window",
+        help="recurrent networks: rebuild the memory from the training window at every "
+        "step (default) or carry it through the episode",
+    )
+    ev.add_argument(
+        "--shield",
+        action="store_true",
+        help="wrap the policy in the safety shield (mibe_lab.policies.shield)",
+    )
+    ev.add_argument(
+        "--shield-horizon",
+        type=int,
+        default=None,
+        help="shield look-ahead in time steps (default: ShieldConfig)",
+    )
+    ev.add_argument(
+        "--shield-margin",
+        type=float,
+        default=None,
+        help="shield extra clearance in m (default: ShieldConfig)",
+    )
     ev.set_defaults(func=_evaluate)
 
     tr = sub.add_parser("train", help="train a learned method (checkpoints; --resume continues)")
@@ -158,55 +205,91 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--scenario", default="general_dense", choices=sorted(PRESETS))
     tr.add_argument("--out", required=True, type=Path, help="run folder")
     tr.add_argument("--seed", type=int, default=0)
-    tr.add_argument("--resume", action="store_true",
-                    help="continue the run in --out with its own config (--episodes, --max-minutes "
-                         "and --num-envs may extend it)")
+    tr.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out with its own config (--episodes, --max-minutes "
+        "and --num-envs may extend it)",
+    )
     tr.add_argument("--episodes", type=int, default=None, help="training episodes (default 10000)")
     tr.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time")
     tr.add_argument("--num-envs", type=int, default=None, help="episodes collected side by side")
     tr.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    tr.add_argument("--no-multi-interaction", action="store_true",
-                    help="mibe ablation: plain GAT over robot/human states (no APG, no GRU)")
-    tr.add_argument("--reward-kind", choices=("mibe", "mibe_position"), default=None,
-                    help="mibe ablation: mibe_position drops the direction reward (eq. 23 only)")
-    tr.add_argument("--set", nargs="+", default=[], metavar="SECTION.FIELD=VALUE",
-                    help="override config fields, e.g. --set reward.apf_distance=centre train.lr=3e-4")
+    tr.add_argument(
+        "--no-multi-interaction",
+        action="store_true",
+        help="mibe ablation: plain GAT over robot/human states (no APG, no GRU)",
+    )
+    tr.add_argument(
+        "--reward-kind",
+        choices=("mibe", "mibe_position"),
+        default=None,
+        help="mibe ablation: mibe_position drops the direction reward (eq. 23 only)",
+    )
+    tr.add_argument(
+        "--set",
+        nargs="+",
+        default=[],
+        metavar="SECTION.FIELD=VALUE",
+        help="override config fields, e.g. --set reward.apf_distance=centre train.lr=3e-4",
+    )
     tr.set_defaults(func=_train)
 
     sp = sub.add_parser("ship", help="publish a finished run into data/ (small checkpoint + logs)")
     sp.add_argument("--run", required=True, type=Path)
     sp.add_argument("--scenario", required=True, choices=sorted(PRESETS))
-    sp.add_argument("--method", required=True,
-                    help="name to ship under: a method, an ablation (mibe_plain_position, ...) "
-                         "or a seed copy (mibe_seed1)")
+    sp.add_argument(
+        "--method",
+        required=True,
+        help="name to ship under: a method, an ablation (mibe_plain_position, ...) "
+        "or a seed copy (mibe_seed1)",
+    )
     sp.add_argument("--checkpoint", default="best.pt", help="which checkpoint of the run")
     sp.set_defaults(func=_ship)
 
     rp = sub.add_parser("reproduce", help="regenerate the result tables and figures")
     rp.add_argument("--out", default="out/reproduce", help="output folder")
-    rp.add_argument("--episodes", type=int, default=None,
-                    help="test episodes per scene (default 500; 50 in fast mode)")
+    rp.add_argument(
+        "--episodes", type=int, default=None, help="test episodes per scene (default 500; 50 in fast mode)"
+    )
     rp.add_argument("--jobs", type=int, default=2, help="processes side by side (default 2)")
-    rp.add_argument("--retrain", action="store_true",
-                    help="first train every run of the equal-experience plan (mibe_lab.retrain.PLAN: "
-                         "54 runs of 10,000 episodes; resumable) into data/campaign, then "
-                         "evaluate those checkpoints")
-    rp.add_argument("--shield", action="store_true",
-                    help="also evaluate every method of both scenes inside the safety shield "
-                         "(table_shield_<scene>)")
-    rp.add_argument("--all-seeds", action="store_true",
-                    help="evaluate the extra training seeds' checkpoints too (default: take their "
-                         "rows from data/results where the weights are unchanged)")
-    rp.add_argument("--tables-only", action="store_true",
-                    help="rebuild the tables in --out from its stored metrics, without evaluating")
-    rp.add_argument("--runs", type=Path, default=Path("runs/retrain"),
-                    help="run folders of --retrain")
-    rp.add_argument("--backend", choices=("local", "ray"), default="local",
-                    help="local: processes on this machine (default); ray: one Ray task per run and "
-                         "per evaluation (pip install -e '.[cluster]'; see environment.md)")
-    rp.add_argument("--address", default=None,
-                    help="with --backend ray: the cluster to join (auto, HOST:PORT or ray://HOST:PORT); "
-                         "default: start a local Ray with --jobs CPUs")
+    rp.add_argument(
+        "--retrain",
+        action="store_true",
+        help="first train every run of the equal-experience plan (mibe_lab.retrain.PLAN: "
+        "54 runs of 10,000 episodes; resumable) into data/campaign, then "
+        "evaluate those checkpoints",
+    )
+    rp.add_argument(
+        "--shield",
+        action="store_true",
+        help="also evaluate every method of both scenes inside the safety shield (table_shield_<scene>)",
+    )
+    rp.add_argument(
+        "--all-seeds",
+        action="store_true",
+        help="evaluate the extra training seeds' checkpoints too (default: take their "
+        "rows from data/results where the weights are unchanged)",
+    )
+    rp.add_argument(
+        "--tables-only",
+        action="store_true",
+        help="rebuild the tables in --out from its stored metrics, without evaluating",
+    )
+    rp.add_argument("--runs", type=Path, default=Path("runs/retrain"), help="run folders of --retrain")
+    rp.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local: processes on this machine (default); ray: one Ray task per run and "
+        "per evaluation (pip install -e '.[cluster]'; see environment.md)",
+    )
+    rp.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: the cluster to join (auto, HOST:PORT or ray://HOST:PORT); "
+        "default: start a local Ray with --jobs CPUs",
+    )
     rp.set_defaults(func=_reproduce)
 
     bn = sub.add_parser("bench", help="simulator throughput benchmark")

@@ -56,15 +56,16 @@ def endpoint(address: str) -> tuple[str, int] | None:
     if address == "auto":
         return None
     scheme = "ray://" if address.startswith("ray://") else ""
-    rest = address[len(scheme):]
+    rest = address[len(scheme) :]
     host, _, port = rest.rpartition(":") if ":" in rest else (rest, "", "")
     if not host or (port and not port.isdigit()):
         raise ValueError(f"address={address!r}; expected auto, HOST:PORT or ray://HOST:PORT")
     return host, int(port) if port else DEFAULT_PORTS[scheme]
 
 
-def check_address(address: str, connect_timeout_s: float = CONNECT_TIMEOUT_S,
-                  probe_timeout_s: float = PROBE_TIMEOUT_S) -> None:
+def check_address(
+    address: str, connect_timeout_s: float = CONNECT_TIMEOUT_S, probe_timeout_s: float = PROBE_TIMEOUT_S
+) -> None:
     """Raise a clear error, within the two timeouts, unless a Ray cluster answers at ``address``.
 
     ``ray.init`` itself may wait minutes on a dead address and then end the process, so the port is
@@ -79,20 +80,26 @@ def check_address(address: str, connect_timeout_s: float = CONNECT_TIMEOUT_S,
         try:
             socket.create_connection(target, timeout=connect_timeout_s).close()
         except OSError as error:
-            raise ConnectionError(f"cannot reach a Ray cluster at address {address!r} "
-                                  f"({target[0]}:{target[1]}: {error}); {hint}") from error
+            raise ConnectionError(
+                f"cannot reach a Ray cluster at address {address!r} "
+                f"({target[0]}:{target[1]}: {error}); {hint}"
+            ) from error
     probe = "import sys, ray; ray.init(address=sys.argv[1], log_to_driver=False); ray.shutdown()"
     try:
-        out = subprocess.run([sys.executable, "-c", probe, address], capture_output=True, text=True,
-                             timeout=probe_timeout_s)
+        out = subprocess.run(
+            [sys.executable, "-c", probe, address], capture_output=True, text=True, timeout=probe_timeout_s
+        )
     except subprocess.TimeoutExpired as error:
-        raise ConnectionError(f"no Ray cluster answered at address {address!r} within "
-                              f"{probe_timeout_s:.0f} s ({_last_line(error.stderr)}); {hint}; a "
-                              "cluster with token authentication needs RAY_AUTH_MODE=token and its "
-                              "token here (environment.md)") from error
+        raise ConnectionError(
+            f"no Ray cluster answered at address {address!r} within "
+            f"{probe_timeout_s:.0f} s ({_last_line(error.stderr)}); {hint}; a "
+            "cluster with token authentication needs RAY_AUTH_MODE=token and its "
+            "token here (environment.md)"
+        ) from error
     if out.returncode != 0:
-        raise ConnectionError(f"cannot connect to a Ray cluster at address {address!r} "
-                              f"({_last_line(out.stderr)}); {hint}")
+        raise ConnectionError(
+            f"cannot connect to a Ray cluster at address {address!r} ({_last_line(out.stderr)}); {hint}"
+        )
 
 
 def _last_line(stderr: str | bytes | None) -> str:
@@ -158,12 +165,16 @@ def _reason(error: Exception) -> Exception:
     return error
 
 
-def retrain_on_ray(todo: Sequence[RunSpec], runs: Path, data_dir: Path | None = None,
-                   finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
-                   address: str | None = None, num_cpus: int | None = None,
-                   progress: bool = True,
-                   find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint
-                   ) -> list[Path]:
+def retrain_on_ray(
+    todo: Sequence[RunSpec],
+    runs: Path,
+    data_dir: Path | None = None,
+    finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
+    address: str | None = None,
+    num_cpus: int | None = None,
+    progress: bool = True,
+    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint,
+) -> list[Path]:
     """Train the runs ``todo`` as Ray tasks and ``finish`` each on the driver as it returns.
 
     A progress bar counts the runs; a line per finished run gives its episodes, wall time and
@@ -188,8 +199,14 @@ def retrain_on_ray(todo: Sequence[RunSpec], runs: Path, data_dir: Path | None = 
     failures: list[str] = []
     left = [spec for spec in todo if spec not in shipped]
     with session(address, num_cpus) if left else contextlib.nullcontext():
-        bar = tqdm(total=len(todo), initial=len(shipped), desc="runs", unit="run",
-                   disable=not progress, dynamic_ncols=True)
+        bar = tqdm(
+            total=len(todo),
+            initial=len(shipped),
+            desc="runs",
+            unit="run",
+            disable=not progress,
+            dynamic_ncols=True,
+        )
         task = train_task.options(runtime_env=forwarded_env())
         pending = {task.remote(spec, str(runs.resolve())): spec for spec in left}
         try:
@@ -200,8 +217,9 @@ def retrain_on_ray(todo: Sequence[RunSpec], runs: Path, data_dir: Path | None = 
                 try:
                     wall_s = ray.get(ref)
                     shipped[spec] = ship(spec, runs, data_dir, finish)
-                    bar.write(f"done {name}: {spec.episodes} episodes in {wall_s / 60:.1f} min "
-                              f"-> {shipped[spec]}")
+                    bar.write(
+                        f"done {name}: {spec.episodes} episodes in {wall_s / 60:.1f} min -> {shipped[spec]}"
+                    )
                 except (RayError, RuntimeError, ValueError) as error:  # the others go on
                     bar.write(f"failed {name}: {_reason(error)}")
                     failures.append(name)
@@ -218,8 +236,9 @@ def retrain_on_ray(todo: Sequence[RunSpec], runs: Path, data_dir: Path | None = 
     return [shipped[spec] for spec in todo if spec in shipped]
 
 
-def map_unordered(fn: Callable[..., Any], calls: Sequence[tuple], address: str | None = None,
-                  num_cpus: int | None = None) -> Iterator[Any]:
+def map_unordered(
+    fn: Callable[..., Any], calls: Sequence[tuple], address: str | None = None, num_cpus: int | None = None
+) -> Iterator[Any]:
     """``fn(*args)`` for every ``args`` of ``calls``, each a Ray task with one CPU, as they finish.
 
     ``fn`` must be importable by the workers (a module-level function of the package).

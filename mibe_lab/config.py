@@ -97,20 +97,33 @@ class EnvConfig:
             value = getattr(self, name)
             _check(isinstance(value, int) and value >= 0, f"{name}={value!r}; must be an int >= 0")
         _check(self.num_humans >= 1, f"num_humans={self.num_humans}; need at least 1 human")
-        for name in ("time_step", "time_limit", "robot_radius", "human_radius", "v_pref",
-                     "square_width", "circle_radius", "orca_time_horizon"):
+        for name in (
+            "time_step",
+            "time_limit",
+            "robot_radius",
+            "human_radius",
+            "v_pref",
+            "square_width",
+            "circle_radius",
+            "orca_time_horizon",
+        ):
             value = getattr(self, name)
             _check(value > 0, f"{name}={value!r}; must be > 0")
-        for name in ("circle_noise", "placement_gap", "orca_neighbor_dist", "orca_radius_padding",
-                     "discomfort_dist"):
+        for name in (
+            "circle_noise",
+            "placement_gap",
+            "orca_neighbor_dist",
+            "orca_radius_padding",
+            "discomfort_dist",
+        ):
             value = getattr(self, name)
             _check(value >= 0, f"{name}={value!r}; must be >= 0")
-        _check(self.placement_max_tries >= 1,
-               f"placement_max_tries={self.placement_max_tries}; must be >= 1")
-        _check(self.orca_max_neighbors >= 0,
-               f"orca_max_neighbors={self.orca_max_neighbors}; must be >= 0")
-        _check(self.time_limit >= self.time_step,
-               f"time_limit={self.time_limit}; must be >= time_step={self.time_step}")
+        _check(self.placement_max_tries >= 1, f"placement_max_tries={self.placement_max_tries}; must be >= 1")
+        _check(self.orca_max_neighbors >= 0, f"orca_max_neighbors={self.orca_max_neighbors}; must be >= 0")
+        _check(
+            self.time_limit >= self.time_step,
+            f"time_limit={self.time_limit}; must be >= time_step={self.time_step}",
+        )
 
     @property
     def num_humans(self) -> int:
@@ -127,11 +140,15 @@ GENERAL_DENSE = EnvConfig(scenario="general_dense", num_circle_humans=5, time_li
 """Paper's general dense scene: 5 circle-crossing humans who re-sample goals (25 s limit)."""
 DENSE = EnvConfig(scenario="dense", num_circle_humans=5, num_square_humans=5, time_limit=30.0)
 """Paper's dense scene: 5 circle + 5 square-crossing humans (30 s limit, as RGL/SG-D3QN)."""
-CROWDNAV_CLASSIC = EnvConfig(scenario="crowdnav_classic", num_circle_humans=5,
-                             humans_stop_at_goal=True, time_limit=25.0)
+CROWDNAV_CLASSIC = EnvConfig(
+    scenario="crowdnav_classic", num_circle_humans=5, humans_stop_at_goal=True, time_limit=25.0
+)
 """CrowdNav/SARL papers' setting: 5 circle-crossing humans who stop at their goals."""
 PRESETS: dict[str, EnvConfig] = {
-    "general_dense": GENERAL_DENSE, "dense": DENSE, "crowdnav_classic": CROWDNAV_CLASSIC}
+    "general_dense": GENERAL_DENSE,
+    "dense": DENSE,
+    "crowdnav_classic": CROWDNAV_CLASSIC,
+}
 
 
 def scenario_config(name: str, **overrides: Any) -> EnvConfig:
@@ -192,10 +209,14 @@ class RewardConfig:
             _check(getattr(self, name) > 0, f"{name}={getattr(self, name)!r}; must be > 0")
         for name in ("delta", "phi", "zeta", "vartheta"):
             _check(getattr(self, name) >= 0, f"{name}={getattr(self, name)!r}; must be >= 0")
-        _check(self.apf_distance in APF_DISTANCES,
-               f"apf_distance={self.apf_distance!r}; allowed: {APF_DISTANCES}")
-        _check(self.collision_terms in COLLISION_TERMS,
-               f"collision_terms={self.collision_terms!r}; allowed: {COLLISION_TERMS}")
+        _check(
+            self.apf_distance in APF_DISTANCES,
+            f"apf_distance={self.apf_distance!r}; allowed: {APF_DISTANCES}",
+        )
+        _check(
+            self.collision_terms in COLLISION_TERMS,
+            f"collision_terms={self.collision_terms!r}; allowed: {COLLISION_TERMS}",
+        )
 
 
 @dataclass(frozen=True)
@@ -299,16 +320,26 @@ class TrainConfig:
     def __post_init__(self) -> None:
         _check(0 < self.gamma <= 1, f"gamma={self.gamma!r}; allowed: 0 < gamma <= 1")
         _check(self.lr > 0, f"lr={self.lr!r}; must be > 0")
-        for name in ("episodes", "batch_size", "replay_size", "num_envs", "history",
-                     "eval_interval", "val_episodes", "checkpoint_interval", "target_update"):
+        for name in (
+            "episodes",
+            "batch_size",
+            "replay_size",
+            "num_envs",
+            "history",
+            "eval_interval",
+            "val_episodes",
+            "checkpoint_interval",
+            "target_update",
+        ):
             _check(getattr(self, name) >= 1, f"{name}={getattr(self, name)!r}; must be >= 1")
-        _check(0 <= self.epsilon_end <= 1 and 0 <= self.epsilon_start <= 1,
-               f"epsilon_start={self.epsilon_start!r}, epsilon_end={self.epsilon_end!r}; allowed 0..1")
+        _check(
+            0 <= self.epsilon_end <= 1 and 0 <= self.epsilon_start <= 1,
+            f"epsilon_start={self.epsilon_start!r}, epsilon_end={self.epsilon_end!r}; allowed 0..1",
+        )
         _check(self.updates_per_step >= 0, f"updates_per_step={self.updates_per_step!r}; must be >= 0")
         _check(self.memory in MEMORIES, f"memory={self.memory!r}; allowed: {MEMORIES}")
         _check(self.loss in LOSSES, f"loss={self.loss!r}; allowed: {LOSSES}")
-        _check(self.warmup_transitions >= 0,
-               f"warmup_transitions={self.warmup_transitions!r}; must be >= 0")
+        _check(self.warmup_transitions >= 0, f"warmup_transitions={self.warmup_transitions!r}; must be >= 0")
         _check(self.max_minutes >= 0, f"max_minutes={self.max_minutes!r}; must be >= 0")
 
 
@@ -336,10 +367,12 @@ class ExperimentConfig:
     train: TrainConfig = field(default_factory=TrainConfig)
 
     def __post_init__(self) -> None:
-        _check(isinstance(self.seed, int) and 0 <= self.seed < NUM_ROOT_SEEDS,
-               f"seed={self.seed!r}; allowed: an int in 0..{NUM_ROOT_SEEDS - 1} (root seed S trains on "
-               f"crowds {PHASE_SEEDS['train']} + S * {SEED_STRIDE} + i, so a larger one would reuse "
-               "validation or test crowds)")
+        _check(
+            isinstance(self.seed, int) and 0 <= self.seed < NUM_ROOT_SEEDS,
+            f"seed={self.seed!r}; allowed: an int in 0..{NUM_ROOT_SEEDS - 1} (root seed S trains on "
+            f"crowds {PHASE_SEEDS['train']} + S * {SEED_STRIDE} + i, so a larger one would reuse "
+            "validation or test crowds)",
+        )
 
     @property
     def gamma_bar(self) -> float:
@@ -357,8 +390,13 @@ class ExperimentConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ExperimentConfig:
         """Rebuild from ``to_dict`` output; unknown keys raise ``ValueError``."""
-        parts = {"env": EnvConfig, "reward": RewardConfig, "net": NetConfig, "plan": PlanConfig,
-                 "train": TrainConfig}
+        parts = {
+            "env": EnvConfig,
+            "reward": RewardConfig,
+            "net": NetConfig,
+            "plan": PlanConfig,
+            "train": TrainConfig,
+        }
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
             if key in parts:
@@ -408,20 +446,24 @@ def apply_overrides(config: ExperimentConfig, items: list[str] | tuple[str, ...]
         key, sep, text = item.partition("=")
         section, dot, name = key.strip().partition(".")
         if not sep or not dot or section not in parts:
-            raise ValueError(f"override {item!r}; expected section.field=value with section in "
-                             f"{sorted(parts)}")
+            raise ValueError(
+                f"override {item!r}; expected section.field=value with section in {sorted(parts)}"
+            )
         fields = {f.name for f in dataclasses.fields(getattr(config, section))}
         if name not in fields:
-            raise ValueError(f"override {item!r}: {section} has no field {name!r}; allowed: "
-                             f"{sorted(fields)}")
+            raise ValueError(f"override {item!r}: {section} has no field {name!r}; allowed: {sorted(fields)}")
         try:
             value = json.loads(text)
         except json.JSONDecodeError:
             value = text.strip()
         changes.setdefault(section, {})[name] = value
-    return dataclasses.replace(config, **{
-        section: dataclasses.replace(getattr(config, section), **values)
-        for section, values in changes.items()})
+    return dataclasses.replace(
+        config,
+        **{
+            section: dataclasses.replace(getattr(config, section), **values)
+            for section, values in changes.items()
+        },
+    )
 
 
 SHIELD_PREDICTIONS = ("constant_velocity", "learned")
@@ -445,9 +487,14 @@ class ShieldConfig:
     Q policy's state predictor, or one passed to the shield; one network call per step)."""
 
     def __post_init__(self) -> None:
-        _check(isinstance(self.horizon_steps, int) and not isinstance(self.horizon_steps, bool)
-               and self.horizon_steps >= 1,
-               f"shield horizon_steps={self.horizon_steps!r}; must be an int >= 1")
+        _check(
+            isinstance(self.horizon_steps, int)
+            and not isinstance(self.horizon_steps, bool)
+            and self.horizon_steps >= 1,
+            f"shield horizon_steps={self.horizon_steps!r}; must be an int >= 1",
+        )
         _check(self.margin >= 0, f"shield margin={self.margin!r}; must be >= 0")
-        _check(self.prediction in SHIELD_PREDICTIONS,
-               f"shield prediction={self.prediction!r}; allowed: {SHIELD_PREDICTIONS}")
+        _check(
+            self.prediction in SHIELD_PREDICTIONS,
+            f"shield prediction={self.prediction!r}; allowed: {SHIELD_PREDICTIONS}",
+        )

@@ -30,16 +30,23 @@ from mibe_lab.sim.events import StepEvents
 
 
 def _observation_space(num_humans: int) -> spaces.Dict:
-    return spaces.Dict({
-        "robot": spaces.Box(-np.inf, np.inf, (ROBOT_DIM,), np.float64),
-        "humans": spaces.Box(-np.inf, np.inf, (num_humans, HUMAN_DIM), np.float64),
-    })
+    return spaces.Dict(
+        {
+            "robot": spaces.Box(-np.inf, np.inf, (ROBOT_DIM,), np.float64),
+            "humans": spaces.Box(-np.inf, np.inf, (num_humans, HUMAN_DIM), np.float64),
+        }
+    )
 
 
 def _infos(events: StepEvents, sim: CrowdSim) -> dict[str, np.ndarray]:
-    return {"collision": events.collision, "success": events.success,
-            "timeout": events.timeout, "discomfort": events.discomfort,
-            "min_separation": events.min_separation, "time": sim.time.copy()}
+    return {
+        "collision": events.collision,
+        "success": events.success,
+        "timeout": events.timeout,
+        "discomfort": events.discomfort,
+        "min_separation": events.min_separation,
+        "time": sim.time.copy(),
+    }
 
 
 class _BatchStepper:
@@ -52,11 +59,18 @@ class _BatchStepper:
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, StepEvents]:
         c = self.config
         before_robot, before_humans = self.sim.robot.copy(), self.sim.humans.copy()
-        velocity, theta = action_velocities(np.asarray(actions), self.sim.robot[:, 8], c.v_pref,
-                                            c.kinematics)
+        velocity, theta = action_velocities(np.asarray(actions), self.sim.robot[:, 8], c.v_pref, c.kinematics)
         events = self.sim.step(velocity, theta)
-        rewards = reward_fn(self.reward_config, before_robot, before_humans, self.sim.robot,
-                            self.sim.humans, events, c.time_step, validate=False)  # the sim's own
+        rewards = reward_fn(
+            self.reward_config,
+            before_robot,
+            before_humans,
+            self.sim.robot,
+            self.sim.humans,
+            events,
+            c.time_step,
+            validate=False,
+        )  # the sim's own
         return np.asarray(rewards, dtype=np.float64), events
 
 
@@ -103,8 +117,9 @@ class CrowdNavVectorEnv(VectorEnv):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, config: EnvConfig | None = None,
-                 reward_config: RewardConfig | None = None):
+    def __init__(
+        self, num_envs: int, config: EnvConfig | None = None, reward_config: RewardConfig | None = None
+    ):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r}; must be an int >= 1")
         self.num_envs = int(num_envs)

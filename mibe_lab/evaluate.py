@@ -25,8 +25,7 @@ from mibe_lab.policies.base import Policy
 from mibe_lab.rollout import rollout
 from mibe_lab.sim.crowd import CrowdSim
 
-METRIC_KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std",
-               "safe_rate")
+METRIC_KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std", "safe_rate")
 
 
 def episode_seeds(phase: str, episodes: int, seed: int = 0) -> np.ndarray:
@@ -36,11 +35,14 @@ def episode_seeds(phase: str, episodes: int, seed: int = 0) -> np.ndarray:
     if episodes < 1:
         raise ValueError(f"episodes={episodes!r}; must be >= 1")
     if not 0 <= seed < NUM_ROOT_SEEDS:
-        raise ValueError(f"seed={seed!r}; allowed 0..{NUM_ROOT_SEEDS - 1} (each offsets the seeds by "
-                         f"{SEED_STRIDE})")
+        raise ValueError(
+            f"seed={seed!r}; allowed 0..{NUM_ROOT_SEEDS - 1} (each offsets the seeds by {SEED_STRIDE})"
+        )
     if episodes > SEED_STRIDE:
-        raise ValueError(f"episodes={episodes!r}; at most {SEED_STRIDE} per phase and seed (more would "
-                         "reach the next seed's crowds)")
+        raise ValueError(
+            f"episodes={episodes!r}; at most {SEED_STRIDE} per phase and seed (more would "
+            "reach the next seed's crowds)"
+        )
     return PHASE_SEEDS[phase] + seed * SEED_STRIDE + np.arange(episodes)
 
 
@@ -76,24 +78,38 @@ class EpisodeRecords:
     turning_points: list[list[tuple[int, int, float, float]]] = field(default_factory=list)
 
 
-def run_episodes(policy: Policy, config: EnvConfig, episodes: int, *, phase: str = "test",
-                 seed: int = 0, batch_size: int = 500, record: bool = False) -> EpisodeRecords:
+def run_episodes(
+    policy: Policy,
+    config: EnvConfig,
+    episodes: int,
+    *,
+    phase: str = "test",
+    seed: int = 0,
+    batch_size: int = 500,
+    record: bool = False,
+) -> EpisodeRecords:
     """Simulate ``episodes`` fixed-seed episodes of ``policy`` in batches of ``batch_size``."""
     if batch_size < 1:
         raise ValueError(f"batch_size={batch_size!r}; must be >= 1")
     seeds = episode_seeds(phase, episodes, seed)
     parts: list[EpisodeRecords] = []
     for start in range(0, episodes, batch_size):
-        parts.append(_run_batch(policy, config, seeds[start:start + batch_size], record))
-    cat = {k: np.concatenate([getattr(p, k) for p in parts])
-           for k in ("seeds", "outcome", "time", "steps", "unsafe_steps", "min_separation")}
-    return EpisodeRecords(**cat, robot_path=sum((p.robot_path for p in parts), []),
-                          human_path=sum((p.human_path for p in parts), []),
-                          turning_points=sum((p.turning_points for p in parts), []))
+        parts.append(_run_batch(policy, config, seeds[start : start + batch_size], record))
+    cat = {
+        k: np.concatenate([getattr(p, k) for p in parts])
+        for k in ("seeds", "outcome", "time", "steps", "unsafe_steps", "min_separation")
+    }
+    return EpisodeRecords(
+        **cat,
+        robot_path=sum((p.robot_path for p in parts), []),
+        human_path=sum((p.human_path for p in parts), []),
+        turning_points=sum((p.turning_points for p in parts), []),
+    )
 
 
-def run_case(policy: Policy, config: EnvConfig, case: int, *, phase: str = "test",
-             record: bool = True) -> EpisodeRecords:
+def run_case(
+    policy: Policy, config: EnvConfig, case: int, *, phase: str = "test", record: bool = True
+) -> EpisodeRecords:
     """Simulate only episode ``case`` of ``phase`` (the ``case``-th of ``run_episodes``), alone.
 
     Alone means batch size 1: its outcome matches the batched evaluation's except where batched
@@ -122,9 +138,14 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
         if record:
             robots.append(sim.robot.copy())
             humans.append(sim.humans.copy())
-    rec = EpisodeRecords(seeds=np.asarray(seeds), outcome=outcome.astype(str),
-                         time=sim.time.copy(), steps=sim.steps.copy(), unsafe_steps=unsafe,
-                         min_separation=min_sep)
+    rec = EpisodeRecords(
+        seeds=np.asarray(seeds),
+        outcome=outcome.astype(str),
+        time=sim.time.copy(),
+        steps=sim.steps.copy(),
+        unsafe_steps=unsafe,
+        min_separation=min_sep,
+    )
     if record:
         r, h = np.stack(robots, 1), np.stack(humans, 1)
         rec.robot_path = [r[i, : sim.steps[i] + 1] for i in range(b)]
@@ -159,8 +180,9 @@ def compute_metrics(records: EpisodeRecords) -> dict[str, Any]:
     return metrics
 
 
-def format_table(rows: dict[str, dict[str, Any]], extra: tuple[str, ...] = (),
-                 trailing: tuple[str, ...] = ()) -> str:
+def format_table(
+    rows: dict[str, dict[str, Any]], extra: tuple[str, ...] = (), trailing: tuple[str, ...] = ()
+) -> str:
     """A Markdown table of metrics, one row per method, 95% intervals in brackets.
 
     ``extra`` names further columns taken from each row as they are (e.g. the ablation switches),
@@ -168,20 +190,26 @@ def format_table(rows: dict[str, dict[str, Any]], extra: tuple[str, ...] = (),
     """
     names = "".join(f" {k} |" for k in extra)
     tail = "".join(f" {k.replace('_', ' ')} |" for k in trailing)
-    head = (f"| method |{names} success | collision | timeout | nav. time (s) | safety rate | "
-            f"time std |{tail}\n|---|{'---|' * len(extra)}---|---|---|---|---|---|"
-            f"{'---|' * len(trailing)}")
+    head = (
+        f"| method |{names} success | collision | timeout | nav. time (s) | safety rate | "
+        f"time std |{tail}\n|---|{'---|' * len(extra)}---|---|---|---|---|---|"
+        f"{'---|' * len(trailing)}"
+    )
     lines = [head]
     for name, m in rows.items():
+
         def rate(key: str, m: dict[str, Any] = m) -> str:
             lo, hi = m[f"{key}_ci"]
             return f"{m[key]:.3f} [{lo:.3f}, {hi:.3f}]"
+
         lo, hi = m.get("nav_time_ci", (float("nan"), float("nan")))
         cells = "".join(f" {m[k]} |" for k in extra)
         tail = "".join(f" {m.get(k, '-')} |" for k in trailing)
-        lines.append(f"| {name} |{cells} {rate('success_rate')} | {rate('collision_rate')} | "
-                     f"{rate('timeout_rate')} | {m['nav_time']:.2f} [{lo:.2f}, {hi:.2f}] | "
-                     f"{rate('safe_rate')} | {m['nav_time_std']:.3f} |{tail}")
+        lines.append(
+            f"| {name} |{cells} {rate('success_rate')} | {rate('collision_rate')} | "
+            f"{rate('timeout_rate')} | {m['nav_time']:.2f} [{lo:.2f}, {hi:.2f}] | "
+            f"{rate('safe_rate')} | {m['nav_time_std']:.3f} |{tail}"
+        )
     return "\n".join(lines)
 
 

@@ -54,8 +54,11 @@ def check_state(robot: Any, humans: Any) -> None:
 def goal_heading(robot: Any) -> Any:
     """Angle of the robot-to-goal vector in the world frame, ``(B,)`` in rad."""
     xp = array_module(robot)
-    return xp.arctan2(robot[:, 6] - robot[:, 1], robot[:, 5] - robot[:, 0]) if xp is np else \
-        xp.atan2(robot[:, 6] - robot[:, 1], robot[:, 5] - robot[:, 0])
+    return (
+        xp.arctan2(robot[:, 6] - robot[:, 1], robot[:, 5] - robot[:, 0])
+        if xp is np
+        else xp.atan2(robot[:, 6] - robot[:, 1], robot[:, 5] - robot[:, 0])
+    )
 
 
 def rotate(x: Any, y: Any, cos: Any, sin: Any) -> tuple[Any, Any]:

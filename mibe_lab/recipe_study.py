@@ -28,8 +28,12 @@ from mibe_lab import settings
 from mibe_lab.retrain import RunSpec, retrain
 
 BASE: dict[str, Any] = {
-    "reward.apf_distance": "surface", "reward.collision_terms": "tau_only",
-    "train.memory": "episode", "train.loss": "mse", "train.lr": 1e-3, "train.updates_per_step": 1.0,
+    "reward.apf_distance": "surface",
+    "reward.collision_terms": "tau_only",
+    "train.memory": "episode",
+    "train.loss": "mse",
+    "train.lr": 1e-3,
+    "train.updates_per_step": 1.0,
     "train.history": 4,
 }
 """The recipe of every run before the study, spelled out so that the study does not depend on the
@@ -71,13 +75,20 @@ def recipe_overrides(changes: dict[str, Any]) -> tuple[str, ...]:
     return tuple(f"{k}={json.dumps(v)}" for k, v in {**BASE, **changes}.items())
 
 
-def variant_spec(variant: str, scene: str = "general_dense", seed: int = 0,
-                 episodes: int = STUDY_EPISODES) -> RunSpec:
+def variant_spec(
+    variant: str, scene: str = "general_dense", seed: int = 0, episodes: int = STUDY_EPISODES
+) -> RunSpec:
     """The run of ``variant`` on ``scene`` with training seed ``seed``."""
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r}; allowed: {list(VARIANTS)}")
-    return RunSpec(scene, f"mibe_{variant}" if seed == 0 else f"mibe_{variant}_seed{seed}", episodes,
-                   seed, recipe_overrides(VARIANTS[variant]), learner="mibe")
+    return RunSpec(
+        scene,
+        f"mibe_{variant}" if seed == 0 else f"mibe_{variant}_seed{seed}",
+        episodes,
+        seed,
+        recipe_overrides(VARIANTS[variant]),
+        learner="mibe",
+    )
 
 
 DENSE_VARIANTS: tuple[str, ...] = ("base", "window", "lr3e-4", "updates2")
@@ -101,8 +112,12 @@ PLAN: tuple[RunSpec, ...] = (
     *(variant_spec(v, "dense", 0) for v in DENSE_VARIANTS),
     *(variant_spec(v, "dense", 1) for v in DENSE_SECOND_SEED),
     *(variant_spec(v, scene, 0) for scene in ("dense", "general_dense") for v in SECOND_COMBINED),
-    *(variant_spec(v, scene, s) for scene in ("dense", "general_dense") for s in STUDY_SEEDS
-      for v in LONGER_WINDOW),
+    *(
+        variant_spec(v, scene, s)
+        for scene in ("dense", "general_dense")
+        for s in STUDY_SEEDS
+        for v in LONGER_WINDOW
+    ),
 )
 
 
@@ -142,10 +157,16 @@ def finish_run(spec: RunSpec, folder: Path, data_dir: Path | None = None) -> Pat
     target.mkdir(parents=True, exist_ok=True)
     score = score_run(folder, spec.scene)
     last = _last_row(folder / "train_log.csv")
-    score.update(scene=spec.scene, variant=variant_of(spec.name), seed=spec.seed,
-                 train_episodes=int(last["episode"]), env_steps=int(last["env_steps"]),
-                 updates=int(last["updates"]), wall_s=float(last["wall_s"]),
-                 best_val_success=_best_val(folder / "val_log.csv"))
+    score.update(
+        scene=spec.scene,
+        variant=variant_of(spec.name),
+        seed=spec.seed,
+        train_episodes=int(last["episode"]),
+        env_steps=int(last["env_steps"]),
+        updates=int(last["updates"]),
+        wall_s=float(last["wall_s"]),
+        best_val_success=_best_val(folder / "val_log.csv"),
+    )
     tmp = target / "score.json.tmp"
     tmp.write_text(json.dumps(score, indent=1, default=float))
     tmp.replace(target / "score.json")
@@ -186,17 +207,24 @@ def summarize(scores: list[dict[str, Any]]) -> dict[str, Any]:
     n, k = len(outcomes), int(ok.sum())
     t = times[ok]
     half = 1.959964 * t.std(ddof=1) / math.sqrt(len(t)) if len(t) > 1 else float("nan")
-    return {"runs": len(scores), "episodes": n, "success": k / n, "success_ci": _wilson(k, n),
-            "collision": float((outcomes == "collision").mean()),
-            "nav_time": float(t.mean()) if len(t) else float("nan"),
-            "nav_time_ci": (float(t.mean()) - half, float(t.mean()) + half) if len(t) > 1
-            else (float("nan"), float("nan")),
-            "safe_rate": float(np.mean([s["safe_rate"] for s in scores])),
-            "per_seed_success": [s["success_rate"] for s in scores],
-            "per_seed_time": [s["nav_time"] for s in scores],
-            "best_val_success": [s["best_val_success"] for s in scores],
-            "updates": [s["updates"] for s in scores], "wall_min": [s["wall_s"] / 60 for s in scores],
-            "train_episodes": [s["train_episodes"] for s in scores]}
+    return {
+        "runs": len(scores),
+        "episodes": n,
+        "success": k / n,
+        "success_ci": _wilson(k, n),
+        "collision": float((outcomes == "collision").mean()),
+        "nav_time": float(t.mean()) if len(t) else float("nan"),
+        "nav_time_ci": (float(t.mean()) - half, float(t.mean()) + half)
+        if len(t) > 1
+        else (float("nan"), float("nan")),
+        "safe_rate": float(np.mean([s["safe_rate"] for s in scores])),
+        "per_seed_success": [s["success_rate"] for s in scores],
+        "per_seed_time": [s["nav_time"] for s in scores],
+        "best_val_success": [s["best_val_success"] for s in scores],
+        "updates": [s["updates"] for s in scores],
+        "wall_min": [s["wall_s"] / 60 for s in scores],
+        "train_episodes": [s["train_episodes"] for s in scores],
+    }
 
 
 def rank(summary: dict[str, dict[str, Any]]) -> list[str]:
@@ -217,22 +245,32 @@ def load_scores(data_dir: Path | None = None) -> dict[tuple[str, str], list[dict
 def report(data_dir: Path | None = None, plan: tuple[RunSpec, ...] = PLAN) -> str:
     """The Markdown report of every shipped score, best variant first per scene."""
     groups = load_scores(data_dir)
-    lines = ["# MIBE-DRL recipe study (validation crowds only)", "",
-             f"Each run: {STUDY_EPISODES} training episodes, `best.pt` chosen on its own 100 validation "
-             "crowds (offset = its seed) with tree search w = 2, d = 5 and the run's memory, then scored "
-             f"on {HELD_OUT} held-out validation crowds (offset {HELD_OUT_OFFSET}) in the same "
-             "configuration. Success pools the seeds (Wilson 95% interval); navigation time is the "
-             "mean over successes with a 95% interval. Test crowds were not used. The intervals count "
-             "crowds only: the per-seed column shows the spread between training seeds, which can be "
-             "as large as the gaps between variants.", "",
-             "Base recipe: " + ", ".join(f"`{k}={v}`" for k, v in BASE.items()) + ".", ""]
+    lines = [
+        "# MIBE-DRL recipe study (validation crowds only)",
+        "",
+        f"Each run: {STUDY_EPISODES} training episodes, `best.pt` chosen on its own 100 validation "
+        "crowds (offset = its seed) with tree search w = 2, d = 5 and the run's memory, then scored "
+        f"on {HELD_OUT} held-out validation crowds (offset {HELD_OUT_OFFSET}) in the same "
+        "configuration. Success pools the seeds (Wilson 95% interval); navigation time is the "
+        "mean over successes with a 95% interval. Test crowds were not used. The intervals count "
+        "crowds only: the per-seed column shows the spread between training seeds, which can be "
+        "as large as the gaps between variants.",
+        "",
+        "Base recipe: " + ", ".join(f"`{k}={v}`" for k, v in BASE.items()) + ".",
+        "",
+    ]
     for scene in ("general_dense", "dense"):
         summary = {v: summarize(s) for (sc, v), s in groups.items() if sc == scene}
         if not summary:
             continue
-        lines += [f"## {scene}", "", "| rank | variant | change | runs | success | nav. time (s) | "
-                  "collision | safety rate | per-seed success | best val success (selection) | "
-                  "updates | wall (min) |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            f"## {scene}",
+            "",
+            "| rank | variant | change | runs | success | nav. time (s) | "
+            "collision | safety rate | per-seed success | best val success (selection) | "
+            "updates | wall (min) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
         for i, v in enumerate(rank(summary), 1):
             m = summary[v]
             change = ", ".join(f"{k}={x}" for k, x in VARIANTS.get(v, {}).items()) or "none"
@@ -244,11 +282,11 @@ def report(data_dir: Path | None = None, plan: tuple[RunSpec, ...] = PLAN) -> st
                 f"{m['safe_rate']:.3f} | {', '.join(f'{x:.3f}' for x in m['per_seed_success'])} | "
                 f"{', '.join(f'{x:.2f}' for x in m['best_val_success'])} | "
                 f"{', '.join(str(x) for x in m['updates'])} | "
-                f"{', '.join(f'{x:.1f}' for x in m['wall_min'])} |")
+                f"{', '.join(f'{x:.1f}' for x in m['wall_min'])} |"
+            )
         lines.append("")
     done = {(s["scene"], s["variant"], s["seed"]) for g in groups.values() for s in g}
-    pending = [s.folder(RUNS).name for s in plan
-               if (s.scene, variant_of(s.name), s.seed) not in done]
+    pending = [s.folder(RUNS).name for s in plan if (s.scene, variant_of(s.name), s.seed) not in done]
     if pending:
         lines += ["## Not finished yet", "", ", ".join(f"`{p}`" for p in pending), ""]
     return "\n".join(lines)
@@ -274,8 +312,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.report:
         try:
-            retrain(args.runs, args.jobs, plan=PLAN, only=args.only, finish=finish_run,
-                    find_shipped=shipped_score)
+            retrain(
+                args.runs, args.jobs, plan=PLAN, only=args.only, finish=finish_run, find_shipped=shipped_score
+            )
         finally:
             print(f"wrote {write_report()}")
     else:

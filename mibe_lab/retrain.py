@@ -71,8 +71,20 @@ class RunSpec:
         ``resume=True`` adds ``--resume`` and leaves the ``--set`` overrides out: a resumed run keeps
         the config stored in its ``last.pt``.
         """
-        args = ["train", "--method", self.method, "--scenario", self.scene, "--seed", str(self.seed),
-                "--out", str(self.folder(runs)), "--episodes", str(self.episodes), "--no-progress"]
+        args = [
+            "train",
+            "--method",
+            self.method,
+            "--scenario",
+            self.scene,
+            "--seed",
+            str(self.seed),
+            "--out",
+            str(self.folder(runs)),
+            "--episodes",
+            str(self.episodes),
+            "--no-progress",
+        ]
         base = shipped_base(self.name)
         if base in ABLATIONS:
             multi_interaction, kind = ABLATIONS[base]
@@ -88,9 +100,15 @@ class RunSpec:
     def config(self) -> ExperimentConfig:
         """The config this run trains with (what ``train_args`` makes ``mibe-lab train`` build)."""
         multi_interaction, kind = ABLATIONS.get(shipped_base(self.name), (True, None))
-        return run_config(self.method, self.scene, self.seed, multi_interaction=multi_interaction,
-                          reward_kind=kind, budget={"episodes": self.episodes},
-                          set_items=self.overrides)
+        return run_config(
+            self.method,
+            self.scene,
+            self.seed,
+            multi_interaction=multi_interaction,
+            reward_kind=kind,
+            budget={"episodes": self.episodes},
+            set_items=self.overrides,
+        )
 
     def folder(self, runs: Path) -> Path:
         """The run folder."""
@@ -106,7 +124,8 @@ PLAN: tuple[RunSpec, ...] = tuple(
     RunSpec(scene, shipped_name(name, seed), PROTOCOL_EPISODES, seed)
     for seed in SEEDS
     for scene in ("general_dense", "dense")
-    for name in (*LEARNED_METHODS, *(a for a in ABLATIONS if a != "mibe")))
+    for name in (*LEARNED_METHODS, *(a for a in ABLATIONS if a != "mibe"))
+)
 """The equal-experience campaign: 6 methods and 3 ablation networks x 2 scenes x 3 seeds = 54 runs
 of ``PROTOCOL_EPISODES`` episodes each, seed 0 of everything first."""
 
@@ -167,9 +186,12 @@ def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
     return path if same else None
 
 
-def already_shipped(spec: RunSpec, runs: Path, data_dir: Path | None,
-                    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint
-                    ) -> Path | None:
+def already_shipped(
+    spec: RunSpec,
+    runs: Path,
+    data_dir: Path | None,
+    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint,
+) -> Path | None:
     """Where ``spec`` was shipped: its run folder's marker, else ``find_shipped`` (in ``data/``).
 
     A marker counts only while the run folder's config is the one the entry trains with today.
@@ -198,12 +220,13 @@ def _check_recipe(spec: RunSpec, folder: Path) -> None:
     try:
         resumed_config(stored, spec.config())
     except ValueError as error:
-        raise ValueError(f"{folder} holds a run of another recipe than the plan trains today "
-                         f"({error}); move the folder aside to retrain it") from None
+        raise ValueError(
+            f"{folder} holds a run of another recipe than the plan trains today "
+            f"({error}); move the folder aside to retrain it"
+        ) from None
 
 
-def train_run(spec: RunSpec, runs: Path, log=print,
-              preexec_fn: Callable[[], object] | None = None) -> float:
+def train_run(spec: RunSpec, runs: Path, log=print, preexec_fn: Callable[[], object] | None = None) -> float:
     """Train ``spec`` into its run folder, resuming from its ``last.pt`` if it has one.
 
     Runs ``mibe-lab train`` in a subprocess (output appended to ``train.out``, after a line naming
@@ -220,15 +243,23 @@ def train_run(spec: RunSpec, runs: Path, log=print,
     with (folder / "train.out").open("a") as out:
         out.write(f"$ mibe-lab {' '.join(args)}\n")
         out.flush()
-        code = subprocess.call([sys.executable, "-m", "mibe_lab.cli", *args], stdout=out,
-                               stderr=subprocess.STDOUT, preexec_fn=preexec_fn)
+        code = subprocess.call(
+            [sys.executable, "-m", "mibe_lab.cli", *args],
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            preexec_fn=preexec_fn,
+        )
     if code != 0:
         raise RuntimeError(f"training {folder.name} failed (exit {code}); see {folder / 'train.out'}")
     return time.perf_counter() - start
 
 
-def ship(spec: RunSpec, runs: Path, data_dir: Path | None = None,
-         finish: Callable[[RunSpec, Path, Path | None], Path] = _ship) -> Path:
+def ship(
+    spec: RunSpec,
+    runs: Path,
+    data_dir: Path | None = None,
+    finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
+) -> Path:
     """``finish`` a trained run (default: ship it into ``data_dir``), then mark it ``DONE``."""
     folder = spec.folder(runs)
     target = finish(spec, folder, data_dir)
@@ -236,10 +267,14 @@ def ship(spec: RunSpec, runs: Path, data_dir: Path | None = None,
     return target
 
 
-def run_one(spec: RunSpec, runs: Path, log=print, data_dir: Path | None = None,
-            finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
-            find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint
-            ) -> Path:
+def run_one(
+    spec: RunSpec,
+    runs: Path,
+    log=print,
+    data_dir: Path | None = None,
+    finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
+    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint,
+) -> Path:
     """Train (or resume) ``spec``, then ``finish`` it (default: ship it into ``data_dir``).
 
     ``finish(spec, folder, data_dir)`` returns the path recorded in the run's ``DONE`` marker;
@@ -267,13 +302,17 @@ def select(plan: tuple[RunSpec, ...], runs: Path, only: list[str] | None) -> lis
     return [by_name[name] for name in only]
 
 
-def retrain(runs: Path = Path("runs/retrain"), jobs: int = 2,
-            plan: tuple[RunSpec, ...] = PLAN, only: list[str] | None = None,
-            data_dir: Path | None = None,
-            finish: Callable[[RunSpec, Path, Path | None], Path] = _ship, backend: str = "local",
-            address: str | None = None,
-            find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint
-            ) -> list[Path]:
+def retrain(
+    runs: Path = Path("runs/retrain"),
+    jobs: int = 2,
+    plan: tuple[RunSpec, ...] = PLAN,
+    only: list[str] | None = None,
+    data_dir: Path | None = None,
+    finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
+    backend: str = "local",
+    address: str | None = None,
+    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint,
+) -> list[Path]:
     """Run ``plan`` (or the named runs of it, in that order), ``jobs`` at a time.
 
     ``backend="ray"`` runs each as a Ray task instead (``mibe_lab.cluster.retrain_on_ray``): on the
@@ -289,14 +328,27 @@ def retrain(runs: Path = Path("runs/retrain"), jobs: int = 2,
     if backend == "ray":
         from mibe_lab.cluster import retrain_on_ray
 
-        return retrain_on_ray(todo, runs, data_dir=data_dir, finish=finish, address=address,
-                              num_cpus=jobs, find_shipped=find_shipped)
+        return retrain_on_ray(
+            todo,
+            runs,
+            data_dir=data_dir,
+            finish=finish,
+            address=address,
+            num_cpus=jobs,
+            find_shipped=find_shipped,
+        )
     failures: list[str] = []
 
     def one(spec: RunSpec) -> Path | None:
         try:
-            return run_one(spec, runs, log=lambda m: print(m, flush=True), data_dir=data_dir,
-                           finish=finish, find_shipped=find_shipped)
+            return run_one(
+                spec,
+                runs,
+                log=lambda m: print(m, flush=True),
+                data_dir=data_dir,
+                finish=finish,
+                find_shipped=find_shipped,
+            )
         except (RuntimeError, ValueError) as error:  # one failed run must not stop the others
             print(f"failed {spec.folder(runs).name}: {error}", flush=True)
             failures.append(spec.folder(runs).name)
@@ -313,15 +365,30 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m mibe_lab.retrain [--runs DIR] [--jobs N] [--only RUN ...] [--backend ray]``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("runs/retrain"))
-    parser.add_argument("--jobs", type=int, default=2,
-                        help="runs side by side (with --backend ray and no --address: Ray's CPUs)")
-    parser.add_argument("--only", nargs="+", default=None,
-                        help="run folder names to run, in this order (default: the whole plan)")
-    parser.add_argument("--backend", choices=BACKENDS, default="local",
-                        help="local: subprocesses on this machine; ray: one Ray task per run")
-    parser.add_argument("--address", default=None,
-                        help="with --backend ray: the cluster (auto, HOST:PORT or ray://HOST:PORT); "
-                             "default: start a local Ray")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=2,
+        help="runs side by side (with --backend ray and no --address: Ray's CPUs)",
+    )
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        default=None,
+        help="run folder names to run, in this order (default: the whole plan)",
+    )
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help="local: subprocesses on this machine; ray: one Ray task per run",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: the cluster (auto, HOST:PORT or ray://HOST:PORT); "
+        "default: start a local Ray",
+    )
     args = parser.parse_args(argv)
     if args.address is not None and args.backend != "ray":
         parser.error(f"--address {args.address} needs --backend ray")

@@ -43,8 +43,9 @@ class Step:
     """``(B,)`` the step's reward (``rewards.reward``), or None without a ``reward_config``."""
 
 
-def rollout(sim: CrowdSim, policy: Policy, reward_config: RewardConfig | None = None, *,
-            until_done: bool = True) -> Iterator[Step]:
+def rollout(
+    sim: CrowdSim, policy: Policy, reward_config: RewardConfig | None = None, *, until_done: bool = True
+) -> Iterator[Step]:
     """Step ``sim`` with ``policy`` and yield every batched ``Step`` (see the module docstring).
 
     The policy acts on the live episodes only (``Policy.act(..., live=...)``); ``sim.robot`` and
@@ -58,8 +59,18 @@ def rollout(sim: CrowdSim, policy: Policy, reward_config: RewardConfig | None = 
         events = sim.step(velocity)
         reward = None
         if reward_config is not None:  # the simulator's own states: no second validation
-            reward = np.asarray(reward_fn(reward_config, robot, humans, sim.robot, sim.humans,
-                                          events, config.time_step, validate=False))
+            reward = np.asarray(
+                reward_fn(
+                    reward_config,
+                    robot,
+                    humans,
+                    sim.robot,
+                    sim.humans,
+                    events,
+                    config.time_step,
+                    validate=False,
+                )
+            )
         yield Step(robot, humans, velocity, events, live, reward)
 
 
@@ -69,8 +80,9 @@ REFERENCE_STEPS = 8
 """ORCA steps the reference scene has run (2 s at 0.25 s), so the humans move and have a history."""
 
 
-def reference_scene(config: EnvConfig | None = None, steps: int = REFERENCE_STEPS,
-                    seed: int = REFERENCE_CROWD) -> CrowdSim:
+def reference_scene(
+    config: EnvConfig | None = None, steps: int = REFERENCE_STEPS, seed: int = REFERENCE_CROWD
+) -> CrowdSim:
     """The notebooks' reference crowd: ``seed`` (test crowd 0) after ``steps`` ORCA robot steps.
 
     Returns the one-episode simulator, so that a notebook can read ``sim.robot`` / ``sim.humans``

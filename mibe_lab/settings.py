@@ -22,8 +22,10 @@ def _data_dir() -> Path:
         return REPO_DATA
     path = Path(raw).expanduser().resolve()
     if not (path / "checkpoints").is_dir():
-        raise ValueError(f"MIBE_LAB_DATA={raw!r} has no checkpoints/ folder; it must be a data root "
-                         f"laid out like {REPO_DATA} (e.g. {CAMPAIGN_DIR})")
+        raise ValueError(
+            f"MIBE_LAB_DATA={raw!r} has no checkpoints/ folder; it must be a data root "
+            f"laid out like {REPO_DATA} (e.g. {CAMPAIGN_DIR})"
+        )
     return path
 
 
@@ -38,9 +40,16 @@ DATA_DIR: Path = _data_dir()
 root named by ``MIBE_LAB_DATA``."""
 
 
-FAST_TRAIN: dict[str, int] = {"episodes": 40, "imitation_episodes": 20, "imitation_epochs": 1,
-                              "warmup_transitions": 100, "eval_interval": 20, "val_episodes": 10,
-                              "checkpoint_interval": 10, "batch_size": 32}
+FAST_TRAIN: dict[str, int] = {
+    "episodes": 40,
+    "imitation_episodes": 20,
+    "imitation_epochs": 1,
+    "warmup_transitions": 100,
+    "eval_interval": 20,
+    "val_episodes": 10,
+    "checkpoint_interval": 10,
+    "batch_size": 32,
+}
 """``TrainConfig`` fields ``mibe-lab train`` uses in fast mode (flags given on the command line win)."""
 
 

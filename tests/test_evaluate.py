@@ -24,10 +24,14 @@ def test_wilson_interval_known_values():
 
 
 def test_metrics_by_hand():
-    rec = EpisodeRecords(seeds=np.arange(4), outcome=np.array(["success", "success", "collision",
-                                                               "timeout"]),
-                         time=np.array([10.0, 12.0, 5.0, 25.0]), steps=np.array([40, 48, 20, 100]),
-                         unsafe_steps=np.array([4, 0, 6, 0]), min_separation=np.array([0.1, 0.5, -0.1, 1.0]))
+    rec = EpisodeRecords(
+        seeds=np.arange(4),
+        outcome=np.array(["success", "success", "collision", "timeout"]),
+        time=np.array([10.0, 12.0, 5.0, 25.0]),
+        steps=np.array([40, 48, 20, 100]),
+        unsafe_steps=np.array([4, 0, 6, 0]),
+        min_separation=np.array([0.1, 0.5, -0.1, 1.0]),
+    )
     m = compute_metrics(rec)
     assert m["success_rate"] == 0.5 and m["collision_rate"] == 0.25 and m["timeout_rate"] == 0.25
     assert m["nav_time"] == 11.0 and m["nav_time_std"] == 1.0
@@ -53,11 +57,32 @@ def test_bad_phase_and_seed():
 
 def test_cli_evaluate_writes_json(tmp_path, capsys):
     out = tmp_path / "m.json"
-    assert main(["evaluate", "--method", "orca", "--scenario", "general_dense", "--episodes", "20",
-                 "--json", str(out)]) == 0
+    assert (
+        main(
+            [
+                "evaluate",
+                "--method",
+                "orca",
+                "--scenario",
+                "general_dense",
+                "--episodes",
+                "20",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     data = json.loads(out.read_text())
-    for key in ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std",
-                "safe_rate", "success_rate_ci"):
+    for key in (
+        "success_rate",
+        "collision_rate",
+        "timeout_rate",
+        "nav_time",
+        "nav_time_std",
+        "safe_rate",
+        "success_rate_ci",
+    ):
         assert key in data
     assert "| orca |" in capsys.readouterr().out
 

@@ -32,8 +32,7 @@ def _imports(path: Path) -> list[tuple[int, str]]:
                 continue
             units = parts[1:2] or [alias.name for alias in node.names]
         elif isinstance(node, ast.Import):
-            units = [a.name.split(".")[1] for a in node.names
-                     if a.name.startswith("mibe_lab.")]
+            units = [a.name.split(".")[1] for a in node.names if a.name.startswith("mibe_lab.")]
         else:
             continue
         found += [(node.lineno, u) for u in units if u != "__version__"]

@@ -6,9 +6,16 @@ from mibe_lab import recipe_study as rs
 
 
 def test_every_run_spells_out_the_whole_recipe():
-    assert len(rs.PLAN) == len(set(rs.PLAN)) == 2 * len(rs.SINGLE) + 2 * len(rs.COMBINED) + len(
-        rs.DENSE_VARIANTS) + len(rs.DENSE_SECOND_SEED) + 4 * len(rs.LONGER_WINDOW) + 2 * len(
-        rs.SECOND_COMBINED)
+    assert (
+        len(rs.PLAN)
+        == len(set(rs.PLAN))
+        == 2 * len(rs.SINGLE)
+        + 2 * len(rs.COMBINED)
+        + len(rs.DENSE_VARIANTS)
+        + len(rs.DENSE_SECOND_SEED)
+        + 4 * len(rs.LONGER_WINDOW)
+        + 2 * len(rs.SECOND_COMBINED)
+    )
     assert set(rs.DENSE_SECOND_SEED) <= set(rs.DENSE_VARIANTS)
     for spec in rs.PLAN:
         keys = [item.split("=")[0] for item in spec.overrides]
@@ -28,16 +35,28 @@ def test_bad_variants_are_named():
 def _score(variant, seed, outcomes, times):
     n, wins = len(outcomes), outcomes.count("success")
     done = [t for o, t in zip(outcomes, times, strict=True) if o == "success"]
-    return {"scene": "general_dense", "variant": variant, "seed": seed, "outcomes": outcomes,
-            "times": times, "success_rate": wins / n, "nav_time": sum(done) / max(1, wins),
-            "safe_rate": 0.99, "best_val_success": 1.0, "updates": 10, "wall_s": 60.0,
-            "train_episodes": 4000}
+    return {
+        "scene": "general_dense",
+        "variant": variant,
+        "seed": seed,
+        "outcomes": outcomes,
+        "times": times,
+        "success_rate": wins / n,
+        "nav_time": sum(done) / max(1, wins),
+        "safe_rate": 0.99,
+        "best_val_success": 1.0,
+        "updates": 10,
+        "wall_s": 60.0,
+        "train_episodes": 4000,
+    }
 
 
 def test_pooling_ranking_and_report(tmp_path):
-    runs = {("base", 0): (["success", "collision"], [10.0, 3.0]),
-            ("base", 1): (["success", "success"], [12.0, 14.0]),
-            ("huber", 0): (["success", "success"], [11.0, 11.0])}
+    runs = {
+        ("base", 0): (["success", "collision"], [10.0, 3.0]),
+        ("base", 1): (["success", "success"], [12.0, 14.0]),
+        ("huber", 0): (["success", "success"], [11.0, 11.0]),
+    }
     for (variant, seed), (outcomes, times) in runs.items():
         folder = tmp_path / "recipe_study" / f"general_dense_mibe_{variant}_s{seed}_{seed}"
         folder.mkdir(parents=True)

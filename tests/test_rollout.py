@@ -19,8 +19,9 @@ def test_rollout_runs_every_episode_to_its_end():
         count += 1
         assert np.array_equal(step.live, ~ended)  # an ended episode never runs again
         assert np.all(step.velocity[~step.live] == 0)
-        expected = reward(RewardConfig(), step.robot, step.humans, sim.robot, sim.humans,
-                          step.events, CONFIG.time_step)
+        expected = reward(
+            RewardConfig(), step.robot, step.humans, sim.robot, sim.humans, step.events, CONFIG.time_step
+        )
         np.testing.assert_array_equal(step.reward[step.live], np.asarray(expected)[step.live])
         ended |= step.events.done
     assert ended.all() and sim.done.all() and count == sim.steps.max()

@@ -16,8 +16,12 @@ def _sanitize(text: str) -> str:
 
 
 def test_navigation_times_and_time_steps_are_checked():
-    for text in ("nav. time 12.92 s", "+Network shortens navigation time (s): paper 0.693 s",
-                 "outcome: collision at 3.75 s", "time_limit=25 s dt=0.25 s"):
+    for text in (
+        "nav. time 12.92 s",
+        "+Network shortens navigation time (s): paper 0.693 s",
+        "outcome: collision at 3.75 s",
+        "time_limit=25 s dt=0.25 s",
+    ):
         assert _sanitize(text) == text
 
 

@@ -129,8 +129,7 @@ def _validate(positions: Any, mask: Any, sectors: int, radius: float) -> None:
     if positions.ndim != 3 or positions.shape[-1] != 2:
         raise ValueError(f"positions have shape {tuple(positions.shape)}; expected (B, N, 2)")
     if mask is not None and tuple(mask.shape) != tuple(positions.shape[:2]):
-        raise ValueError(f"mask has shape {tuple(mask.shape)}; "
-                         f"expected {tuple(positions.shape[:2])}")
+        raise ValueError(f"mask has shape {tuple(mask.shape)}; expected {tuple(positions.shape[:2])}")
     if not (isinstance(sectors, int) and sectors >= 1):
         raise ValueError(f"sectors={sectors!r}; must be an int >= 1")
     if not radius > 0:

@@ -222,17 +222,16 @@ def direction_reward(
     """
     validate_state(robot, humans, mask)
     if tuple(next_robot.shape) != tuple(robot.shape):
-        raise ValueError(f"next_robot has shape {tuple(next_robot.shape)}; "
-                         f"expected {tuple(robot.shape)} like robot")
+        raise ValueError(
+            f"next_robot has shape {tuple(next_robot.shape)}; expected {tuple(robot.shape)} like robot"
+        )
     return direction_term(config, robot, humans, next_robot, mask)
 
 
-def direction_term(config: RewardConfig, robot: Any, humans: Any, next_robot: Any,
-                   mask: Any = None) -> Any:
+def direction_term(config: RewardConfig, robot: Any, humans: Any, next_robot: Any, mask: Any = None) -> Any:
     """``direction_reward`` without its input checks, for states the caller has checked."""
     xp = array_module(robot)
-    repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask,
-                                 config.apf_distance).sum(-2)
+    repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask, config.apf_distance).sum(-2)
     force = attractive_force(robot, delta=config.delta) + repulsion  # eq. 16
     theta_resu = xp.arctan2(force[:, 1], force[:, 0])
     gap = angle_difference(theta_resu, motion_direction(next_robot))
@@ -251,8 +250,7 @@ def goal_alignment(config: RewardConfig, robot: Any, humans: Any, *, mask: Any =
     """
     validate_state(robot, humans, mask)
     xp = array_module(robot)
-    repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask,
-                                 config.apf_distance).sum(-2)
+    repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask, config.apf_distance).sum(-2)
     goal = attractive_force(robot, delta=1.0)
     force = attractive_force(robot, delta=config.delta) + repulsion
     norms = xp.sqrt((force**2).sum(-1) * (goal**2).sum(-1))
@@ -292,8 +290,9 @@ def _in_range(distance: Any, d_huma: float, mask: Any) -> Any:
     return active if mask is None else active & mask
 
 
-def _repulsive_force(robot: Any, humans: Any, phi: float, d_huma: float, mask: Any,
-                     distance: str = "surface") -> Any:
+def _repulsive_force(
+    robot: Any, humans: Any, phi: float, d_huma: float, mask: Any, distance: str = "surface"
+) -> Any:
     xp = array_module(robot)
     unit, distance = _geometry(robot, humans, distance)
     clamped = distance.clip(CONTACT_EPS, None)

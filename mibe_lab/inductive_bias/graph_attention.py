@@ -63,8 +63,9 @@ class GraphAttentionLayer(nn.Module):
         col = self.f_k(nodes) @ a_k
         return nn.functional.leaky_relu(row[..., :, None] + col[..., None, :], NEGATIVE_SLOPE)
 
-    def forward(self, nodes: torch.Tensor,
-                mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self, nodes: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Eq. 9-11 for all nodes.
 
         Args:
@@ -100,8 +101,9 @@ class GraphAttention(nn.Module):
         self.dim = config.hidden_dim
         self.layers = nn.ModuleList(GraphAttentionLayer(self.dim) for _ in range(config.gat_layers))
 
-    def forward(self, nodes: torch.Tensor,
-                mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self, nodes: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Run every layer.
 
         Args:
@@ -113,11 +115,9 @@ class GraphAttention(nn.Module):
             are 0.
         """
         if nodes.ndim < 2 or nodes.shape[-1] != self.dim:
-            raise ValueError(f"nodes have shape {tuple(nodes.shape)}; "
-                             f"expected (B, N + 1, {self.dim})")
+            raise ValueError(f"nodes have shape {tuple(nodes.shape)}; expected (B, N + 1, {self.dim})")
         if mask is not None and tuple(mask.shape) != tuple(nodes.shape[:-1]):
-            raise ValueError(f"mask has shape {tuple(mask.shape)}; "
-                             f"expected {tuple(nodes.shape[:-1])}")
+            raise ValueError(f"mask has shape {tuple(mask.shape)}; expected {tuple(nodes.shape[:-1])}")
         if mask is not None:
             # where, not multiply: padding may hold inf/nan, and 0 * inf would leak nan
             nodes = torch.where(mask[..., None], nodes, torch.zeros((), dtype=nodes.dtype))

@@ -100,8 +100,9 @@ def safety_reward(config: RewardConfig, events: StepEvents) -> Any:
 
 def position_reward(config: RewardConfig, robot: Any, events: StepEvents) -> Any:
     """Eq. 23 with eq. 19: ``r_loca = r_goal + r_coll + r_safe``, ``(B,)``."""
-    return (goal_reward(config, robot, events) + collision_reward(config, events)
-            + safety_reward(config, events))
+    return (
+        goal_reward(config, robot, events) + collision_reward(config, events) + safety_reward(config, events)
+    )
 
 
 def reward_terms(
@@ -157,22 +158,36 @@ def reward_terms(
         progress = config.sg_progress * (_goal_distance(robot) - events.goal_distance)
         goal = xp.where(events.success, config.sg_success, zero) + progress
         collision = xp.where(events.collision, config.sg_collision, zero)
-        safety = config.sg_discomfort_factor * _close_sum(events.separation, config.d_safe,
-                                                          inclusive=False)
+        safety = config.sg_discomfort_factor * _close_sum(events.separation, config.d_safe, inclusive=False)
     if config.kind == "mibe":
         if mask is None:
             mask = xp.isfinite(events.separation)
-        direction = (direction_reward(config, robot, humans, next_robot, mask=mask) if validate
-                     else direction_term(config, robot, humans, next_robot, mask))
+        direction = (
+            direction_reward(config, robot, humans, next_robot, mask=mask)
+            if validate
+            else direction_term(config, robot, humans, next_robot, mask)
+        )
     else:
         direction = zero
     position = goal + collision + safety
-    return {"direction": direction, "goal": goal, "collision": collision, "safety": safety,
-            "position": position, "total": direction + position}
+    return {
+        "direction": direction,
+        "goal": goal,
+        "collision": collision,
+        "safety": safety,
+        "position": position,
+        "total": direction + position,
+    }
 
 
-def episode_reward_terms(config: RewardConfig, robot_path: np.ndarray, human_path: np.ndarray,
-                         dt: float, *, timed_out: bool = False) -> dict[str, np.ndarray]:
+def episode_reward_terms(
+    config: RewardConfig,
+    robot_path: np.ndarray,
+    human_path: np.ndarray,
+    dt: float,
+    *,
+    timed_out: bool = False,
+) -> dict[str, np.ndarray]:
     """``reward_terms`` of every step of a recorded episode (its T steps as one batch).
 
     Args:
@@ -190,13 +205,21 @@ def episode_reward_terms(config: RewardConfig, robot_path: np.ndarray, human_pat
         raise ValueError(f"robot_path has shape {robots.shape}; expected (T + 1, 9) with T >= 1 steps")
     timeout = np.zeros(len(robots) - 1, dtype=bool)
     timeout[-1:] = timed_out
-    events = step_events(robots[:-1], humans[:-1], robots[1:], humans[1:], d_safe=config.d_safe,
-                         timed_out=timeout)
+    events = step_events(
+        robots[:-1], humans[:-1], robots[1:], humans[1:], d_safe=config.d_safe, timed_out=timeout
+    )
     return reward_terms(config, robots[:-1], humans[:-1], robots[1:], humans[1:], events, dt)
 
 
-def discounted_terms(config: RewardConfig, robot_path: np.ndarray, human_path: np.ndarray, dt: float,
-                     gamma_bar: float, *, timed_out: bool = False) -> dict[str, float]:
+def discounted_terms(
+    config: RewardConfig,
+    robot_path: np.ndarray,
+    human_path: np.ndarray,
+    dt: float,
+    gamma_bar: float,
+    *,
+    timed_out: bool = False,
+) -> dict[str, float]:
     """Each term's discounted sum over one recorded episode, ``sum_k gamma_bar**k r_k`` (eq. 4).
 
     What the learner maximises, split by term: it shows which term dominates the return.
@@ -221,8 +244,9 @@ def reward(
     validate: bool = True,
 ) -> Any:
     """The reward of one step, ``(B,)``: ``reward_terms(...)["total"]`` (arguments as there)."""
-    terms = reward_terms(config, robot, humans, next_robot, next_humans, events, dt, mask=mask,
-                         validate=validate)
+    terms = reward_terms(
+        config, robot, humans, next_robot, next_humans, events, dt, mask=mask, validate=validate
+    )
     return terms["total"]
 
 
@@ -240,8 +264,16 @@ def _close_sum(separation: Any, threshold: float, *, inclusive: bool) -> Any:
     return xp.where(close, separation - threshold, 0.0).sum(-1)
 
 
-def _validate(config: RewardConfig, robot: Any, humans: Any, next_robot: Any, next_humans: Any,
-              events: StepEvents, dt: float, mask: Any) -> None:
+def _validate(
+    config: RewardConfig,
+    robot: Any,
+    humans: Any,
+    next_robot: Any,
+    next_humans: Any,
+    events: StepEvents,
+    dt: float,
+    mask: Any,
+) -> None:
     if config.kind not in REWARD_KINDS:
         raise ValueError(f"reward kind={config.kind!r}; allowed: {REWARD_KINDS}")
     if not dt > 0:
@@ -249,8 +281,11 @@ def _validate(config: RewardConfig, robot: Any, humans: Any, next_robot: Any, ne
     validate_state(robot, humans, mask)
     validate_state(next_robot, next_humans)
     if tuple(next_humans.shape) != tuple(humans.shape):
-        raise ValueError(f"next_humans has shape {tuple(next_humans.shape)}; "
-                         f"expected {tuple(humans.shape)} like humans")
+        raise ValueError(
+            f"next_humans has shape {tuple(next_humans.shape)}; expected {tuple(humans.shape)} like humans"
+        )
     if tuple(events.separation.shape) != tuple(humans.shape[:2]):
-        raise ValueError(f"events.separation has shape {tuple(events.separation.shape)}; "
-                         f"expected {tuple(humans.shape[:2])}")
+        raise ValueError(
+            f"events.separation has shape {tuple(events.separation.shape)}; "
+            f"expected {tuple(humans.shape[:2])}"
+        )

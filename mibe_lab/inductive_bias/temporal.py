@@ -31,8 +31,7 @@ from mibe_lab.frames import HUMAN_FEATURES, ROBOT_FEATURES
 
 def embedding(in_dim: int, out_dim: int) -> nn.Sequential:
     """The fully connected network ``F`` of eq. 7-8: ``in_dim -> out_dim -> out_dim`` with ReLUs."""
-    return nn.Sequential(nn.Linear(in_dim, out_dim), nn.ReLU(),
-                         nn.Linear(out_dim, out_dim), nn.ReLU())
+    return nn.Sequential(nn.Linear(in_dim, out_dim), nn.ReLU(), nn.Linear(out_dim, out_dim), nn.ReLU())
 
 
 class TemporalModule(nn.Module):
@@ -44,8 +43,9 @@ class TemporalModule(nn.Module):
         human_dim: human feature width (default 7 + U: robot-centric features plus the APG).
     """
 
-    def __init__(self, config: NetConfig | None = None, *, robot_dim: int | None = None,
-                 human_dim: int | None = None) -> None:
+    def __init__(
+        self, config: NetConfig | None = None, *, robot_dim: int | None = None, human_dim: int | None = None
+    ) -> None:
         super().__init__()
         config = NetConfig() if config is None else config
         self.robot_dim = len(ROBOT_FEATURES) if robot_dim is None else robot_dim
@@ -58,11 +58,13 @@ class TemporalModule(nn.Module):
 
     def embed(self, robot_feats: torch.Tensor, human_feats: torch.Tensor) -> torch.Tensor:
         """``F`` for every node: ``(..., 6)``, ``(..., N, D_h)`` -> ``(..., N + 1, embed_dim)``."""
-        return torch.cat([self.robot_embedding(robot_feats).unsqueeze(-2),
-                          self.human_embedding(human_feats)], -2)
+        return torch.cat(
+            [self.robot_embedding(robot_feats).unsqueeze(-2), self.human_embedding(human_feats)], -2
+        )
 
-    def step(self, robot_feats: torch.Tensor, human_feats: torch.Tensor,
-             hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    def step(
+        self, robot_feats: torch.Tensor, human_feats: torch.Tensor, hidden: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """One control step of eq. 7-8.
 
         Args:
@@ -78,8 +80,9 @@ class TemporalModule(nn.Module):
         window = self.forward_window(robot_feats.unsqueeze(1), human_feats.unsqueeze(1), hidden)
         return window[:, 0], window[:, 0]
 
-    def forward_window(self, robot_feats: torch.Tensor, human_feats: torch.Tensor,
-                       hidden0: torch.Tensor | None = None) -> torch.Tensor:
+    def forward_window(
+        self, robot_feats: torch.Tensor, human_feats: torch.Tensor, hidden0: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Eq. 7-8 over a history window.
 
         Args:
@@ -103,8 +106,9 @@ class TemporalModule(nn.Module):
         output, _ = self.gru(sequences, hidden0)
         return output.reshape(batch, humans + 1, steps, self.hidden_dim).transpose(1, 2)
 
-    def forward(self, robot_feats: torch.Tensor, human_feats: torch.Tensor,
-                hidden0: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self, robot_feats: torch.Tensor, human_feats: torch.Tensor, hidden0: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Alias of ``forward_window``."""
         return self.forward_window(robot_feats, human_feats, hidden0)
 
@@ -112,11 +116,15 @@ class TemporalModule(nn.Module):
         lead = "B, T" if window else "B"
         rank = 3 if window else 2
         if robot_feats.ndim != rank or robot_feats.shape[-1] != self.robot_dim:
-            raise ValueError(f"robot_feats has shape {tuple(robot_feats.shape)}; "
-                             f"expected ({lead}, {self.robot_dim})")
+            raise ValueError(
+                f"robot_feats has shape {tuple(robot_feats.shape)}; expected ({lead}, {self.robot_dim})"
+            )
         if human_feats.ndim != rank + 1 or human_feats.shape[-1] != self.human_dim:
-            raise ValueError(f"human_feats has shape {tuple(human_feats.shape)}; "
-                             f"expected ({lead}, N, {self.human_dim})")
-        if tuple(human_feats.shape[:rank - 1]) != tuple(robot_feats.shape[:rank - 1]):
-            raise ValueError(f"leading shapes differ: robot_feats {tuple(robot_feats.shape)}, "
-                             f"human_feats {tuple(human_feats.shape)}")
+            raise ValueError(
+                f"human_feats has shape {tuple(human_feats.shape)}; expected ({lead}, N, {self.human_dim})"
+            )
+        if tuple(human_feats.shape[: rank - 1]) != tuple(robot_feats.shape[: rank - 1]):
+            raise ValueError(
+                f"leading shapes differ: robot_feats {tuple(robot_feats.shape)}, "
+                f"human_feats {tuple(human_feats.shape)}"
+            )

@@ -30,7 +30,13 @@ from mibe_lab.nets.sg_dqn import SGDQN
 from mibe_lab.nets.state_predictor import ConstantVelocityPredictor, StatePredictor
 
 NETWORKS: dict[str, type[nn.Module]] = {
-    "cadrl": CADRL, "lstm_rl": LSTMRL, "sarl": SARL, "rgl": RGL, "sg_dqn": SGDQN, "mibe": MIBE}
+    "cadrl": CADRL,
+    "lstm_rl": LSTMRL,
+    "sarl": SARL,
+    "rgl": RGL,
+    "sg_dqn": SGDQN,
+    "mibe": MIBE,
+}
 """Network class of every learned method, by policy name."""
 
 
@@ -49,6 +55,20 @@ def make_network(name: str, net_config: NetConfig | None = None) -> nn.Module:
     return NETWORKS[name](net_config)
 
 
-__all__ = ["CADRL", "LSTMRL", "MIBE", "NETWORKS", "RGL", "SARL", "SGDQN",
-           "ConstantVelocityPredictor", "DuelingHead", "Features", "QNetwork", "StatePredictor",
-           "ValueNetwork", "featurize", "make_network"]
+__all__ = [
+    "CADRL",
+    "LSTMRL",
+    "MIBE",
+    "NETWORKS",
+    "RGL",
+    "SARL",
+    "SGDQN",
+    "ConstantVelocityPredictor",
+    "DuelingHead",
+    "Features",
+    "QNetwork",
+    "StatePredictor",
+    "ValueNetwork",
+    "featurize",
+    "make_network",
+]

@@ -55,8 +55,10 @@ def check_inputs(robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor |
     if robot.dim() != 3 or robot.shape[-1] != 6:
         raise ValueError(f"robot features have shape {tuple(robot.shape)}; expected (B, T, 6)")
     if humans.dim() != 4 or humans.shape[-1] != 7 or humans.shape[:2] != robot.shape[:2]:
-        raise ValueError(f"human features have shape {tuple(humans.shape)}; expected (B, T, N, 7) "
-                         f"with (B, T) = {tuple(robot.shape[:2])}")
+        raise ValueError(
+            f"human features have shape {tuple(humans.shape)}; expected (B, T, N, 7) "
+            f"with (B, T) = {tuple(robot.shape[:2])}"
+        )
     if mask is not None and tuple(mask.shape) != tuple(humans.shape[:3]):
         raise ValueError(f"mask has shape {tuple(mask.shape)}; expected {tuple(humans.shape[:3])}")
 
@@ -80,8 +82,9 @@ class DuelingHead(nn.Module):
         num_actions: number of actions (81).
     """
 
-    def __init__(self, in_dim: int, hidden: tuple[int, ...] = (128, 128),
-                 num_actions: int = NUM_ACTIONS) -> None:
+    def __init__(
+        self, in_dim: int, hidden: tuple[int, ...] = (128, 128), num_actions: int = NUM_ACTIONS
+    ) -> None:
         super().__init__()
         self.value = mlp([in_dim, *hidden, 1])
         self.advantage = mlp([in_dim, *hidden, num_actions])
@@ -92,8 +95,9 @@ class DuelingHead(nn.Module):
         return self.value(x) + advantage - advantage.mean(-1, keepdim=True)
 
 
-def prepare_inputs(robot: torch.Tensor, humans: torch.Tensor,
-                   mask: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor | None]:
+def prepare_inputs(
+    robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None
+) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Validate the contract and make padding harmless.
 
     Args:
@@ -108,8 +112,10 @@ def prepare_inputs(robot: torch.Tensor, humans: torch.Tensor,
     """
     check_inputs(robot, humans, mask)
     if robot.dtype != torch.float32 or humans.dtype != torch.float32:
-        raise ValueError(f"features must be float32 (got robot {robot.dtype}, humans "
-                         f"{humans.dtype}); build them with featurize or call .float()")
+        raise ValueError(
+            f"features must be float32 (got robot {robot.dtype}, humans "
+            f"{humans.dtype}); build them with featurize or call .float()"
+        )
     if mask is None:
         return humans, None
     mask = mask.bool()
@@ -126,13 +132,15 @@ class ValueNetwork(nn.Module):
     kind = "value"
     recurrent = False
 
-    def value(self, robot: torch.Tensor, humans: torch.Tensor,
-              mask: torch.Tensor | None = None) -> torch.Tensor:
+    def value(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """State values ``(B, T)`` of ``robot (B, T, 6)``, ``humans (B, T, N, 7)``."""
         raise NotImplementedError
 
-    def forward(self, robot: torch.Tensor, humans: torch.Tensor,
-                mask: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Alias of ``value``."""
         return self.value(robot, humans, mask)
 
@@ -147,18 +155,29 @@ class QNetwork(nn.Module):
     recurrent = False
     num_actions = NUM_ACTIONS
 
-    def q_values(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
-                 hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+    def q_values(
+        self,
+        robot: torch.Tensor,
+        humans: torch.Tensor,
+        mask: torch.Tensor | None = None,
+        hidden: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Q values ``(B, T, 81)`` (robot-centric action indices) and the memory after step T."""
         raise NotImplementedError
 
-    def forward(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
-                hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+    def forward(
+        self,
+        robot: torch.Tensor,
+        humans: torch.Tensor,
+        mask: torch.Tensor | None = None,
+        hidden: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Alias of ``q_values``."""
         return self.q_values(robot, humans, mask, hidden)
 
-    def final_q(self, robot: torch.Tensor, humans: torch.Tensor,
-                mask: torch.Tensor | None = None) -> torch.Tensor:
+    def final_q(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Q ``(B, 81)`` at the last step of a window whose memory starts at its first step.
 
         This is what the window memory acts on (``QPlanningPolicy(memory="window")``) and what
@@ -167,8 +186,13 @@ class QNetwork(nn.Module):
         q, _ = self.q_values(robot[:, -1:], humans[:, -1:], None if mask is None else mask[:, -1:])
         return q[:, 0]
 
-    def memory_after(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
-                     hidden: torch.Tensor | None = None) -> torch.Tensor | None:
+    def memory_after(
+        self,
+        robot: torch.Tensor,
+        humans: torch.Tensor,
+        mask: torch.Tensor | None = None,
+        hidden: torch.Tensor | None = None,
+    ) -> torch.Tensor | None:
         """The memory after a window ``(B, T, ...)`` (None for memoryless networks)."""
         self._check_no_memory(hidden)
         return None

@@ -39,8 +39,7 @@ class CADRL(ValueNetwork):
         mlp_dims: widths of the value MLP after the 13 joint-state inputs.
     """
 
-    def __init__(self, config: NetConfig | None = None,
-                 mlp_dims: tuple[int, ...] = MLP_DIMS) -> None:
+    def __init__(self, config: NetConfig | None = None, mlp_dims: tuple[int, ...] = MLP_DIMS) -> None:
         super().__init__()
         self.value_mlp = mlp([ROBOT_IN + HUMAN_IN, *mlp_dims])
 
@@ -48,8 +47,9 @@ class CADRL(ValueNetwork):
         """``V(s_0, s_i)`` for every human: ``(B, T, 6)``, ``(B, T, N, 7)`` -> ``(B, T, N)``."""
         return self.value_mlp(joint_state(robot, humans)).squeeze(-1)
 
-    def value(self, robot: torch.Tensor, humans: torch.Tensor,
-              mask: torch.Tensor | None = None) -> torch.Tensor:
+    def value(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """``min_i V(s_0, s_i)`` over present humans, ``(B, T)``.
 
         Args:
@@ -62,8 +62,9 @@ class CADRL(ValueNetwork):
         """
         humans, mask = prepare_inputs(robot, humans, mask)
         if humans.shape[2] == 0 or (mask is not None and not bool(mask.any(-1).all())):
-            raise ValueError("CADRL evaluates robot-human pairs: every sample needs at least one "
-                             "present human")
+            raise ValueError(
+                "CADRL evaluates robot-human pairs: every sample needs at least one present human"
+            )
         values = self.pair_values(robot, humans)
         if mask is not None:
             values = values.masked_fill(~mask, float("inf"))

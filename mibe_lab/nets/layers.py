@@ -63,8 +63,7 @@ class NodeEmbedding(nn.Module):
         human_dim: human feature width (7).
     """
 
-    def __init__(self, dims: tuple[int, ...], robot_dim: int = ROBOT_IN,
-                 human_dim: int = HUMAN_IN) -> None:
+    def __init__(self, dims: tuple[int, ...], robot_dim: int = ROBOT_IN, human_dim: int = HUMAN_IN) -> None:
         super().__init__()
         self.dim = dims[-1]
         self.robot = mlp([robot_dim, *dims], last_activation=True)

@@ -50,15 +50,21 @@ class LSTMRL(ValueNetwork):
         mlp_dims: value MLP widths after ``[robot, h]``.
     """
 
-    def __init__(self, config: NetConfig | None = None, embed_dims: tuple[int, ...] = EMBED_DIMS,
-                 lstm_hidden: int = LSTM_HIDDEN, mlp_dims: tuple[int, ...] = MLP_DIMS) -> None:
+    def __init__(
+        self,
+        config: NetConfig | None = None,
+        embed_dims: tuple[int, ...] = EMBED_DIMS,
+        lstm_hidden: int = LSTM_HIDDEN,
+        mlp_dims: tuple[int, ...] = MLP_DIMS,
+    ) -> None:
         super().__init__()
         self.embedding = mlp([ROBOT_IN + HUMAN_IN, *embed_dims], last_activation=True)
         self.lstm = nn.LSTM(embed_dims[-1], lstm_hidden, batch_first=True)
         self.value_mlp = mlp([ROBOT_IN + lstm_hidden, *mlp_dims])
 
-    def crowd_summary(self, robot: torch.Tensor, humans: torch.Tensor,
-                      mask: torch.Tensor | None) -> torch.Tensor:
+    def crowd_summary(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None
+    ) -> torch.Tensor:
         """Final LSTM hidden state ``h``: ``(B, T, 6)``, ``(B, T, N, 7)`` -> ``(B, T, 50)``."""
         batch, steps, n = humans.shape[:3]
         embedded = self.embedding(joint_state(robot, humans)).reshape(batch * steps, n, -1)
@@ -76,8 +82,9 @@ class LSTMRL(ValueNetwork):
         summary = torch.where((present > 0)[:, None], summary, torch.zeros((), dtype=summary.dtype))
         return summary.reshape(batch, steps, -1)
 
-    def value(self, robot: torch.Tensor, humans: torch.Tensor,
-              mask: torch.Tensor | None = None) -> torch.Tensor:
+    def value(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """``MLP_2([s_0, h])``, ``(B, T)``.
 
         Args:

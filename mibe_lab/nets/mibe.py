@@ -69,14 +69,22 @@ class MIBE(QNetwork):
         """Eq. 5-6 at every step: ``(B, T, N, 7)`` -> ``s~`` of shape ``(B, T, N, 7 + U)``."""
         batch, steps, n, width = humans.shape
         flat_mask = None if mask is None else mask.reshape(batch * steps, n)
-        extended = append_angular_grid(humans.reshape(batch * steps, n, width), flat_mask,
-                                       sectors=self.config.apg_sectors,
-                                       radius=self.config.apg_radius)
+        extended = append_angular_grid(
+            humans.reshape(batch * steps, n, width),
+            flat_mask,
+            sectors=self.config.apg_sectors,
+            radius=self.config.apg_radius,
+        )
         return extended.reshape(batch, steps, n, width + self.config.apg_sectors)
 
-    def interactions(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None,
-                     hidden: torch.Tensor | None, last_steps: int | None = None
-                     ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
+    def interactions(
+        self,
+        robot: torch.Tensor,
+        humans: torch.Tensor,
+        mask: torch.Tensor | None,
+        hidden: torch.Tensor | None,
+        last_steps: int | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
         """The three modules: node features, the memory after the window and attention weights.
 
         Args:
@@ -106,22 +114,33 @@ class MIBE(QNetwork):
         features, attention = self.spatial(memory, node_mask(mask))
         return features, last, attention
 
-    def final_q(self, robot: torch.Tensor, humans: torch.Tensor,
-                mask: torch.Tensor | None = None) -> torch.Tensor:
+    def final_q(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Q ``(B, 81)`` after the GRU has read the whole window from zero memory (see ``QNetwork``)."""
         features, _, _ = self.interactions(robot, humans, mask, None, last_steps=1)
         return self.head(features[:, 0, 0, :])
 
-    def memory_after(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
-                     hidden: torch.Tensor | None = None) -> torch.Tensor | None:
+    def memory_after(
+        self,
+        robot: torch.Tensor,
+        humans: torch.Tensor,
+        mask: torch.Tensor | None = None,
+        hidden: torch.Tensor | None = None,
+    ) -> torch.Tensor | None:
         """The GRU memory ``(B, N + 1, H)`` after the window (eq. 7-8 only; None for the ablation)."""
         if not self.recurrent:
             return super().memory_after(robot, humans, mask, hidden)
         humans, mask = prepare_inputs(robot, humans, mask)
         return self.temporal.forward_window(robot, self.extended_humans(humans, mask), hidden)[:, -1]
 
-    def q_values(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
-                 hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+    def q_values(
+        self,
+        robot: torch.Tensor,
+        humans: torch.Tensor,
+        mask: torch.Tensor | None = None,
+        hidden: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Q values of every action at every step of the window.
 
         Args:
@@ -137,7 +156,12 @@ class MIBE(QNetwork):
         features, last, _ = self.interactions(robot, humans, mask, hidden)
         return self.head(features[..., 0, :]), last
 
-    def attention(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
-                  hidden: torch.Tensor | None = None) -> torch.Tensor:
+    def attention(
+        self,
+        robot: torch.Tensor,
+        humans: torch.Tensor,
+        mask: torch.Tensor | None = None,
+        hidden: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """GAT weights ``chi`` (eq. 10), ``(B, T, layers, N + 1, N + 1)``, for plotting."""
         return self.interactions(robot, humans, mask, hidden)[2]

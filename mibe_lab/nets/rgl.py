@@ -66,8 +66,13 @@ class RGL(QNetwork):
         scores = self.theta(nodes) @ self.phi(nodes).transpose(-1, -2)
         return masked_softmax(scores, None if mask is None else mask.unsqueeze(-2))
 
-    def q_values(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
-                 hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, None]:
+    def q_values(
+        self,
+        robot: torch.Tensor,
+        humans: torch.Tensor,
+        mask: torch.Tensor | None = None,
+        hidden: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, None]:
         """Q values of every action.
 
         Args:

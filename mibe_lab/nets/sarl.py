@@ -46,8 +46,9 @@ class SARL(ValueNetwork):
         self.attention = mlp([2 * MLP1_DIMS[-1], *ATTENTION_DIMS])
         self.mlp3 = mlp([ROBOT_IN + MLP2_DIMS[-1], *MLP3_DIMS])
 
-    def value_and_attention(self, robot: torch.Tensor, humans: torch.Tensor,
-                            mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    def value_and_attention(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """State values and SARL's attention weights.
 
         Args:
@@ -67,7 +68,8 @@ class SARL(ValueNetwork):
         crowd = (alpha.unsqueeze(-1) * features).sum(-2)  # (B, T, 50)
         return self.mlp3(torch.cat([robot, crowd], -1)).squeeze(-1), alpha
 
-    def value(self, robot: torch.Tensor, humans: torch.Tensor,
-              mask: torch.Tensor | None = None) -> torch.Tensor:
+    def value(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """State values ``(B, T)``; see ``value_and_attention``."""
         return self.value_and_attention(robot, humans, mask)[0]

@@ -51,8 +51,13 @@ class SGDQN(QNetwork):
         self.gat = nn.ModuleList([GraphAttentionLayer(WIDTH), GraphAttentionLayer(WIDTH)])
         self.head = DuelingHead(WIDTH, HEAD_DIMS)
 
-    def q_values(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor | None = None,
-                 hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, None]:
+    def q_values(
+        self,
+        robot: torch.Tensor,
+        humans: torch.Tensor,
+        mask: torch.Tensor | None = None,
+        hidden: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, None]:
         """Q values of every action.
 
         Args:

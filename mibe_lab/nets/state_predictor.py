@@ -38,8 +38,9 @@ HIDDEN = 64
 """Width of the message and node MLPs."""
 
 
-def prediction_loss(predicted: torch.Tensor, target: torch.Tensor,
-                    mask: torch.Tensor | None = None) -> torch.Tensor:
+def prediction_loss(
+    predicted: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | None = None
+) -> torch.Tensor:
     """MSE of positions and velocities over present humans: ``(B, N, 5)`` x 2 -> scalar."""
     error = (predicted[..., :4] - target[..., :4]) ** 2  # (B, N, 4)
     if mask is None:
@@ -87,14 +88,15 @@ class HumanPredictor(nn.Module):
         predicted = torch.cat([position, velocity, clean[..., 4:5]], -1)
         return predicted if mask is None else torch.where(mask[..., None], predicted, humans)
 
-    def loss(self, humans: torch.Tensor, next_humans_true: torch.Tensor,
-             mask: torch.Tensor | None = None) -> torch.Tensor:
+    def loss(
+        self, humans: torch.Tensor, next_humans_true: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """``prediction_loss`` of ``self(humans, mask)`` against the true next states ``(B, N, 5)``."""
         if tuple(next_humans_true.shape) != tuple(humans.shape):
-            raise ValueError(f"next_humans_true has shape {tuple(next_humans_true.shape)}; "
-                             f"expected {tuple(humans.shape)}")
-        return prediction_loss(self(humans, mask), next_humans_true,
-                               None if mask is None else mask.bool())
+            raise ValueError(
+                f"next_humans_true has shape {tuple(next_humans_true.shape)}; expected {tuple(humans.shape)}"
+            )
+        return prediction_loss(self(humans, mask), next_humans_true, None if mask is None else mask.bool())
 
 
 class ConstantVelocityPredictor(HumanPredictor):

@@ -41,12 +41,23 @@ def network_q_fn(net: Any) -> QFn:
 def environment_reward_fn(reward_config: RewardConfig, env_config: EnvConfig) -> RewardFn:
     """The environment's own reward and terminal test (``rewards.reward``, ``events.step_events``)."""
 
-    def reward_fn(robot: Tensor, humans: Tensor, next_robot: Tensor, next_humans: Tensor,
-                  mask: Tensor | None):
-        events = step_events(robot, humans, next_robot, next_humans,
-                             d_safe=env_config.discomfort_dist, mask=mask)
-        r = reward(reward_config, robot, humans, next_robot, next_humans, events,
-                   env_config.time_step, mask=mask, validate=False)  # states of the planner's own
+    def reward_fn(
+        robot: Tensor, humans: Tensor, next_robot: Tensor, next_humans: Tensor, mask: Tensor | None
+    ):
+        events = step_events(
+            robot, humans, next_robot, next_humans, d_safe=env_config.discomfort_dist, mask=mask
+        )
+        r = reward(
+            reward_config,
+            robot,
+            humans,
+            next_robot,
+            next_humans,
+            events,
+            env_config.time_step,
+            mask=mask,
+            validate=False,
+        )  # states of the planner's own
         return r, events.collision | events.success
 
     return reward_fn

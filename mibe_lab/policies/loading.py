@@ -9,10 +9,16 @@ from mibe_lab.config import EnvConfig
 from mibe_lab.policies.base import Policy
 
 
-def policy_from_checkpoint(path: str | Path, env_config: EnvConfig | None = None, *,
-                           method: str | None = None, planning_depth: int | None = None,
-                           planning_width: int | None = None,
-                           planning: bool | None = None, memory: str | None = None) -> Policy:
+def policy_from_checkpoint(
+    path: str | Path,
+    env_config: EnvConfig | None = None,
+    *,
+    method: str | None = None,
+    planning_depth: int | None = None,
+    planning_width: int | None = None,
+    planning: bool | None = None,
+    memory: str | None = None,
+) -> Policy:
     """The greedy policy stored in ``path``, acting in ``env_config`` (default: the training scene).
 
     Args:
@@ -45,13 +51,24 @@ def policy_from_checkpoint(path: str | Path, env_config: EnvConfig | None = None
     if net.kind == "value":
         return ValueLookaheadPolicy(net, env, config.reward, gamma=config.train.gamma)
     plan = config.plan
-    changes = {k: v for k, v in (("depth", planning_depth), ("width", planning_width),
-                                 ("enabled", planning)) if v is not None}
+    changes = {
+        k: v
+        for k, v in (("depth", planning_depth), ("width", planning_width), ("enabled", planning))
+        if v is not None
+    }
     if changes:
         plan = dataclasses.replace(plan, **changes)
     predictor = StatePredictor(dt=env.time_step)
     if "predictor" in data:
         load_state(predictor, data["predictor"], "predictor", path)
     predictor.eval()
-    return QPlanningPolicy(net, predictor, env, config.reward, plan, gamma=config.train.gamma,
-                           memory=memory or config.train.memory, window=config.train.history)
+    return QPlanningPolicy(
+        net,
+        predictor,
+        env,
+        config.reward,
+        plan,
+        gamma=config.train.gamma,
+        memory=memory or config.train.memory,
+        window=config.train.history,
+    )

@@ -42,8 +42,10 @@ class OrcaPolicy:
             if not np.isfinite(state).all():
                 raise ValueError(f"{name} state holds a non-finite value; states must be finite")
         if (robot[:, 4] <= 0).any() or (humans[..., 4] <= 0).any():
-            raise ValueError(f"radii must be > 0 (robot {robot[:, 4].min()!r}, humans "
-                             f"{humans[..., 4].min() if humans.size else None!r})")
+            raise ValueError(
+                f"radii must be > 0 (robot {robot[:, 4].min()!r}, humans "
+                f"{humans[..., 4].min() if humans.size else None!r})"
+            )
         c = self.config
         pad = c.orca_radius_padding + self.safety_space
         positions = np.concatenate([robot[:, None, :2], humans[..., :2]], 1)
@@ -53,9 +55,16 @@ class OrcaPolicy:
         radii = np.concatenate([robot[:, None, 4], humans[..., 4]], 1) + pad
         max_speeds = np.concatenate([robot[:, None, 7], np.full(humans.shape[:2], c.v_pref)], 1)
         # the state was checked above and every array here is built from it: skip ORCA's own checks
-        new = orca_velocities_unchecked(positions, velocities, pref, radii, max_speeds,
-                                        neighbor_dist=c.orca_neighbor_dist,
-                                        max_neighbors=c.orca_max_neighbors,
-                                        time_horizon=c.orca_time_horizon, dt=c.time_step,
-                                        agents=1)  # the robot alone: the humans' are not used
+        new = orca_velocities_unchecked(
+            positions,
+            velocities,
+            pref,
+            radii,
+            max_speeds,
+            neighbor_dist=c.orca_neighbor_dist,
+            max_neighbors=c.orca_max_neighbors,
+            time_horizon=c.orca_time_horizon,
+            dt=c.time_step,
+            agents=1,
+        )  # the robot alone: the humans' are not used
         return np.asarray(new[:, 0], dtype=float)

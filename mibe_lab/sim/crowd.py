@@ -70,9 +70,12 @@ class CrowdSim:
         self._max_speeds = np.full((batch_size, n), c.v_pref)
         # float32 ORCA constants computed as orca_velocities does (bit-identical results)
         f32 = np.float32
-        self._orca_constants = (f32(c.orca_neighbor_dist) * f32(c.orca_neighbor_dist),
-                                int(min(c.orca_max_neighbors, max(n - 1, 0))),
-                                f32(1.0) / f32(c.orca_time_horizon), f32(1.0) / f32(c.time_step))
+        self._orca_constants = (
+            f32(c.orca_neighbor_dist) * f32(c.orca_neighbor_dist),
+            int(min(c.orca_max_neighbors, max(n - 1, 0))),
+            f32(1.0) / f32(c.orca_time_horizon),
+            f32(1.0) / f32(c.time_step),
+        )
 
     @property
     def num_humans(self) -> int:
@@ -109,8 +112,17 @@ class CrowdSim:
             self.human_goals[index] = goals
             gx, gy = c.robot_goal
             px, py = c.robot_start
-            self.robot[index] = (px, py, 0.0, 0.0, c.robot_radius, gx, gy, c.v_pref,
-                                 np.arctan2(gy - py, gx - px))
+            self.robot[index] = (
+                px,
+                py,
+                0.0,
+                0.0,
+                c.robot_radius,
+                gx,
+                gy,
+                c.v_pref,
+                np.arctan2(gy - py, gx - px),
+            )
             self.steps[index] = 0
             self.done[index] = False
             self.turning_points[index] = []
@@ -120,9 +132,16 @@ class CrowdSim:
         c = self.config
         pref = preferred_velocity(self.humans[..., :2], self.human_goals, c.v_pref)
         return orca_velocities(
-            self.humans[..., :2], self.humans[..., 2:4], pref, self._radii, self._max_speeds,
-            neighbor_dist=c.orca_neighbor_dist, max_neighbors=c.orca_max_neighbors,
-            time_horizon=c.orca_time_horizon, dt=c.time_step)
+            self.humans[..., :2],
+            self.humans[..., 2:4],
+            pref,
+            self._radii,
+            self._max_speeds,
+            neighbor_dist=c.orca_neighbor_dist,
+            max_neighbors=c.orca_max_neighbors,
+            time_horizon=c.orca_time_horizon,
+            dt=c.time_step,
+        )
 
     def step(self, robot_velocity: np.ndarray, robot_theta: np.ndarray | None = None) -> StepEvents:
         """Advance every live episode by one time step.
@@ -138,18 +157,32 @@ class CrowdSim:
         """
         velocity = np.asarray(robot_velocity, dtype=float)
         if velocity.shape != (self.batch_size, 2) or not np.isfinite(velocity).all():
-            raise ValueError(f"robot_velocity must be finite with shape ({self.batch_size}, 2); "
-                             f"got shape {velocity.shape}")
+            raise ValueError(
+                f"robot_velocity must be finite with shape ({self.batch_size}, 2); got shape {velocity.shape}"
+            )
         c = self.config
         live = ~self.done
         b, n = self.batch_size, self.num_humans
         next_robot, next_humans = np.empty_like(self.robot), np.empty_like(self.humans)
         separation, human_goal_dist = np.empty((b, n)), np.empty((b, n))
         min_sep, goal_dist = np.empty(b), np.empty(b)
-        advance(self.robot, self.humans, self.human_goals, velocity, live,
-                c.human_radius + c.orca_radius_padding, c.v_pref, *self._orca_constants,
-                c.time_step, next_robot, next_humans, separation, min_sep, goal_dist,
-                human_goal_dist)
+        advance(
+            self.robot,
+            self.humans,
+            self.human_goals,
+            velocity,
+            live,
+            c.human_radius + c.orca_radius_padding,
+            c.v_pref,
+            *self._orca_constants,
+            c.time_step,
+            next_robot,
+            next_humans,
+            separation,
+            min_sep,
+            goal_dist,
+            human_goal_dist,
+        )
         if robot_theta is None:
             moving = (velocity**2).sum(-1) > 0
             heading = np.arctan2(velocity[:, 1], velocity[:, 0])

@@ -61,9 +61,26 @@ _drop_stale_cache()
 
 
 @njit(cache=True)
-def advance(robot, humans, goals, velocity, live, orca_radius, v_pref, range_sq, cap, inv_th,
-            inv_dt, dt, next_robot, next_humans, separation, min_separation, goal_distance,
-            human_goal_distance):
+def advance(
+    robot,
+    humans,
+    goals,
+    velocity,
+    live,
+    orca_radius,
+    v_pref,
+    range_sq,
+    cap,
+    inv_th,
+    inv_dt,
+    dt,
+    next_robot,
+    next_humans,
+    separation,
+    min_separation,
+    goal_distance,
+    human_goal_distance,
+):
     """Advance every live episode one step (robot heading is left to the caller).
 
     Args:
@@ -105,8 +122,7 @@ def advance(robot, humans, goals, velocity, live, orca_radius, v_pref, range_sq,
             pref[b, i, 0], pref[b, i, 1] = f32(dx * scale), f32(dy * scale)
     out = np.empty((n_b, n_h, 2), f32)
     used = np.empty((n_b, n_h), np.bool_)
-    _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq, cap, inv_th, inv_dt, out, used,
-                 mask.shape[1])
+    _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq, cap, inv_th, inv_dt, out, used, mask.shape[1])
     for b in range(n_b):
         next_robot[b, :] = robot[b, :]
         next_humans[b, :, :] = humans[b, :, :]

@@ -357,8 +357,7 @@ def _orca_line(pix, piy, vix, viy, ri, pjx, pjy, vjx, vjy, rj, inv_th, inv_dt):
 
 
 @njit(cache=True)
-def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt, out, used_lp3,
-                 n_compute):
+def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt, out, used_lp3, n_compute):
     """New velocities of the present agents ``0..n_compute-1`` into ``out`` (zeros elsewhere).
 
     No input checks. Every agent decides from the old states alone, so computing a prefix of the
@@ -398,13 +397,23 @@ def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt
                 if n_tree < 0:
                     n_tree = _build_tree(pos, mask, b, perm, node, box, stack)
                 if n_tree > _LEAF:
-                    n_nb = _neighbors(pos, b, i, range_sq0, cap, nb_d, nb_j, perm, node, box,
-                                      stack)
+                    n_nb = _neighbors(pos, b, i, range_sq0, cap, nb_d, nb_j, perm, node, box, stack)
             for k in range(n_nb):
                 j = nb_j[k]
                 ok, ldx, ldy, lpx, lpy = _orca_line(
-                    pix, piy, vix, viy, rad[b, i], pos[b, j, 0], pos[b, j, 1], vel[b, j, 0],
-                    vel[b, j, 1], rad[b, j], inv_th, inv_dt)
+                    pix,
+                    piy,
+                    vix,
+                    viy,
+                    rad[b, i],
+                    pos[b, j, 0],
+                    pos[b, j, 1],
+                    vel[b, j, 0],
+                    vel[b, j, 1],
+                    rad[b, j],
+                    inv_th,
+                    inv_dt,
+                )
                 if ok:
                     dx[n_lines], dy[n_lines], px[n_lines], py[n_lines] = ldx, ldy, lpx, lpy
                     n_lines += 1
@@ -450,8 +459,11 @@ def _constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents):
     _as_scalar("neighbor_dist", neighbor_dist, allow_zero=True)
     _as_scalar("time_horizon", time_horizon, allow_zero=False)
     _as_scalar("dt", dt, allow_zero=False)
-    if isinstance(max_neighbors, bool) or not isinstance(max_neighbors, numbers.Integral) \
-            or max_neighbors < 0:
+    if (
+        isinstance(max_neighbors, bool)
+        or not isinstance(max_neighbors, numbers.Integral)
+        or max_neighbors < 0
+    ):
         raise ValueError(f"max_neighbors must be an integer >= 0; got {max_neighbors!r}")
     return _kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents)
 
@@ -475,10 +487,13 @@ def _validate(positions, velocities, pref_velocities, radii, max_speeds, mask):
         m = np.ascontiguousarray(m)
     arrays = []
     with np.errstate(over="ignore"):  # float32 overflow becomes inf, reported below
-        for name, val, shape in (("positions", pos, bn + (2,)),
-                                 ("velocities", velocities, bn + (2,)),
-                                 ("pref_velocities", pref_velocities, bn + (2,)),
-                                 ("radii", radii, bn), ("max_speeds", max_speeds, bn)):
+        for name, val, shape in (
+            ("positions", pos, bn + (2,)),
+            ("velocities", velocities, bn + (2,)),
+            ("pref_velocities", pref_velocities, bn + (2,)),
+            ("radii", radii, bn),
+            ("max_speeds", max_speeds, bn),
+        ):
             val = np.asarray(val)
             if val.shape != shape:
                 raise ValueError(f"{name} must have shape {shape}; got {val.shape}")
@@ -496,8 +511,7 @@ def _raise_bad(name, allowed, val, bad, mask):
     if mask is not None:
         bad &= mask if bad.ndim == 2 else mask[..., None]
     index = tuple(int(k) for k in np.argwhere(bad)[0])
-    raise ValueError(f"{name} must be {allowed} for present agents; got {val[index]} at index "
-                     f"{index}")
+    raise ValueError(f"{name} must be {allowed} for present agents; got {val[index]} at index {index}")
 
 
 def _run(pos, vel, pref, rad, vmax, mask, constants, agents=None):
@@ -505,14 +519,23 @@ def _run(pos, vel, pref, rad, vmax, mask, constants, agents=None):
     n_b, n_a = mask.shape
     out = np.empty((n_b, n_a, 2), np.float32)
     used = np.empty((n_b, n_a), np.bool_)
-    _orca_kernel(pos, vel, pref, rad, vmax, mask, *constants, out, used,
-                 n_a if agents is None else agents)
+    _orca_kernel(pos, vel, pref, rad, vmax, mask, *constants, out, used, n_a if agents is None else agents)
     return out, used
 
 
-def _orca_with_flags(positions, velocities, pref_velocities, radii, max_speeds, *,
-                     neighbor_dist=_ENV.orca_neighbor_dist, max_neighbors=_ENV.orca_max_neighbors,
-                     time_horizon=_ENV.orca_time_horizon, dt=_ENV.time_step, mask=None):
+def _orca_with_flags(
+    positions,
+    velocities,
+    pref_velocities,
+    radii,
+    max_speeds,
+    *,
+    neighbor_dist=_ENV.orca_neighbor_dist,
+    max_neighbors=_ENV.orca_max_neighbors,
+    time_horizon=_ENV.orca_time_horizon,
+    dt=_ENV.time_step,
+    mask=None,
+):
     """:func:`orca_velocities` plus a ``(B, N)`` bool array: who hit the infeasible LP3 branch."""
     *arrays, m = _validate(positions, velocities, pref_velocities, radii, max_speeds, mask)
     constants = _constants(neighbor_dist, max_neighbors, time_horizon, dt, m.shape[1])
@@ -520,10 +543,20 @@ def _orca_with_flags(positions, velocities, pref_velocities, radii, max_speeds, 
     return out.astype(np.float64), used
 
 
-def orca_velocities_unchecked(positions, velocities, pref_velocities, radii, max_speeds, *,
-                               neighbor_dist=_ENV.orca_neighbor_dist, max_neighbors=_ENV.orca_max_neighbors,
-                               time_horizon=_ENV.orca_time_horizon, dt=_ENV.time_step,
-                               mask=None, agents=None):
+def orca_velocities_unchecked(
+    positions,
+    velocities,
+    pref_velocities,
+    radii,
+    max_speeds,
+    *,
+    neighbor_dist=_ENV.orca_neighbor_dist,
+    max_neighbors=_ENV.orca_max_neighbors,
+    time_horizon=_ENV.orca_time_horizon,
+    dt=_ENV.time_step,
+    mask=None,
+    agents=None,
+):
     """:func:`orca_velocities` without any input checks, for callers that checked already.
 
     Same arguments and, for valid inputs, bit-identical results. ``agents=k`` computes only the
@@ -538,15 +571,32 @@ def orca_velocities_unchecked(positions, velocities, pref_velocities, radii, max
     pos = np.ascontiguousarray(positions, f32)
     m = np.ones(pos.shape[:2], np.bool_) if mask is None else np.ascontiguousarray(mask, np.bool_)
     constants = _kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, m.shape[1])
-    out, _ = _run(pos, np.ascontiguousarray(velocities, f32),
-                  np.ascontiguousarray(pref_velocities, f32), np.ascontiguousarray(radii, f32),
-                  np.ascontiguousarray(max_speeds, f32), m, constants, agents)
+    out, _ = _run(
+        pos,
+        np.ascontiguousarray(velocities, f32),
+        np.ascontiguousarray(pref_velocities, f32),
+        np.ascontiguousarray(radii, f32),
+        np.ascontiguousarray(max_speeds, f32),
+        m,
+        constants,
+        agents,
+    )
     return out.astype(np.float64)
 
 
-def orca_velocities(positions, velocities, pref_velocities, radii, max_speeds, *,
-                    neighbor_dist=_ENV.orca_neighbor_dist, max_neighbors=_ENV.orca_max_neighbors,
-                    time_horizon=_ENV.orca_time_horizon, dt=_ENV.time_step, mask=None):
+def orca_velocities(
+    positions,
+    velocities,
+    pref_velocities,
+    radii,
+    max_speeds,
+    *,
+    neighbor_dist=_ENV.orca_neighbor_dist,
+    max_neighbors=_ENV.orca_max_neighbors,
+    time_horizon=_ENV.orca_time_horizon,
+    dt=_ENV.time_step,
+    mask=None,
+):
     """New ORCA velocities for every agent of a batch of scenes (RVO2 semantics, no obstacles).
 
     All agents decide from the *old* velocities, as in ``RVOSimulator::doStep``; positions are not
@@ -579,14 +629,31 @@ def orca_velocities(positions, velocities, pref_velocities, radii, max_speeds, *
             max speeds, ``dt`` or ``time_horizon`` <= 0, ``neighbor_dist`` < 0 or
             ``max_neighbors`` not an integer >= 0.
     """
-    return _orca_with_flags(positions, velocities, pref_velocities, radii, max_speeds,
-                            neighbor_dist=neighbor_dist, max_neighbors=max_neighbors,
-                            time_horizon=time_horizon, dt=dt, mask=mask)[0]
+    return _orca_with_flags(
+        positions,
+        velocities,
+        pref_velocities,
+        radii,
+        max_speeds,
+        neighbor_dist=neighbor_dist,
+        max_neighbors=max_neighbors,
+        time_horizon=time_horizon,
+        dt=dt,
+        mask=mask,
+    )[0]
 
 
-def orca_half_planes(positions, velocities, radii, agent, *, neighbor_dist=_ENV.orca_neighbor_dist,
-max_neighbors=_ENV.orca_max_neighbors,
-                     time_horizon=_ENV.orca_time_horizon, dt=_ENV.time_step):
+def orca_half_planes(
+    positions,
+    velocities,
+    radii,
+    agent,
+    *,
+    neighbor_dist=_ENV.orca_neighbor_dist,
+    max_neighbors=_ENV.orca_max_neighbors,
+    time_horizon=_ENV.orca_time_horizon,
+    dt=_ENV.time_step,
+):
     """The ORCA half-planes one agent of one scene must respect, as :func:`orca_velocities` builds.
 
     Built by the kernel's own helpers (``_neighbors_by_index`` / ``_neighbors``, ``_orca_line``):
@@ -624,8 +691,9 @@ max_neighbors=_ENV.orca_max_neighbors,
     if isinstance(agent, bool) or not isinstance(agent, numbers.Integral) or not 0 <= agent < n_a:
         raise ValueError(f"agent must be an integer index in [0, {n_a}); got {agent!r}")
     agent = int(agent)
-    pos, vel, _, rad, _, mask = _validate(pos[None], vel[None], np.zeros((1, n_a, 2)), rad[None],
-                                          np.ones((1, n_a)), None)
+    pos, vel, _, rad, _, mask = _validate(
+        pos[None], vel[None], np.zeros((1, n_a, 2)), rad[None], np.ones((1, n_a)), None
+    )
     range_sq, cap, inv_th, inv_dt = _constants(neighbor_dist, max_neighbors, time_horizon, dt, n_a)
     perm = np.empty(n_a, np.int64)
     node = np.empty((max(2 * n_a - 1, 1), 4), np.int64)
@@ -640,11 +708,26 @@ max_neighbors=_ENV.orca_max_neighbors,
     (pix, piy), (vix, viy), ri = pos[0, agent], vel[0, agent], rad[0, agent]
     neighbors, lines = [], []
     for j in nb_j[:count]:
-        ok, *line = _orca_line(pix, piy, vix, viy, ri, pos[0, j, 0], pos[0, j, 1], vel[0, j, 0],
-                               vel[0, j, 1], rad[0, j], inv_th, inv_dt)
+        ok, *line = _orca_line(
+            pix,
+            piy,
+            vix,
+            viy,
+            ri,
+            pos[0, j, 0],
+            pos[0, j, 1],
+            vel[0, j, 0],
+            vel[0, j, 1],
+            rad[0, j],
+            inv_th,
+            inv_dt,
+        )
         if ok:
             neighbors.append(int(j))
             lines.append(line)
     lines = np.array(lines, np.float64).reshape(-1, 4)
-    return {"neighbors": np.array(neighbors, np.int64), "points": lines[:, 2:].copy(),
-            "directions": lines[:, :2].copy()}
+    return {
+        "neighbors": np.array(neighbors, np.int64),
+        "points": lines[:, 2:].copy(),
+        "directions": lines[:, :2].copy(),
+    }

@@ -39,10 +39,21 @@ def sample_humans(config: EnvConfig, rng: np.random.Generator) -> tuple[np.ndarr
     Arguments, result and ``PlacementError`` as ``sample_humans_reference``.
     """
     starts, goals, failed = _place(
-        rng, config.num_humans, config.num_circle_humans, config.human_radius, config.robot_radius,
-        config.placement_gap, config.square_width, config.circle_radius, config.circle_noise,
-        config.placement_max_tries, float(config.robot_start[0]), float(config.robot_start[1]),
-        float(config.robot_goal[0]), float(config.robot_goal[1]))
+        rng,
+        config.num_humans,
+        config.num_circle_humans,
+        config.human_radius,
+        config.robot_radius,
+        config.placement_gap,
+        config.square_width,
+        config.circle_radius,
+        config.circle_noise,
+        config.placement_max_tries,
+        float(config.robot_start[0]),
+        float(config.robot_start[1]),
+        float(config.robot_goal[0]),
+        float(config.robot_goal[1]),
+    )
     if failed >= 0:
         raise _placement_error(config, failed)
     return starts, goals
@@ -52,12 +63,14 @@ def _placement_error(config: EnvConfig, index: int) -> PlacementError:
     return PlacementError(
         f"could not place human {index} of {config.num_humans} in scenario {config.scenario!r} "
         f"after placement_max_tries={config.placement_max_tries}; use fewer humans, a smaller "
-        "radius or a larger circle/square")
+        "radius or a larger circle/square"
+    )
 
 
 @njit(cache=True)
-def _place(rng, n, num_circle, r, robot_radius, gap, width, circle_radius, circle_noise, max_tries,
-           sx, sy, gx, gy):
+def _place(
+    rng, n, num_circle, r, robot_radius, gap, width, circle_radius, circle_noise, max_tries, sx, sy, gx, gy
+):
     """The rejection loop of ``sample_humans_reference``, operation for operation.
 
     Returns ``(starts, goals, failed)``: ``failed`` is the index of the human that could not be
@@ -67,8 +80,8 @@ def _place(rng, n, num_circle, r, robot_radius, gap, width, circle_radius, circl
     min_dist = np.empty(2 * (n + 1))
     points[0, 0], points[0, 1], points[n + 1, 0], points[n + 1, 1] = sx, sy, gx, gy
     min_dist[0] = min_dist[n + 1] = r + robot_radius + gap
-    min_dist[1:n + 1] = 2 * r + gap
-    min_dist[n + 2:] = 2 * r + gap
+    min_dist[1 : n + 1] = 2 * r + gap
+    min_dist[n + 2 :] = 2 * r + gap
     start, goal = np.empty(2), np.empty(2)
     for index in range(n):
         circle = index < num_circle
@@ -86,15 +99,14 @@ def _place(rng, n, num_circle, r, robot_radius, gap, width, circle_radius, circl
                 start[1] = (rng.random() - 0.5) * width
                 goal[0] = -rng.random() * width / 2 * side
                 goal[1] = (rng.random() - 0.5) * width
-            if _clear_of(start, points, min_dist, index, n) and \
-                    _clear_of(goal, points, min_dist, index, n):
+            if _clear_of(start, points, min_dist, index, n) and _clear_of(goal, points, min_dist, index, n):
                 placed = 1
                 break
         if not placed:
-            return points[1:n + 1].copy(), points[n + 2:].copy(), index
+            return points[1 : n + 1].copy(), points[n + 2 :].copy(), index
         points[index + 1, 0], points[index + 1, 1] = start[0], start[1]
         points[n + 2 + index, 0], points[n + 2 + index, 1] = goal[0], goal[1]
-    return points[1:n + 1].copy(), points[n + 2:].copy(), -1
+    return points[1 : n + 1].copy(), points[n + 2 :].copy(), -1
 
 
 @njit(cache=True)
@@ -109,8 +121,7 @@ def _clear_of(point, points, min_dist, index, n):
     return True
 
 
-def sample_humans_reference(config: EnvConfig, rng: np.random.Generator
-                            ) -> tuple[np.ndarray, np.ndarray]:
+def sample_humans_reference(config: EnvConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """``sample_humans`` written in plain NumPy: the readable definition, and the tests' oracle.
 
     Args:
@@ -131,7 +142,7 @@ def sample_humans_reference(config: EnvConfig, rng: np.random.Generator
     min_dist = np.empty(2 * (n + 1))
     points[0], points[n + 1] = config.robot_start, config.robot_goal
     min_dist[[0, n + 1]] = r + config.robot_radius + gap
-    min_dist[1:n + 1] = min_dist[n + 2:] = 2 * r + gap
+    min_dist[1 : n + 1] = min_dist[n + 2 :] = 2 * r + gap
     for index in range(n):
         circle = index < config.num_circle_humans
         placed = np.concatenate([np.arange(index + 1), np.arange(n + 1, n + 2 + index)])
@@ -151,7 +162,7 @@ def sample_humans_reference(config: EnvConfig, rng: np.random.Generator
         else:
             raise _placement_error(config, index)
         points[index + 1], points[n + 2 + index] = start, goal
-    return points[1:n + 1].copy(), points[n + 2:].copy()
+    return points[1 : n + 1].copy(), points[n + 2 :].copy()
 
 
 def sample_new_goal(config: EnvConfig, position: np.ndarray, rng: np.random.Generator) -> np.ndarray:

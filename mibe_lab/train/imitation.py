@@ -65,9 +65,18 @@ def collect_demonstrations(config: ExperimentConfig, episodes: int, batch_size: 
         for step in rollout(sim, policy, config.reward):
             events = step.events
             terminal = events.collision | events.success
-            steps.append((step.live, step.robot, step.humans, sim.robot.copy(), sim.humans.copy(),
-                          nearest_action(step.velocity, step.robot, env.v_pref), step.reward,
-                          terminal))
+            steps.append(
+                (
+                    step.live,
+                    step.robot,
+                    step.humans,
+                    sim.robot.copy(),
+                    sim.humans.copy(),
+                    nearest_action(step.velocity, step.robot, env.v_pref),
+                    step.reward,
+                    terminal,
+                )
+            )
             outcome[events.collision] = "collision"
             outcome[events.success] = "success"
         keep = (outcome == "success") | (outcome == "collision")

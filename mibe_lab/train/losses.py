@@ -46,8 +46,9 @@ def td_loss(net: Any, target: Any, batch: Batch, gamma_bar: float, loss: str = "
             next_value = target.value(robot[:, 1:], humans[:, 1:])[:, 0]
             goal = reward + gamma_bar * not_terminal * next_value
         return regress(value, goal)
-    q_taken = net.final_q(robot[:, :-1], humans[:, :-1]).gather(
-        1, torch.as_tensor(batch.action)[:, None])[:, 0]
+    q_taken = net.final_q(robot[:, :-1], humans[:, :-1]).gather(1, torch.as_tensor(batch.action)[:, None])[
+        :, 0
+    ]
     with torch.no_grad():
         best = net.final_q(robot[:, 1:], humans[:, 1:]).argmax(1, keepdim=True)
         q_next = target.final_q(robot[:, 1:], humans[:, 1:]).gather(1, best)[:, 0]

@@ -36,12 +36,20 @@ from mibe_lab.config import (
 )
 
 __all__ = ["LEARNED_METHODS", "Q_METHODS", "VALUE_METHODS"]  # the names, defined in config
-REWARD_OF = {"cadrl": "crowdnav", "lstm_rl": "crowdnav", "sarl": "crowdnav", "rgl": "crowdnav",
-             "sg_dqn": "sg_dqn", "mibe": "mibe"}
-IMITATION = {"cadrl": True, "lstm_rl": True, "sarl": True, "rgl": True, "sg_dqn": False,
-             "mibe": False}
-PLAN_OF = {"rgl": PlanConfig(width=2, depth=2), "sg_dqn": PlanConfig(width=10, depth=2),
-           "mibe": PlanConfig(width=2, depth=5)}
+REWARD_OF = {
+    "cadrl": "crowdnav",
+    "lstm_rl": "crowdnav",
+    "sarl": "crowdnav",
+    "rgl": "crowdnav",
+    "sg_dqn": "sg_dqn",
+    "mibe": "mibe",
+}
+IMITATION = {"cadrl": True, "lstm_rl": True, "sarl": True, "rgl": True, "sg_dqn": False, "mibe": False}
+PLAN_OF = {
+    "rgl": PlanConfig(width=2, depth=2),
+    "sg_dqn": PlanConfig(width=10, depth=2),
+    "mibe": PlanConfig(width=2, depth=5),
+}
 
 
 ABLATIONS: dict[str, tuple[bool, str]] = {
@@ -75,8 +83,10 @@ def ablation_name(multi_interaction: bool, reward_kind: str) -> str:
     for name, switches in ABLATIONS.items():
         if switches == (multi_interaction, reward_kind):
             return name
-    raise ValueError(f"no ablation network has multi_interaction={multi_interaction!r}, "
-                     f"reward_kind={reward_kind!r}; allowed: {list(ABLATIONS.values())}")
+    raise ValueError(
+        f"no ablation network has multi_interaction={multi_interaction!r}, "
+        f"reward_kind={reward_kind!r}; allowed: {list(ABLATIONS.values())}"
+    )
 
 
 def uses_imitation(method: str) -> bool:
@@ -84,9 +94,15 @@ def uses_imitation(method: str) -> bool:
     return IMITATION[method]
 
 
-def default_config(method: str, scenario: str = "general_dense", seed: int = 0, *,
-                   multi_interaction: bool = True, reward_kind: str | None = None,
-                   **train_overrides: Any) -> ExperimentConfig:
+def default_config(
+    method: str,
+    scenario: str = "general_dense",
+    seed: int = 0,
+    *,
+    multi_interaction: bool = True,
+    reward_kind: str | None = None,
+    **train_overrides: Any,
+) -> ExperimentConfig:
     """The default experiment for ``method`` on ``scenario``; ``train_overrides`` edit TrainConfig.
 
     ``multi_interaction`` and ``reward_kind`` are MIBE's ablation switches (``ABLATIONS``); other
@@ -95,23 +111,37 @@ def default_config(method: str, scenario: str = "general_dense", seed: int = 0, 
     if method not in LEARNED_METHODS:
         raise ValueError(f"method={method!r} is not a learned method; allowed: {LEARNED_METHODS}")
     if method != "mibe" and (not multi_interaction or reward_kind is not None):
-        raise ValueError(f"the ablation switches (multi_interaction, reward_kind) apply to mibe "
-                         f"only, not method={method!r}")
+        raise ValueError(
+            f"the ablation switches (multi_interaction, reward_kind) apply to mibe "
+            f"only, not method={method!r}"
+        )
     kind = REWARD_OF[method] if reward_kind is None else reward_kind
     if method == "mibe":
         ablation_name(multi_interaction, kind)  # validates the combination
     env = scenario_config(scenario)
     train = dataclasses.replace(TrainConfig(), **train_overrides)
     plan = PLAN_OF.get(method, PlanConfig(enabled=False, depth=1, width=1))
-    return ExperimentConfig(method=method, seed=seed, env=env, reward=RewardConfig(kind=kind),
-                            net=NetConfig(multi_interaction=multi_interaction), plan=plan,
-                            train=train)
+    return ExperimentConfig(
+        method=method,
+        seed=seed,
+        env=env,
+        reward=RewardConfig(kind=kind),
+        net=NetConfig(multi_interaction=multi_interaction),
+        plan=plan,
+        train=train,
+    )
 
 
-def run_config(method: str, scenario: str = "general_dense", seed: int = 0, *,
-               multi_interaction: bool = True, reward_kind: str | None = None,
-               budget: dict[str, Any] | None = None,
-               set_items: tuple[str, ...] | list[str] = ()) -> ExperimentConfig:
+def run_config(
+    method: str,
+    scenario: str = "general_dense",
+    seed: int = 0,
+    *,
+    multi_interaction: bool = True,
+    reward_kind: str | None = None,
+    budget: dict[str, Any] | None = None,
+    set_items: tuple[str, ...] | list[str] = (),
+) -> ExperimentConfig:
     """The config ``mibe-lab train`` trains with.
 
     ``default_config`` with the ``budget`` fields of TrainConfig (over the fast-mode budget
@@ -123,7 +153,7 @@ def run_config(method: str, scenario: str = "general_dense", seed: int = 0, *,
     budget = dict(budget or {})
     if settings.FAST:
         budget = {**settings.FAST_TRAIN, **budget}
-    config = default_config(method, scenario, seed, multi_interaction=multi_interaction,
-                            reward_kind=reward_kind, **budget)
+    config = default_config(
+        method, scenario, seed, multi_interaction=multi_interaction, reward_kind=reward_kind, **budget
+    )
     return apply_overrides(config, list(set_items))
-

@@ -58,8 +58,14 @@ class ReplayBuffer:
     def __len__(self) -> int:
         return self.size
 
-    def add(self, robot_window: np.ndarray, humans_window: np.ndarray, action: np.ndarray,
-            reward: np.ndarray, terminal: np.ndarray) -> None:
+    def add(
+        self,
+        robot_window: np.ndarray,
+        humans_window: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        terminal: np.ndarray,
+    ) -> None:
         """Store a batch of transitions: windows ``(B, H + 1, 9)``, ``(B, H + 1, N, 5)``."""
         count = len(action)
         if robot_window.shape[1] != self.history + 1:
@@ -75,8 +81,9 @@ class ReplayBuffer:
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         idx = rng.integers(0, self.size, size=batch_size)
-        return Batch(self.robot[idx], self.humans[idx], self.action[idx], self.reward[idx],
-                     self.terminal[idx])
+        return Batch(
+            self.robot[idx], self.humans[idx], self.action[idx], self.reward[idx], self.terminal[idx]
+        )
 
 
 class HistoryTracker:
@@ -94,8 +101,10 @@ class HistoryTracker:
 
     def windows(self, next_robot: np.ndarray, next_humans: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Windows ``(B, H + 1, ...)``: the stored history followed by the state after the step."""
-        return (np.concatenate([self.robot, next_robot[:, None]], 1),
-                np.concatenate([self.humans, next_humans[:, None]], 1))
+        return (
+            np.concatenate([self.robot, next_robot[:, None]], 1),
+            np.concatenate([self.humans, next_humans[:, None]], 1),
+        )
 
     def push(self, robot: np.ndarray, humans: np.ndarray, rows: np.ndarray) -> None:
         """Append the new state of episodes ``rows`` (drops the oldest)."""

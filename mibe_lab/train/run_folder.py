@@ -14,10 +14,18 @@ from typing import Any
 
 from mibe_lab.config import ExperimentConfig
 
-TRAIN_FIELDS = ("episode", "env_steps", "updates", "outcome", "time", "return", "loss", "epsilon",
-                "wall_s")
-VAL_FIELDS = ("episode", "env_steps", "updates", "success_rate", "collision_rate", "timeout_rate",
-              "nav_time", "safe_rate", "wall_s")
+TRAIN_FIELDS = ("episode", "env_steps", "updates", "outcome", "time", "return", "loss", "epsilon", "wall_s")
+VAL_FIELDS = (
+    "episode",
+    "env_steps",
+    "updates",
+    "success_rate",
+    "collision_rate",
+    "timeout_rate",
+    "nav_time",
+    "safe_rate",
+    "wall_s",
+)
 
 
 RESUMABLE_CHANGES = ("episodes", "max_minutes", "num_envs")
@@ -33,8 +41,10 @@ def resumed_config(stored: ExperimentConfig, requested: ExperimentConfig) -> Exp
     allowed = {f"train.{k}" for k in RESUMABLE_CHANGES}
     fixed = [name for name in _differences(stored.to_dict(), requested.to_dict()) if name not in allowed]
     if fixed:
-        raise ValueError(f"cannot resume with a different {', '.join(fixed)}: a resumed run keeps "
-                         f"its config except {', '.join(RESUMABLE_CHANGES)}")
+        raise ValueError(
+            f"cannot resume with a different {', '.join(fixed)}: a resumed run keeps "
+            f"its config except {', '.join(RESUMABLE_CHANGES)}"
+        )
     budget = {k: getattr(requested.train, k) for k in RESUMABLE_CHANGES}
     return dataclasses.replace(stored, train=dataclasses.replace(stored.train, **budget))
 
@@ -74,7 +84,6 @@ def truncate_log(path: Path, episodes: int) -> None:
         writer.writeheader()
         writer.writerows(kept)
     tmp.replace(path)
-
 
 
 def append_row(path: Path, fields: tuple[str, ...], row: dict[str, Any]) -> None:

@@ -32,8 +32,9 @@ def _copy_log(src: Path, dst: Path) -> None:
     tmp.replace(dst)
 
 
-def ship_run(run: str | Path, scene: str, method: str, data_dir: Path | None = None,
-             checkpoint: str = "best.pt") -> Path:
+def ship_run(
+    run: str | Path, scene: str, method: str, data_dir: Path | None = None, checkpoint: str = "best.pt"
+) -> Path:
     """Copy run folder ``run`` into ``data_dir`` (default ``settings.DATA_DIR``); returns the .pt."""
     run, data = Path(run), Path(data_dir or settings.DATA_DIR)
     if not (run / checkpoint).exists():
@@ -41,8 +42,11 @@ def ship_run(run: str | Path, scene: str, method: str, data_dir: Path | None = N
     folder = data / "checkpoints" / scene
     folder.mkdir(parents=True, exist_ok=True)
     target = export_checkpoint(run / checkpoint, folder / f"{method}.pt")
-    for src, dst in (("config.json", f"{method}.json"), ("train_log.csv", f"{method}_train_log.csv"),
-                     ("val_log.csv", f"{method}_val_log.csv")):
+    for src, dst in (
+        ("config.json", f"{method}.json"),
+        ("train_log.csv", f"{method}_train_log.csv"),
+        ("val_log.csv", f"{method}_val_log.csv"),
+    ):
         if (run / src).exists():
             (_copy_log if src.endswith(".csv") else _copy)(run / src, folder / dst)
     if (run / "learning_curve.png").exists():

@@ -25,20 +25,39 @@ def running_success(train: list[dict[str, str]], window: int = 100) -> tuple[np.
     ep = np.array([int(r["episode"]) for r in train])
     ok = np.array([r["outcome"] == "success" for r in train], float)
     width = min(window, len(ok))
-    return ep[width - 1:], np.convolve(ok, np.ones(width) / width, "valid")
+    return ep[width - 1 :], np.convolve(ok, np.ones(width) / width, "valid")
 
 
-def plot_logs(train: list[dict[str, str]], val: list[dict[str, str]], ax, *, window: int = 100,
-              label: str = "", color=None) -> None:
+def plot_logs(
+    train: list[dict[str, str]],
+    val: list[dict[str, str]],
+    ax,
+    *,
+    window: int = 100,
+    label: str = "",
+    color=None,
+) -> None:
     """Draw running training success (thin) and validation success (dots) of one run on ``ax``."""
     prefix = f"{label}: " if label else ""
     if train:
         ep, rate = running_success(train, window)
-        ax.plot(ep, rate, lw=1, color=color, alpha=0.6 if label else 1.0,
-                label=f"{prefix}training success (running {min(window, len(train))})")
+        ax.plot(
+            ep,
+            rate,
+            lw=1,
+            color=color,
+            alpha=0.6 if label else 1.0,
+            label=f"{prefix}training success (running {min(window, len(train))})",
+        )
     if val:
-        ax.plot([int(r["episode"]) for r in val], [float(r["success_rate"]) for r in val], "o-",
-                ms=3, color=color, label=f"{prefix}validation success")
+        ax.plot(
+            [int(r["episode"]) for r in val],
+            [float(r["success_rate"]) for r in val],
+            "o-",
+            ms=3,
+            color=color,
+            label=f"{prefix}validation success",
+        )
     ax.set_xlabel("training episode")
     ax.set_ylabel("success rate")
     ax.set_ylim(-0.02, 1.02)

@@ -42,8 +42,10 @@ def check_paths(robot_path: Any, human_path: Any) -> tuple[np.ndarray, np.ndarra
     if humans.ndim != 3 or humans.shape[2] != 5:
         raise ValueError(f"human_path has shape {humans.shape}; expected (T + 1, N, 5)")
     if len(humans) != len(robot):
-        raise ValueError(f"robot_path has shape {robot.shape} but human_path {humans.shape}; "
-                         "both need the same T + 1 states")
+        raise ValueError(
+            f"robot_path has shape {robot.shape} but human_path {humans.shape}; "
+            "both need the same T + 1 states"
+        )
     return robot, humans
 
 
@@ -51,8 +53,9 @@ def _check_turning_points(turning_points: TurningPoints, num_humans: int) -> lis
     points = [tuple(p) for p in turning_points]
     for p in points:
         if len(p) != 4 or not 0 <= int(p[1]) < num_humans:
-            raise ValueError(f"turning point {p!r}; expected (step, human, x, y) with "
-                             f"0 <= human < {num_humans}")
+            raise ValueError(
+                f"turning point {p!r}; expected (step, human, x, y) with 0 <= human < {num_humans}"
+            )
     return points
 
 
@@ -114,19 +117,30 @@ def _agents(robot: np.ndarray, humans: np.ndarray) -> list[tuple[str, Any, np.nd
 
 def legend_handles(turning: bool = True) -> list[Line2D]:
     """Proxy artists explaining the markers (for ``ax.legend`` or ``fig.legend``)."""
-    handles = [Line2D([], [], color=ROBOT_COLOR, label="robot"),
-               Line2D([], [], color=human_color(0), label="humans"),
-               Line2D([], [], ls="", marker="p", color="0.4", label="start"),
-               Line2D([], [], ls="", marker="*", color=GOAL_COLOR, ms=10, label="robot goal")]
+    handles = [
+        Line2D([], [], color=ROBOT_COLOR, label="robot"),
+        Line2D([], [], color=human_color(0), label="humans"),
+        Line2D([], [], ls="", marker="p", color="0.4", label="start"),
+        Line2D([], [], ls="", marker="*", color=GOAL_COLOR, ms=10, label="robot goal"),
+    ]
     if turning:
         handles.append(Line2D([], [], ls="", marker="s", color="0.4", label="turning point"))
     return handles
 
 
-def plot_trajectory(robot_path: np.ndarray, human_path: np.ndarray,
-                    turning_points: TurningPoints = (), *, dt: float = 0.25, ax: Axes | None = None,
-                    title: str | None = None, label_every: float | None = 4.0,
-                    show_goal: bool = True, legend: bool = True, extent: float = 5.0) -> Axes:
+def plot_trajectory(
+    robot_path: np.ndarray,
+    human_path: np.ndarray,
+    turning_points: TurningPoints = (),
+    *,
+    dt: float = 0.25,
+    ax: Axes | None = None,
+    title: str | None = None,
+    label_every: float | None = 4.0,
+    show_goal: bool = True,
+    legend: bool = True,
+    extent: float = 5.0,
+) -> Axes:
     """Draw one episode in the paper's trajectory style.
 
     Args:
@@ -155,21 +169,43 @@ def plot_trajectory(robot_path: np.ndarray, human_path: np.ndarray,
         z = 3 - 0.01 * order
         ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1.2, zorder=z)
         for k in circles:
-            ax.add_patch(Circle(tuple(xy[k]), radius, facecolor=(*to_rgb(color), 0.12),
-                                edgecolor=color, lw=1.0, zorder=z, gid=name))
+            ax.add_patch(
+                Circle(
+                    tuple(xy[k]),
+                    radius,
+                    facecolor=(*to_rgb(color), 0.12),
+                    edgecolor=color,
+                    lw=1.0,
+                    zorder=z,
+                    gid=name,
+                )
+            )
         for k in labels:
-            ax.annotate(f"{k * dt:g}", tuple(xy[k]), xytext=(5, 5), textcoords="offset points",
-                        color=color, fontsize=7, zorder=5, path_effects=_TEXT_HALO)
+            ax.annotate(
+                f"{k * dt:g}",
+                tuple(xy[k]),
+                xytext=(5, 5),
+                textcoords="offset points",
+                color=color,
+                fontsize=7,
+                zorder=5,
+                path_effects=_TEXT_HALO,
+            )
         ax.plot(*xy[0], ls="", marker="p", ms=9, color=color, mec="white", mew=0.6, zorder=4)
     for _, human, x, y in points:
-        ax.plot(x, y, ls="", marker="s", ms=6, color=human_color(int(human)), mec="black",
-                mew=0.6, zorder=4)
+        ax.plot(x, y, ls="", marker="s", ms=6, color=human_color(int(human)), mec="black", mew=0.6, zorder=4)
     if show_goal:
-        ax.plot(*robot[0, 5:7], ls="", marker="*", ms=14, color=GOAL_COLOR, mec="black", mew=0.6,
-                zorder=4)
+        ax.plot(*robot[0, 5:7], ls="", marker="*", ms=14, color=GOAL_COLOR, mec="black", mew=0.6, zorder=4)
     if legend:  # below the axes, where it never hides a path
-        ax.legend(handles=legend_handles(bool(points)), loc="upper center", fontsize=7,
-                  bbox_to_anchor=(0.5, -0.11), ncol=5, frameon=False, handlelength=1.5)
+        ax.legend(
+            handles=legend_handles(bool(points)),
+            loc="upper center",
+            fontsize=7,
+            bbox_to_anchor=(0.5, -0.11),
+            ncol=5,
+            frameon=False,
+            handlelength=1.5,
+        )
     if title:
         ax.set_title(title)
     return ax
@@ -183,8 +219,15 @@ def _atomic_path(path: str | Path) -> tuple[Path, Path]:
     return path, path.with_name(f"{path.stem}.tmp{path.suffix}")
 
 
-def save_trajectory_png(path: str | Path, robot_path: np.ndarray, human_path: np.ndarray,
-                        turning_points: TurningPoints = (), *, dpi: int = 150, **kw: Any) -> Path:
+def save_trajectory_png(
+    path: str | Path,
+    robot_path: np.ndarray,
+    human_path: np.ndarray,
+    turning_points: TurningPoints = (),
+    *,
+    dpi: int = 150,
+    **kw: Any,
+) -> Path:
     """Plot an episode (``plot_trajectory`` keywords in ``kw``) and write it as a PNG atomically."""
     fig = Figure(figsize=(5, 5))  # not pyplot: nothing stays open or pops up in a notebook
     plot_trajectory(robot_path, human_path, turning_points, ax=fig.add_subplot(), **kw)
@@ -202,8 +245,14 @@ def episode_case(records: Any, index: int) -> tuple[np.ndarray, np.ndarray, list
     return records.robot_path[index], records.human_path[index], records.turning_points[index]
 
 
-def plot_comparison(cases: dict[str, Sequence], ncols: int | None = None, *, dt: float = 0.25,
-                    panel_size: float = 4.0, **kw: Any) -> Figure:
+def plot_comparison(
+    cases: dict[str, Sequence],
+    ncols: int | None = None,
+    *,
+    dt: float = 0.25,
+    panel_size: float = 4.0,
+    **kw: Any,
+) -> Figure:
     """Several methods on the same test case side by side (the paper's Figs 7-9).
 
     Args:
@@ -220,25 +269,32 @@ def plot_comparison(cases: dict[str, Sequence], ncols: int | None = None, *, dt:
         raise ValueError("cases is empty; give at least one method")
     ncols = ncols or min(len(cases), 4)
     nrows = math.ceil(len(cases) / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(panel_size * ncols, panel_size * nrows),
-                             squeeze=False, layout="compressed")
+    fig, axes = plt.subplots(
+        nrows, ncols, figsize=(panel_size * ncols, panel_size * nrows), squeeze=False, layout="compressed"
+    )
     turning = False
     for ax, (name, case) in zip(axes.flat, cases.items(), strict=False):
         robot_path, human_path, *rest = case
         turning |= bool(rest and len(rest[0]))
         t_end = (len(robot_path) - 1) * dt
-        plot_trajectory(robot_path, human_path, *rest, dt=dt, ax=ax, legend=False,
-                        title=f"{name}: {t_end:g} s", **kw)
-    for ax in axes.flat[len(cases):]:
+        plot_trajectory(
+            robot_path, human_path, *rest, dt=dt, ax=ax, legend=False, title=f"{name}: {t_end:g} s", **kw
+        )
+    for ax in axes.flat[len(cases) :]:
         fig.delaxes(ax)
-    fig.legend(handles=legend_handles(turning), loc="outside lower center", ncol=5, fontsize=8,
-               frameon=False)
+    fig.legend(handles=legend_handles(turning), loc="outside lower center", ncol=5, fontsize=8, frameon=False)
     return fig
 
 
-def animate_episode(robot_path: np.ndarray, human_path: np.ndarray,
-                    turning_points: TurningPoints = (), *, dt: float = 0.25, fps: float = 8,
-                    extent: float = 5.0) -> FuncAnimation:
+def animate_episode(
+    robot_path: np.ndarray,
+    human_path: np.ndarray,
+    turning_points: TurningPoints = (),
+    *,
+    dt: float = 0.25,
+    fps: float = 8,
+    extent: float = 5.0,
+) -> FuncAnimation:
     """An animation of the episode, one frame per step (``T + 1`` frames).
 
     Frames move existing artists (trail data, circle centres, the clock) instead of redrawing.
@@ -263,13 +319,37 @@ def animate_episode(robot_path: np.ndarray, human_path: np.ndarray,
     trails, bodies = [], []
     for z, (_, color, xy, radius) in enumerate(agents):
         trails.append(ax.plot([], [], color=color, lw=1.2, zorder=3 - 0.01 * z)[0])
-        bodies.append(ax.add_patch(Circle(tuple(xy[0]), radius, facecolor=(*to_rgb(color), 0.35),
-                                          edgecolor=color, zorder=3 - 0.01 * z)))
+        bodies.append(
+            ax.add_patch(
+                Circle(
+                    tuple(xy[0]),
+                    radius,
+                    facecolor=(*to_rgb(color), 0.35),
+                    edgecolor=color,
+                    zorder=3 - 0.01 * z,
+                )
+            )
+        )
         ax.plot(*xy[0], ls="", marker="p", ms=9, color=color, mec="white", mew=0.6, zorder=4)
     ax.plot(*robot[0, 5:7], ls="", marker="*", ms=14, color=GOAL_COLOR, mec="black", zorder=4)
-    squares = [(int(step), ax.plot(x, y, ls="", marker="s", ms=6, color=human_color(int(h)),
-                                   mec="black", mew=0.6, zorder=4, visible=False)[0])
-               for step, h, x, y in points]
+    squares = [
+        (
+            int(step),
+            ax.plot(
+                x,
+                y,
+                ls="",
+                marker="s",
+                ms=6,
+                color=human_color(int(h)),
+                mec="black",
+                mew=0.6,
+                zorder=4,
+                visible=False,
+            )[0],
+        )
+        for step, h, x, y in points
+    ]
     clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=9)
 
     def update(k: int) -> list:

@@ -42,8 +42,13 @@ VIEWPORT = {"width": 1536, "height": 864}
 """The most common laptop screen (1920 x 1080 at 125 % scaling), with JupyterLab's file browser
 open: notebook outputs get about 1,100 px."""
 
-CHROMIUM_CANDIDATES = ("/usr/lib/chromium/chromium", "chromium", "chromium-browser", "google-chrome",
-                       "google-chrome-stable")
+CHROMIUM_CANDIDATES = (
+    "/usr/lib/chromium/chromium",
+    "chromium",
+    "chromium-browser",
+    "google-chrome",
+    "google-chrome-stable",
+)
 """Where a system Chromium is looked for, first match wins (Debian's real binary first: its
 ``/usr/bin/chromium`` is a shell wrapper)."""
 
@@ -88,22 +93,28 @@ def find_chromium() -> str | None:
 
 def missing_tools() -> list[str]:
     """What the browser tests need and this machine lacks, each with how to get it."""
-    missing = [f"the Python package {name!r} (pip install -e '.[browser]', or make test-browser)"
-               for name in ("jupyterlab", "playwright") if importlib.util.find_spec(name) is None]
+    missing = [
+        f"the Python package {name!r} (pip install -e '.[browser]', or make test-browser)"
+        for name in ("jupyterlab", "playwright")
+        if importlib.util.find_spec(name) is None
+    ]
     try:
         chromium = find_chromium()
     except FileNotFoundError as error:
         missing.append(str(error))
     else:
         if chromium is None:
-            missing.append("a Chromium browser: none of " + ", ".join(CHROMIUM_CANDIDATES) + " exists "
-                           "(apt-get install chromium, which make test-browser runs as root, or set "
-                           "MIBE_LAB_CHROMIUM to a Chromium or Chrome binary)")
+            missing.append(
+                "a Chromium browser: none of " + ", ".join(CHROMIUM_CANDIDATES) + " exists "
+                "(apt-get install chromium, which make test-browser runs as root, or set "
+                "MIBE_LAB_CHROMIUM to a Chromium or Chrome binary)"
+            )
     return missing
 
 
-def pytest_collection_modifyitems(session: pytest.Session, config: pytest.Config,
-                                  items: list[pytest.Item]) -> None:
+def pytest_collection_modifyitems(
+    session: pytest.Session, config: pytest.Config, items: list[pytest.Item]
+) -> None:
     """Stop, not skip, when the browser tests were asked for and cannot run here."""
     if not any(HERE in Path(item.path).resolve().parents for item in items):
         return
@@ -114,10 +125,12 @@ def pytest_collection_modifyitems(session: pytest.Session, config: pytest.Config
 
 # --- processes ----------------------------------------------------------------------------------
 
+
 def _children() -> dict[int, list[int]]:
     """Parent PID -> child PIDs of every process (``ps``, Linux and macOS)."""
-    table = subprocess.run(["ps", "-A", "-o", "pid=,ppid="], capture_output=True, text=True,
-                           check=True).stdout
+    table = subprocess.run(
+        ["ps", "-A", "-o", "pid=,ppid="], capture_output=True, text=True, check=True
+    ).stdout
     children: dict[int, list[int]] = {}
     for line in table.split("\n"):
         if line.strip():
@@ -173,6 +186,7 @@ def no_process_left():
 
 # --- JupyterLab ---------------------------------------------------------------------------------
 
+
 @dataclass
 class Lab:
     """A running JupyterLab server: its address, token, process and notebook folder."""
@@ -186,8 +200,9 @@ class Lab:
 
     def api(self, path: str, method: str = "GET") -> object:
         """JSON from the server's REST API (``path`` like ``/api/sessions``)."""
-        request = urllib.request.Request(f"{self.url}{path}", method=method,
-                                         headers={"Authorization": f"token {self.token}"})
+        request = urllib.request.Request(
+            f"{self.url}{path}", method=method, headers={"Authorization": f"token {self.token}"}
+        )
         with urllib.request.urlopen(request, timeout=30) as response:
             body = response.read()
         return json.loads(body) if body else None
@@ -219,32 +234,50 @@ def start_lab(home: Path) -> Lab:
     """
     root = home / "notebooks"
     shutil.copytree(NOTEBOOKS, root, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
-    folders = {name: home / name for name in ("config", "data", "runtime", "settings", "workspaces",
-                                               "ipython")}
+    folders = {
+        name: home / name for name in ("config", "data", "runtime", "settings", "workspaces", "ipython")
+    }
     for folder in folders.values():
         folder.mkdir()
     # the news feed would fetch from the internet; nothing else is changed from a fresh install
     (folders["config"] / "labconfig").mkdir()
-    (folders["config"] / "labconfig" / "page_config.json").write_text(json.dumps(
-        {"disabledExtensions": {"@jupyterlab/apputils-extension:announcements": True}}))
-    env = {**os.environ, "JUPYTER_CONFIG_DIR": str(folders["config"]),
-           "JUPYTER_DATA_DIR": str(folders["data"]), "JUPYTER_RUNTIME_DIR": str(folders["runtime"]),
-           "JUPYTERLAB_SETTINGS_DIR": str(folders["settings"]),
-           "JUPYTERLAB_WORKSPACES_DIR": str(folders["workspaces"]), "IPYTHONDIR": str(folders["ipython"]),
-           "JUPYTER_PLATFORM_DIRS": "1", "MIBE_LAB_FAST": "1"}
+    (folders["config"] / "labconfig" / "page_config.json").write_text(
+        json.dumps({"disabledExtensions": {"@jupyterlab/apputils-extension:announcements": True}})
+    )
+    env = {
+        **os.environ,
+        "JUPYTER_CONFIG_DIR": str(folders["config"]),
+        "JUPYTER_DATA_DIR": str(folders["data"]),
+        "JUPYTER_RUNTIME_DIR": str(folders["runtime"]),
+        "JUPYTERLAB_SETTINGS_DIR": str(folders["settings"]),
+        "JUPYTERLAB_WORKSPACES_DIR": str(folders["workspaces"]),
+        "IPYTHONDIR": str(folders["ipython"]),
+        "JUPYTER_PLATFORM_DIRS": "1",
+        "MIBE_LAB_FAST": "1",
+    }
     env.pop("MPLBACKEND", None)  # as a student's kernel: the notebooks' own %matplotlib inline
     token, port = secrets.token_hex(24), _free_port()
-    command = [sys.executable, "-m", "jupyterlab", "--no-browser", "--ip=127.0.0.1", f"--port={port}",
-               f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={root}",
-               "--ServerApp.terminals_enabled=False", "--LabApp.extension_manager=readonly",
-               "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
-               "--LabApp.expose_app_in_browser=True"]
+    command = [
+        sys.executable,
+        "-m",
+        "jupyterlab",
+        "--no-browser",
+        "--ip=127.0.0.1",
+        f"--port={port}",
+        f"--IdentityProvider.token={token}",
+        f"--ServerApp.root_dir={root}",
+        "--ServerApp.terminals_enabled=False",
+        "--LabApp.extension_manager=readonly",
+        "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
+        "--LabApp.expose_app_in_browser=True",
+    ]
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         command.append("--allow-root")
     log = home / "jupyterlab.log"
     with log.open("w") as sink:
-        process = subprocess.Popen(command, env=env, cwd=root, stdout=sink, stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL)
+        process = subprocess.Popen(
+            command, env=env, cwd=root, stdout=sink, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
+        )
     lab = Lab(f"http://127.0.0.1:{port}", token, process, root, log, home)
     deadline = time.monotonic() + START_TIMEOUT_S
     while True:
@@ -254,8 +287,9 @@ def start_lab(home: Path) -> Lab:
         except (urllib.error.URLError, ConnectionError):
             if process.poll() is not None or time.monotonic() > deadline:
                 stop_lab(lab)
-                raise RuntimeError(f"JupyterLab did not start (exit code {process.poll()}):\n"
-                                   f"{lab.log_tail()}") from None
+                raise RuntimeError(
+                    f"JupyterLab did not start (exit code {process.poll()}):\n{lab.log_tail()}"
+                ) from None
             time.sleep(0.5)
 
 
@@ -285,6 +319,7 @@ def lab(tmp_path_factory, no_process_left):
 
 
 # --- the browser --------------------------------------------------------------------------------
+
 
 @pytest.fixture(scope="session")
 def browser(no_process_left):
@@ -324,8 +359,12 @@ def page(browser, lab, console):
     """
     context = browser.new_context(viewport=VIEWPORT)
     tab = context.new_page()
-    tab.on("console", lambda message: console.append(f"console.{message.type}: {message.text}")
-           if message.type == "error" else None)
+    tab.on(
+        "console",
+        lambda message: (
+            console.append(f"console.{message.type}: {message.text}") if message.type == "error" else None
+        ),
+    )
     tab.on("pageerror", lambda error: console.append(f"page error: {error}"))
     try:
         yield tab
@@ -486,8 +525,11 @@ class Notebook:
         """Metadata keys whose value in the open notebook differs from the file: ``{key: [file, open]}``."""
         shown = self.page.evaluate(f"() => {PANEL}.context.model.toJSON().metadata")
         stored = json.loads((self.lab.root / self.name).read_text())["metadata"]
-        return {key: [stored.get(key), shown.get(key)] for key in sorted(set(shown) | set(stored))
-                if stored.get(key) != shown.get(key)}
+        return {
+            key: [stored.get(key), shown.get(key)]
+            for key in sorted(set(shown) | set(stored))
+            if stored.get(key) != shown.get(key)
+        }
 
     def cells(self) -> list[dict]:
         """``[{"type", "source"}]`` of every cell, as JupyterLab holds them."""
@@ -496,8 +538,7 @@ class Notebook:
 
     def cell(self, index: int):
         """A Playwright locator of cell ``index``."""
-        self.page.evaluate(f"(i) => {PANEL}.content.widgets[i].node.setAttribute('data-test-cell', i)",
-                           index)
+        self.page.evaluate(f"(i) => {PANEL}.content.widgets[i].node.setAttribute('data-test-cell', i)", index)
         return self.page.locator(f"[data-test-cell='{index}']")
 
     # -- actions
@@ -508,7 +549,9 @@ class Notebook:
         self.page.wait_for_function(
             f"(name) => window.jupyterapp && {PANEL} && {PANEL}.context && "
             f"{PANEL}.context.path === name && {PANEL}.context.isReady && {PANEL}.sessionContext",
-            arg=self.name, timeout=START_TIMEOUT_S * 1000)
+            arg=self.name,
+            timeout=START_TIMEOUT_S * 1000,
+        )
         self.wait_idle(steady=2.0)  # the kernel's info reply rewrites kernelspec and language_info
         self.timings["open_s"] = time.monotonic() - start
 
@@ -573,8 +616,14 @@ class Notebook:
         self.wait_idle(timeout=timeout, steady=0.5)
         seen = out.evaluate(REDRAWS_JS)
         before = out.evaluate("(out) => out.__before")
-        return Redraw(control, how, seen["redraws"], seen["src"] != before,
-                      float("nan") if first is None else first, seen["text"])
+        return Redraw(
+            control,
+            how,
+            seen["redraws"],
+            seen["src"] != before,
+            float("nan") if first is None else first,
+            seen["text"],
+        )
 
 
 @pytest.fixture

@@ -23,8 +23,13 @@ import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
 REPO = Path(__file__).resolve().parents[2]
-EXPLORER_FUNCTIONS = sorted({name for module in sorted((REPO / "mibe_lab" / "viz").glob("*.py"))
-                             for name in re.findall(r"^def (\w+_explorer)\(", module.read_text(), re.M)})
+EXPLORER_FUNCTIONS = sorted(
+    {
+        name
+        for module in sorted((REPO / "mibe_lab" / "viz").glob("*.py"))
+        for name in re.findall(r"^def (\w+_explorer)\(", module.read_text(), re.M)
+    }
+)
 """Every explorer the library offers: ``def *_explorer(`` in ``mibe_lab/viz/*.py``."""
 CALL = re.compile(r"\b(" + "|".join(EXPLORER_FUNCTIONS) + r")\(")
 UNRUN_NOTE = "until the cell has run"
@@ -33,29 +38,48 @@ UNRUN_NOTE = "until the cell has run"
 
 def explorer_cells(source_cells: list[dict]) -> list[int]:
     """Indices of the code cells that call an explorer function (``{"type", "source"}`` cells)."""
-    return [i for i, cell in enumerate(source_cells) if cell["type"] == "code" and CALL.search(
-        "\n".join(line for line in cell["source"].splitlines() if not line.lstrip().startswith("#")))]
+    return [
+        i
+        for i, cell in enumerate(source_cells)
+        if cell["type"] == "code"
+        and CALL.search(
+            "\n".join(line for line in cell["source"].splitlines() if not line.lstrip().startswith("#"))
+        )
+    ]
 
 
 def _stored_cells(path: Path) -> list[dict]:
     return [{"type": c.cell_type, "source": c.source} for c in nbformat.read(path, as_version=4).cells]
 
 
-EXPLORER_NOTEBOOKS = [path.name for path in sorted((REPO / "notebooks").glob("*.ipynb"))
-                      if explorer_cells(_stored_cells(path))]
+EXPLORER_NOTEBOOKS = [
+    path.name for path in sorted((REPO / "notebooks").glob("*.ipynb")) if explorer_cells(_stored_cells(path))
+]
 
 
 def test_every_explorer_and_its_notebook_is_found():
     """The two lists above come from a search: check it finds what is known to be there."""
-    assert {"orca_explorer", "apf_explorer", "reward_explorer", "angular_grid_explorer",
-            "attention_explorer", "planning_explorer", "ablation_explorer",
-            "slider_explorer"} <= set(EXPLORER_FUNCTIONS)
-    assert {"01_crowd_simulation_orca.ipynb", "04_angular_pedestrian_grid.ipynb",
-            "08_tree_search_planning.ipynb", "12_ablation.ipynb",
-            "13_safety_shield.ipynb"} <= set(EXPLORER_NOTEBOOKS)
+    assert {
+        "orca_explorer",
+        "apf_explorer",
+        "reward_explorer",
+        "angular_grid_explorer",
+        "attention_explorer",
+        "planning_explorer",
+        "ablation_explorer",
+        "slider_explorer",
+    } <= set(EXPLORER_FUNCTIONS)
+    assert {
+        "01_crowd_simulation_orca.ipynb",
+        "04_angular_pedestrian_grid.ipynb",
+        "08_tree_search_planning.ipynb",
+        "12_ablation.ipynb",
+        "13_safety_shield.ipynb",
+    } <= set(EXPLORER_NOTEBOOKS)
 
 
 # --- moving the controls ------------------------------------------------------------------------
+
 
 def _slider_value(slider) -> tuple[float, float, float]:
     handle = slider.locator(".noUi-handle")
@@ -107,18 +131,27 @@ def move_controls(nb, explorer) -> tuple[list, list[str]]:
     page, changes, wrong = nb.page, [], []
     sliders = explorer.locator(".widget-slider")
     boxes = explorer.locator(".widget-checkbox")
-    plan = [(sliders.nth(i), how, act) for i in range(sliders.count())
-            for how, act in (("keyboard", slider_key), ("mouse drag", slider_drag))]
-    plan += [(boxes.nth(i), how, act) for i in range(boxes.count())
-             for how, act in (("mouse click", box_click), ("keyboard", box_key))]
+    plan = [
+        (sliders.nth(i), how, act)
+        for i in range(sliders.count())
+        for how, act in (("keyboard", slider_key), ("mouse drag", slider_drag))
+    ]
+    plan += [
+        (boxes.nth(i), how, act)
+        for i in range(boxes.count())
+        for how, act in (("mouse click", box_click), ("keyboard", box_key))
+    ]
     for control, how, act in plan:
         is_box = "checkbox" in (control.get_attribute("class") or "")
-        name = (control.locator(".widget-label-basic") if is_box else control.locator(".widget-label"))
+        name = control.locator(".widget-label-basic") if is_box else control.locator(".widget-label")
         name = name.inner_text().strip()
 
         def value(control=control, is_box=is_box):
-            return (control.locator("input").is_checked() if is_box
-                    else control.locator(".widget-readout").inner_text())
+            return (
+                control.locator("input").is_checked()
+                if is_box
+                else control.locator(".widget-readout").inner_text()
+            )
 
         before = value()
         change = nb.change(explorer, name, how, lambda control=control, act=act: act(page, control))
@@ -129,17 +162,21 @@ def move_controls(nb, explorer) -> tuple[list, list[str]]:
             wrong.append(f"{what}: the value did not change")
             continue
         if change.redraws != 1:
-            wrong.append(f"{what}: {change.redraws} figures drawn for one change (a slider that "
-                         "recomputes while dragged, or no redraw)")
+            wrong.append(
+                f"{what}: {change.redraws} figures drawn for one change (a slider that "
+                "recomputes while dragged, or no redraw)"
+            )
         if not change.changed:
             wrong.append(f"{what}: the figure stayed the same")
         if name == "test case" and f"test case {after}" not in change.text:
-            wrong.append(f"{what}: the text under the figure does not name the case shown: "
-                         f"{change.text.strip()!r}")
+            wrong.append(
+                f"{what}: the text under the figure does not name the case shown: {change.text.strip()!r}"
+            )
     return changes, wrong
 
 
 # --- the checks ---------------------------------------------------------------------------------
+
 
 def check_before_run(nb, cells: list[dict], explorers: list[int]) -> list[str]:
     """Each explorer cell shows its text line until it has run, and the text above says so."""
@@ -150,8 +187,9 @@ def check_before_run(nb, cells: list[dict], explorers: list[int]) -> list[str]:
             wrong.append(f"cell {index}: before it has run the explorer shows {shown[:200]!r}")
         above = [c["source"] for c in cells[:index] if c["type"] == "markdown"][-1:]
         if not above or UNRUN_NOTE not in " ".join(above[0].split()):
-            wrong.append(f"cell {index}: the markdown above the explorer does not say what it shows "
-                         f"{UNRUN_NOTE!r}")
+            wrong.append(
+                f"cell {index}: the markdown above the explorer does not say what it shows {UNRUN_NOTE!r}"
+            )
     return wrong
 
 
@@ -208,8 +246,15 @@ def test_explorer_in_jupyterlab(name, notebook, console, shots):
         start = time.monotonic()
         changes, moved_wrong = move_controls(nb, explorer)
         wrong += [f"cell {index}: {problem}" for problem in moved_wrong]
-        results["changes"] += [{"control": c.control, "how": c.how, "redraws": c.redraws,
-                                "seconds_to_redraw": round(c.seconds, 2)} for c in changes]
+        results["changes"] += [
+            {
+                "control": c.control,
+                "how": c.how,
+                "redraws": c.redraws,
+                "seconds_to_redraw": round(c.seconds, 2),
+            }
+            for c in changes
+        ]
         results["controls_s"] = results.get("controls_s", 0.0) + time.monotonic() - start
         shoot(explorer, shots / f"{stem}_{k + 1}b_after_moving_every_control.png")
     wrong += [f"after the changes: {problem}" for problem in nb.problems() + console]
@@ -219,7 +264,7 @@ def test_explorer_in_jupyterlab(name, notebook, console, shots):
 
 # --- the checks themselves ----------------------------------------------------------------------
 
-BROKEN_EXPLORER = '''%matplotlib inline
+BROKEN_EXPLORER = """%matplotlib inline
 import sys, time
 import ipywidgets as widgets
 from IPython.display import Javascript, display
@@ -246,15 +291,18 @@ def draw(_=None):
 slider.observe(draw, "value")
 wide.observe(draw, "value")
 draw()
-widgets.VBox([widgets.HBox([slider, wide]), out])'''
+widgets.VBox([widgets.HBox([slider, wide]), out])"""
 
 
 def test_the_checks_find_what_they_look_for(notebook, lab, console):
     """A notebook made to fail every check: each check must report it."""
-    nb_file = new_notebook(cells=[new_markdown_cell("## Explore\nno word on what the cell shows"),
-                                  new_code_cell(BROKEN_EXPLORER)])
-    nb_file.metadata["kernelspec"] = {"display_name": "Python 3", "language": "python",
-                                      "name": "python3"}
+    nb_file = new_notebook(
+        cells=[
+            new_markdown_cell("## Explore\nno word on what the cell shows"),
+            new_code_cell(BROKEN_EXPLORER),
+        ]
+    )
+    nb_file.metadata["kernelspec"] = {"display_name": "Python 3", "language": "python", "name": "python3"}
     nbformat.write(nb_file, lab.root / "zz_checks.ipynb")
     nb = notebook("zz_checks.ipynb")
     nb.open()
@@ -273,6 +321,7 @@ def test_the_checks_find_what_they_look_for(notebook, lab, console):
     assert any('label "a description far too long to show" is cut' in p for p in layout), layout
     assert any('slider "wide" has a track' in p for p in layout), layout
     _, moved = move_controls(nb, explorer)
-    assert any('"a description far too long to show" by mouse drag' in p and "figures drawn" in p
-               for p in moved), moved  # the slider left at continuous_update=True
+    assert any(
+        '"a description far too long to show" by mouse drag' in p and "figures drawn" in p for p in moved
+    ), moved  # the slider left at continuous_update=True
     assert any("a traceback in the widget output" in p for p in nb.problems()), nb.problems()

@@ -16,8 +16,7 @@ import torch
 from mibe_lab.sim.events import step_events
 
 
-def robot_state(px, py, vx=0.0, vy=0.0, *, radius=0.3, goal=(0.0, 4.0), v_pref=1.0,
-                theta=math.pi / 2):
+def robot_state(px, py, vx=0.0, vy=0.0, *, radius=0.3, goal=(0.0, 4.0), v_pref=1.0, theta=math.pi / 2):
     """One robot, ``(1, 9)`` float64."""
     return np.array([[px, py, vx, vy, radius, goal[0], goal[1], v_pref, theta]], dtype=np.float64)
 
@@ -26,7 +25,7 @@ def human_states(*humans):
     """Humans as ``(px, py)``, ``(px, py, vx, vy)`` or ``(px, py, vx, vy, r)``; ``(1, N, 5)``."""
     rows = []
     for h in humans:
-        h = tuple(h) + (0.0, 0.0, 0.3)[len(h) - 2:] if len(h) < 5 else tuple(h)
+        h = tuple(h) + (0.0, 0.0, 0.3)[len(h) - 2 :] if len(h) < 5 else tuple(h)
         rows.append(h)
     return np.array([rows], dtype=np.float64).reshape(1, len(rows), 5)
 
@@ -44,8 +43,7 @@ def advance(robot, humans, robot_velocity, dt=0.25):
 def transition(robot, humans, robot_velocity, dt=0.25, *, timed_out=None, mask=None):
     """``(robot, humans, next_robot, next_humans, events)`` of one hand-made step."""
     next_robot, next_humans = advance(robot, humans, robot_velocity, dt)
-    events = step_events(robot, humans, next_robot, next_humans, d_safe=0.2,
-                         timed_out=timed_out, mask=mask)
+    events = step_events(robot, humans, next_robot, next_humans, d_safe=0.2, timed_out=timed_out, mask=mask)
     return robot, humans, next_robot, next_humans, events
 
 
@@ -61,5 +59,10 @@ def to_torch(*arrays, dtype=torch.float64):
 @pytest.fixture(scope="session")
 def scenes():
     """The helpers above as one namespace."""
-    return SimpleNamespace(robot_state=robot_state, human_states=human_states, advance=advance,
-                           transition=transition, to_torch=to_torch)
+    return SimpleNamespace(
+        robot_state=robot_state,
+        human_states=human_states,
+        advance=advance,
+        transition=transition,
+        to_torch=to_torch,
+    )

@@ -84,8 +84,9 @@ def test_translation_invariance_and_rotation_shifts_sectors(seed):
     np.testing.assert_allclose(angular_grid(positions + np.array([3.7, -1.2])), grid, atol=1e-9)
     for k in (1, 4, 7):
         c, s = math.cos(k * SECTOR), math.sin(k * SECTOR)
-        rotated = np.stack([c * positions[..., 0] - s * positions[..., 1],
-                            s * positions[..., 0] + c * positions[..., 1]], -1)
+        rotated = np.stack(
+            [c * positions[..., 0] - s * positions[..., 1], s * positions[..., 0] + c * positions[..., 1]], -1
+        )
         # a neighbour in sector u moves to sector u + k
         np.testing.assert_allclose(angular_grid(rotated), np.roll(grid, k, -1), atol=1e-9)
 
@@ -94,9 +95,16 @@ def test_translation_invariance_and_rotation_shifts_sectors(seed):
 def test_world_rotation_through_robot_centric_leaves_grid_unchanged(seed):
     rng = np.random.default_rng(100 + seed)
     # px, py, vx, vy | radius | gx, gy | v_pref | theta
-    robot = np.concatenate([rng.uniform(-3, 3, (4, 4)), np.full((4, 1), 0.3),
-                            rng.uniform(-3, 3, (4, 2)), np.ones((4, 1)),
-                            rng.uniform(-3, 3, (4, 1))], -1)
+    robot = np.concatenate(
+        [
+            rng.uniform(-3, 3, (4, 4)),
+            np.full((4, 1), 0.3),
+            rng.uniform(-3, 3, (4, 2)),
+            np.ones((4, 1)),
+            rng.uniform(-3, 3, (4, 1)),
+        ],
+        -1,
+    )
     humans = np.concatenate([rng.uniform(-3, 3, (4, 6, 4)), np.full((4, 6, 1), 0.3)], -1)
     grid = angular_grid(robot_centric(robot, humans)[1][..., :2])
     assert clear_of_boundaries(robot_centric(robot, humans)[1][..., :2])
@@ -111,8 +119,7 @@ def test_world_rotation_through_robot_centric_leaves_grid_unchanged(seed):
     robot2[:, 0:2], robot2[:, 5:7] = move(robot[:, 0:2]), move(robot[:, 5:7])
     robot2[:, 2:4] = move(robot[:, 2:4]) - shift
     humans2[..., 0:2], humans2[..., 2:4] = move(humans[..., 0:2]), move(humans[..., 2:4]) - shift
-    np.testing.assert_allclose(angular_grid(robot_centric(robot2, humans2)[1][..., :2]), grid,
-                               atol=1e-9)
+    np.testing.assert_allclose(angular_grid(robot_centric(robot2, humans2)[1][..., :2]), grid, atol=1e-9)
 
 
 @pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
@@ -137,8 +144,12 @@ def test_append_angular_grid_extends_the_state():
 
 
 @settings(max_examples=150, deadline=None)
-@given(points=st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=1, max_size=6),
-       duplicate=st.booleans(), sectors=st.integers(1, 16), radius=st.floats(0.1, 5))
+@given(
+    points=st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=1, max_size=6),
+    duplicate=st.booleans(),
+    sectors=st.integers(1, 16),
+    radius=st.floats(0.1, 5),
+)
 def test_property_finite_and_bounded(points, duplicate, sectors, radius):
     if duplicate:
         points = points + [points[0]]  # coincident humans

@@ -82,11 +82,9 @@ def test_contact_is_clamped_and_coincident_centres_exert_no_force(scenes):
     robot = scenes.robot_state(0.0, 0.0)
     at_eps = scenes.human_states((0.6 + apf.CONTACT_EPS, 0.0))
     overlapping = scenes.human_states((0.3, 0.0))  # surface distance -0.3
-    np.testing.assert_allclose(apf.repulsive_force(robot, overlapping),
-                               apf.repulsive_force(robot, at_eps))
+    np.testing.assert_allclose(apf.repulsive_force(robot, overlapping), apf.repulsive_force(robot, at_eps))
     eps = apf.CONTACT_EPS
-    assert apf.repulsive_force(robot, overlapping)[0, 0, 0] == pytest.approx(
-        -(1 / eps - 1 / 3) / eps**2)
+    assert apf.repulsive_force(robot, overlapping)[0, 0, 0] == pytest.approx(-(1 / eps - 1 / 3) / eps**2)
     coincident = scenes.human_states((0.0, 0.0))
     np.testing.assert_allclose(apf.repulsive_force(robot, coincident), 0.0)
     assert np.isfinite(apf.repulsive_potential(robot, coincident)).all()
@@ -130,8 +128,9 @@ def test_mask_removes_humans(scenes):
     both = scenes.human_states((1.0, 0.0), (-0.8, 0.5))
     only_first = both[:, :1]
     mask = np.array([[True, False]])
-    np.testing.assert_allclose(apf.resultant_force(robot, both, mask=mask),
-                               apf.resultant_force(robot, only_first))
+    np.testing.assert_allclose(
+        apf.resultant_force(robot, both, mask=mask), apf.resultant_force(robot, only_first)
+    )
     np.testing.assert_allclose(apf.repulsive_potential(robot, both, mask=mask)[:, 1], 0.0)
 
 
@@ -144,7 +143,7 @@ def test_batch_matches_single_scenes(scenes):
     next_robots[:, 2:4] = rng.uniform(-1, 1, (5, 2))
     batch = apf.direction_reward(CFG, robots, humans, next_robots)
     for b in range(5):
-        single = apf.direction_reward(CFG, robots[b:b + 1], humans[b:b + 1], next_robots[b:b + 1])
+        single = apf.direction_reward(CFG, robots[b : b + 1], humans[b : b + 1], next_robots[b : b + 1])
         assert batch[b] == pytest.approx(single[0])
 
 
@@ -169,12 +168,16 @@ speed = st.floats(-1, 1, allow_nan=False)
 
 
 @settings(max_examples=150, deadline=None)
-@given(robot_xy=st.tuples(coordinate, coordinate), goal=st.tuples(coordinate, coordinate),
-       velocity=st.tuples(speed, speed), theta=st.floats(-7, 7),
-       humans=st.lists(st.tuples(coordinate, coordinate, st.floats(0, 0.5)), max_size=4),
-       coincide=st.booleans(), float32=st.booleans())
-def test_property_finite_and_bounded(scenes, robot_xy, goal, velocity, theta, humans, coincide,
-                                     float32):
+@given(
+    robot_xy=st.tuples(coordinate, coordinate),
+    goal=st.tuples(coordinate, coordinate),
+    velocity=st.tuples(speed, speed),
+    theta=st.floats(-7, 7),
+    humans=st.lists(st.tuples(coordinate, coordinate, st.floats(0, 0.5)), max_size=4),
+    coincide=st.booleans(),
+    float32=st.booleans(),
+)
+def test_property_finite_and_bounded(scenes, robot_xy, goal, velocity, theta, humans, coincide, float32):
     # coincident positions and overlap included: a human exactly on the robot or the goal
     rows = [(x, y, 0.0, 0.0, r) for x, y, r in humans]
     if coincide:

@@ -15,8 +15,7 @@ CFG = NetConfig(hidden_dim=H, gat_layers=2)
 
 
 def nodes(batch=2, count=5, seed=0):
-    return torch.randn(batch, count, H, generator=torch.Generator().manual_seed(seed),
-                       dtype=torch.float64)
+    return torch.randn(batch, count, H, generator=torch.Generator().manual_seed(seed), dtype=torch.float64)
 
 
 def model(seed=0, config=CFG):
@@ -54,8 +53,9 @@ def test_scores_equal_the_literal_concatenation():
     x = nodes()
     q, k = layer.f_q(x), layer.f_k(x)
     k_nodes = x.shape[1]
-    pairs = torch.cat([q[:, :, None].expand(-1, -1, k_nodes, -1),
-                       k[:, None, :].expand(-1, k_nodes, -1, -1)], -1)  # (B, K, K, 2H): q_m || k_n
+    pairs = torch.cat(
+        [q[:, :, None].expand(-1, -1, k_nodes, -1), k[:, None, :].expand(-1, k_nodes, -1, -1)], -1
+    )  # (B, K, K, 2H): q_m || k_n
     literal = nn.functional.leaky_relu(layer.f_att(pairs)[..., 0], NEGATIVE_SLOPE)
     torch.testing.assert_close(layer.scores(x), literal)
 
@@ -103,8 +103,8 @@ def test_masked_nodes_change_nothing():
     assert (out[~mask] == 0).all()
     # present nodes: exactly as if the masked ones were not in the graph at all
     for b in range(2):
-        alone, alone_weights = g(x[b:b + 1, mask[b]])
-        torch.testing.assert_close(out[b:b + 1, mask[b]], alone)
+        alone, alone_weights = g(x[b : b + 1, mask[b]])
+        torch.testing.assert_close(out[b : b + 1, mask[b]], alone)
         present = weights[b][:, mask[b]][:, :, mask[b]]
         torch.testing.assert_close(present, alone_weights[0])
 

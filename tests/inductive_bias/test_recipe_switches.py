@@ -67,8 +67,9 @@ def test_collision_step_literal_vs_tau_only_by_hand():
     np.testing.assert_allclose(events.separation, [[-0.3]], atol=1e-12)
     kind = dict(kind="mibe_position")
     tau_only = rewards.reward(RewardConfig(**kind), robot, human, nxt, human, events, 0.25)
-    literal = rewards.reward(RewardConfig(**kind, collision_terms="literal"), robot, human, nxt, human,
-                             events, 0.25)
+    literal = rewards.reward(
+        RewardConfig(**kind, collision_terms="literal"), robot, human, nxt, human, events, 0.25
+    )
     np.testing.assert_allclose(tau_only, [-0.25], atol=1e-12)
     np.testing.assert_allclose(literal, [0.05 - 0.25 + (-0.3 - 0.2)], atol=1e-12)  # -0.70
 
@@ -110,8 +111,9 @@ def test_unvalidated_reward_is_the_same_number():
         for kind in ("mibe", "mibe_position", "crowdnav", "sg_dqn"):
             cfg = RewardConfig(kind=kind)
             checked = rewards.reward(cfg, robot, humans, sim.robot, sim.humans, events, 0.25)
-            unchecked = rewards.reward(cfg, robot, humans, sim.robot, sim.humans, events, 0.25,
-                                       validate=False)
+            unchecked = rewards.reward(
+                cfg, robot, humans, sim.robot, sim.humans, events, 0.25, validate=False
+            )
             np.testing.assert_array_equal(checked, unchecked)
 
 

@@ -113,8 +113,9 @@ def test_safety_threshold_is_inclusive_and_zero_at_d_safe(scenes):
     assert rewards.safety_reward(RewardConfig(), step[-1])[0] == pytest.approx(0.0, abs=1e-12)
 
 
-@pytest.mark.parametrize(("kind", "expected"), [("mibe", 0.025), ("mibe_position", 0.025),
-                                                ("crowdnav", 0.0), ("sg_dqn", 0.05)])
+@pytest.mark.parametrize(
+    ("kind", "expected"), [("mibe", 0.025), ("mibe_position", 0.025), ("crowdnav", 0.0), ("sg_dqn", 0.05)]
+)
 def test_empty_crowd(scenes, kind, expected):
     # (0, -4) -> (0, -3.75) with no humans at all: progress only
     step = scenes.transition(scenes.robot_state(0.0, -4.0), np.zeros((1, 0, 5)), UP)
@@ -156,7 +157,7 @@ def test_batch_matches_single_and_torch_matches_numpy(scenes, kind):
     events = step_events(*states, d_safe=0.2)
     batch = rewards.reward_terms(cfg, *states, events, DT)
     for b in range(states[0].shape[0]):
-        single = [s[b:b + 1] for s in states]
+        single = [s[b : b + 1] for s in states]
         value = rewards.reward(cfg, *single, step_events(*single, d_safe=0.2), DT)
         assert batch["total"][b] == pytest.approx(value[0])
     for dtype in (torch.float64, torch.float32):
@@ -171,11 +172,15 @@ coordinate = st.floats(-3, 3, allow_nan=False)
 
 
 @settings(max_examples=100, deadline=None)
-@given(start=st.tuples(coordinate, coordinate),
-       velocity=st.tuples(st.floats(-1, 1), st.floats(-1, 1)),
-       humans=st.lists(st.tuples(coordinate, coordinate, st.floats(-1, 1), st.floats(-1, 1)),
-                       min_size=1, max_size=4),
-       on_robot=st.booleans(), kind=st.sampled_from(KINDS))
+@given(
+    start=st.tuples(coordinate, coordinate),
+    velocity=st.tuples(st.floats(-1, 1), st.floats(-1, 1)),
+    humans=st.lists(
+        st.tuples(coordinate, coordinate, st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=4
+    ),
+    on_robot=st.booleans(),
+    kind=st.sampled_from(KINDS),
+)
 def test_property_terms_finite_and_consistent(scenes, start, velocity, humans, on_robot, kind):
     rows = list(humans) + ([(start[0], start[1], 0.0, 0.0)] if on_robot else [])
     step = scenes.transition(scenes.robot_state(*start), scenes.human_states(*rows), velocity)

@@ -12,8 +12,10 @@ D_H = 7 + CFG.apg_sectors
 
 def inputs(seed=0, steps=T):
     g = torch.Generator().manual_seed(seed)
-    return (torch.randn(B, steps, 6, generator=g, dtype=torch.float64),
-            torch.randn(B, steps, N, D_H, generator=g, dtype=torch.float64))
+    return (
+        torch.randn(B, steps, 6, generator=g, dtype=torch.float64),
+        torch.randn(B, steps, N, D_H, generator=g, dtype=torch.float64),
+    )
 
 
 def module(seed=0):
@@ -53,8 +55,9 @@ def test_one_step_matches_a_hand_built_gru_cell():
     memory, _ = m.step(robot[:, 0], humans[:, 0], hidden)
     # robot node: M_0 = G(M_0^{t-1}, F_robot(s_0)); humans: M_i = G(M_i^{t-1}, F_human(s~_i))
     robot_memory = cell(m.robot_embedding(robot[:, 0]), hidden[:, 0])
-    human_memory = cell(m.human_embedding(humans[:, 0]).reshape(B * N, -1),
-                        hidden[:, 1:].reshape(B * N, -1)).reshape(B, N, -1)
+    human_memory = cell(
+        m.human_embedding(humans[:, 0]).reshape(B * N, -1), hidden[:, 1:].reshape(B * N, -1)
+    ).reshape(B, N, -1)
     torch.testing.assert_close(memory[:, 0], robot_memory)
     torch.testing.assert_close(memory[:, 1:], human_memory)
 

@@ -68,8 +68,9 @@ def one_thread():
 @pytest.fixture(scope="session")
 def nets():
     """The helpers above as one namespace."""
-    return SimpleNamespace(NAMES=NAMES, build=build, features=features, output=output,
-                           with_padding=with_padding)
+    return SimpleNamespace(
+        NAMES=NAMES, build=build, features=features, output=output, with_padding=with_padding
+    )
 
 
 def pytest_generate_tests(metafunc):

@@ -45,8 +45,9 @@ def test_lstm_rl_reads_the_closest_human_last(nets):
     robot, humans = nets.features(batch=1, steps=1, humans=4)
     humans[..., _DA] = torch.tensor([2.0, 5.0, 1.0, 3.0])
     with torch.no_grad():
-        sequence = net.embedding(torch.cat([robot.expand(1, 1, 6).unsqueeze(2).expand(1, 1, 4, 6),
-                                            humans], -1))[0, 0, [1, 3, 0, 2]]  # 5, 3, 2, 1 m
+        sequence = net.embedding(
+            torch.cat([robot.expand(1, 1, 6).unsqueeze(2).expand(1, 1, 4, 6), humans], -1)
+        )[0, 0, [1, 3, 0, 2]]  # 5, 3, 2, 1 m
         _, (h, _) = net.lstm(sequence[None])
         expected = net.value_mlp(torch.cat([robot[0, 0], h[0, 0]]))
         torch.testing.assert_close(net.value(robot, humans)[0, 0], expected[0])
@@ -77,7 +78,7 @@ def test_mibe_steps_match_the_window(nets, start):
         q_window, hidden_window = net.q_values(robot, humans, hidden=hidden0)
         hidden, q_steps = hidden0, []
         for t in range(4):
-            q, hidden = net.q_values(robot[:, t:t + 1], humans[:, t:t + 1], hidden=hidden)
+            q, hidden = net.q_values(robot[:, t : t + 1], humans[:, t : t + 1], hidden=hidden)
             q_steps.append(q)
     torch.testing.assert_close(torch.cat(q_steps, 1), q_window, atol=1e-6, rtol=1e-6)
     torch.testing.assert_close(hidden, hidden_window, atol=1e-6, rtol=1e-6)
@@ -92,8 +93,7 @@ def test_mibe_memory_matters_and_the_ablation_has_none(nets):
         assert (q_window[:, -1:] - q_last).abs().max() > 1e-4  # history changes the present
         q_plain, hidden = plain.q_values(robot, humans)
         assert hidden is None
-        torch.testing.assert_close(q_plain[:, -1:], plain.q_values(robot[:, -1:],
-                                                                    humans[:, -1:])[0])
+        torch.testing.assert_close(q_plain[:, -1:], plain.q_values(robot[:, -1:], humans[:, -1:])[0])
     assert not hasattr(plain, "temporal") and not hasattr(net, "embedding")
 
 

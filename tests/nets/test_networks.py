@@ -69,13 +69,12 @@ def test_partly_absent_humans(nets, name):
     """Padding that differs between samples and steps: each sample equals its unpadded self."""
     net = nets.build(name)
     robot, humans = nets.features(batch=2, steps=1, humans=6)
-    mask = torch.tensor([[[True, False, True, True, False, True]],
-                         [[False, True, True, True, True, True]]])
+    mask = torch.tensor([[[True, False, True, True, False, True]], [[False, True, True, True, True, True]]])
     with torch.no_grad():
         out = nets.output(net, robot, humans, mask)
         for b in range(2):
-            alone = nets.output(net, robot[b:b + 1], humans[b:b + 1, :, mask[b, 0]])
-            torch.testing.assert_close(out[b:b + 1], alone, atol=1e-6, rtol=1e-6)
+            alone = nets.output(net, robot[b : b + 1], humans[b : b + 1, :, mask[b, 0]])
+            torch.testing.assert_close(out[b : b + 1], alone, atol=1e-6, rtol=1e-6)
 
 
 def test_permutation_invariance(nets, name):

@@ -14,14 +14,16 @@ def _state(px, py, vx=0.0, vy=0.0):
 
 def test_head_on_pass_through_closest_is_zero():
     # robot (0,-1)->(0,1), human (0,1)->(0,-1): they meet at the origin halfway
-    d = closest_approach(np.array([[0, -1.0]]), np.array([[0, 1.0]]),
-                         np.array([[[0, 1.0]]]), np.array([[[0, -1.0]]]))
+    d = closest_approach(
+        np.array([[0, -1.0]]), np.array([[0, 1.0]]), np.array([[[0, 1.0]]]), np.array([[[0, -1.0]]])
+    )
     np.testing.assert_allclose(d, [[0.0]], atol=1e-12)
 
 
 def test_parallel_motion_keeps_distance():
-    d = closest_approach(np.array([[0, 0.0]]), np.array([[1, 0.0]]),
-                         np.array([[[0, 2.0]]]), np.array([[[1, 2.0]]]))
+    d = closest_approach(
+        np.array([[0, 0.0]]), np.array([[1, 0.0]]), np.array([[[0, 2.0]]]), np.array([[[1, 2.0]]])
+    )
     np.testing.assert_allclose(d, [[2.0]])
 
 
@@ -63,8 +65,9 @@ def test_torch_matches_numpy():
 @settings(max_examples=200, deadline=None)
 @given(coord, coord, coord, coord, coord, coord, coord, coord)
 def test_closest_never_exceeds_endpoints(a, b, c, d, e, f, g, h):
-    d_min = closest_approach(np.array([[a, b]]), np.array([[c, d]]),
-                             np.array([[[e, f]]]), np.array([[[g, h]]]))[0, 0]
+    d_min = closest_approach(
+        np.array([[a, b]]), np.array([[c, d]]), np.array([[[e, f]]]), np.array([[[g, h]]])
+    )[0, 0]
     start = np.hypot(e - a, f - b)
     end = np.hypot(g - c, h - d)
     assert np.isfinite(d_min) and 0 <= d_min <= min(start, end) + 1e-9

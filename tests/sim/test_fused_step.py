@@ -16,20 +16,29 @@ def test_step_matches_reference_pipeline(config):
     sim.reset(np.arange(64))
     for _ in range(40):
         velocity = rng.uniform(-1, 1, (64, 2))
-        robot, humans, goals, done = (sim.robot.copy(), sim.humans.copy(), sim.human_goals.copy(),
-                                      sim.done.copy())
+        robot, humans, goals, done = (
+            sim.robot.copy(),
+            sim.humans.copy(),
+            sim.human_goals.copy(),
+            sim.done.copy(),
+        )
         pref = preferred_velocity(humans[..., :2], goals, config.v_pref)
         radii = np.full(humans.shape[:2], config.human_radius + config.orca_radius_padding)
-        new_v = orca_velocities(humans[..., :2], humans[..., 2:4], pref, radii,
-                                np.full(humans.shape[:2], config.v_pref), dt=config.time_step)
+        new_v = orca_velocities(
+            humans[..., :2],
+            humans[..., 2:4],
+            pref,
+            radii,
+            np.full(humans.shape[:2], config.v_pref),
+            dt=config.time_step,
+        )
         next_humans = humans.copy()
         next_humans[..., 2:4] = new_v
         next_humans[..., :2] += new_v * config.time_step
         next_robot = robot.copy()
         next_robot[:, 2:4] = velocity
         next_robot[:, :2] += velocity * config.time_step
-        ref = step_events(robot, humans, next_robot, next_humans,
-                          timed_out=sim.steps + 1 >= config.max_steps)
+        ref = step_events(robot, humans, next_robot, next_humans, timed_out=sim.steps + 1 >= config.max_steps)
         events = sim.step(velocity)
         live = ~done
         np.testing.assert_array_equal(sim.humans[live][..., :4], next_humans[live][..., :4])

@@ -29,13 +29,23 @@ def rvo_step(pyrvo, pos, vel, pref, radii, vmax, *, dt, nd, mn, th):
     sim = pyrvo.RVOSimulator()
     sim.set_time_step(float(dt))
     for k in range(len(pos)):
-        sim.add_agent(tuple(map(float, pos[k])), float(nd), int(mn), float(th), float(th),
-                      float(radii[k]), float(vmax[k]), tuple(map(float, vel[k])))
+        sim.add_agent(
+            tuple(map(float, pos[k])),
+            float(nd),
+            int(mn),
+            float(th),
+            float(th),
+            float(radii[k]),
+            float(vmax[k]),
+            tuple(map(float, vel[k])),
+        )
         sim.set_agent_pref_velocity(k, tuple(map(float, pref[k])))
     sim.do_step()
     v = np.array([sim.get_agent_velocity(k).to_tuple() for k in range(len(pos))], F32)
-    nbs = [[sim.get_agent_agent_neighbor(k, q) for q in range(sim.get_agent_num_agent_neighbors(k))]
-           for k in range(len(pos))]
+    nbs = [
+        [sim.get_agent_agent_neighbor(k, q) for q in range(sim.get_agent_num_agent_neighbors(k))]
+        for k in range(len(pos))
+    ]
     return v.reshape(-1, 2), nbs
 
 
@@ -82,8 +92,12 @@ def crowded_scene(rng, n_range=(1, 30), lattice_share=1 / 3):
     vel = rng.uniform(-1, 1, (n, 2)) * vmax[:, None] * rng.uniform(0.5, 2.0)
     pref = rng.uniform(-1.5, 1.5, (n, 2))
     mn = int(rng.choice([4, 10, 24, int(rng.integers(0, n))]))
-    params = dict(dt=float(rng.choice([0.1, 0.25, 0.5])), nd=float(rng.choice([1.5, 3.0, 10.0])),
-                  mn=mn, th=float(rng.choice([1.0, 2.0, 5.0])))
+    params = dict(
+        dt=float(rng.choice([0.1, 0.25, 0.5])),
+        nd=float(rng.choice([1.5, 3.0, 10.0])),
+        mn=mn,
+        th=float(rng.choice([1.0, 2.0, 5.0])),
+    )
     return [a.astype(F32) for a in (pos, vel, pref, radii, vmax)], params
 
 
@@ -91,8 +105,11 @@ def coverage(pos, radii, vel, vmax, nbs, cap, range_sq):
     """What a scene exercises: overlapping neighbour pairs, over-speed agents, agents whose
     neighbour list is cut inside an exact distance tie (all, and in crowds over 10 agents, where
     RVO2's kd-tree has several leaves)."""
-    overlap = sum(bool(np.sum((pos[j] - pos[i]) ** 2) <= (radii[i] + radii[j]) ** 2)
-                  for i, nb in enumerate(nbs) for j in nb)
+    overlap = sum(
+        bool(np.sum((pos[j] - pos[i]) ** 2) <= (radii[i] + radii[j]) ** 2)
+        for i, nb in enumerate(nbs)
+        for j in nb
+    )
     over_speed = int(np.sum(np.sum(vel * vel, 1) > vmax * vmax))
     ties = 0
     for i in range(len(pos)):
@@ -111,9 +128,17 @@ def check_against_rvo2(pyrvo, rng, n_scenes, n_range=(1, 30), lattice_share=1 / 
     worst, counts = 0.0, np.zeros(6, int)
     for _ in range(n_scenes):
         (pos, vel, pref, radii, vmax), p = crowded_scene(rng, n_range, lattice_share)
-        out, lp3 = orca._orca_with_flags(pos[None], vel[None], pref[None], radii[None],
-                                         vmax[None], neighbor_dist=p["nd"], max_neighbors=p["mn"],
-                                         time_horizon=p["th"], dt=p["dt"])
+        out, lp3 = orca._orca_with_flags(
+            pos[None],
+            vel[None],
+            pref[None],
+            radii[None],
+            vmax[None],
+            neighbor_dist=p["nd"],
+            max_neighbors=p["mn"],
+            time_horizon=p["th"],
+            dt=p["dt"],
+        )
         ref, nbs = rvo_step(pyrvo, pos, vel, pref, radii, vmax, **p)
         assert np.isfinite(ref).all()
         worst = max(worst, float(np.abs(ref - out[0]).max(initial=0.0)))
@@ -145,8 +170,9 @@ def test_crowded_overlapping_scenes_match_rvo2_long(pyrvo, seed):
 @pytest.mark.parametrize("n_range", [(1, 10), (11, 30)])
 def test_lattice_ties_match_rvo2_long(pyrvo, n_range):
     """Ties decided by RVO2's kd-tree visiting order (a single leaf up to 10 agents)."""
-    worst, counts = check_against_rvo2(pyrvo, np.random.default_rng(sum(n_range)), 1500, n_range,
-                                       lattice_share=1.0)
+    worst, counts = check_against_rvo2(
+        pyrvo, np.random.default_rng(sum(n_range)), 1500, n_range, lattice_share=1.0
+    )
     assert worst <= 1e-5 and counts[2] >= 500 and (n_range[0] <= 10 or counts[3] >= 3000)
 
 
@@ -168,13 +194,14 @@ def oracle_scenes(draw):
         pos=draw(hnp.arrays(F32, (n, 2), elements=coord)),
         vel=draw(hnp.arrays(F32, (n, 2), elements=st.one_of(st.just(0.0), speed))),
         pref=draw(hnp.arrays(F32, (n, 2), elements=f32s(-1.5, 1.5))),
-        radii=draw(hnp.arrays(F32, n, elements=st.sampled_from([0.25, 0.3, 0.45]) |
-                              f32s(0.25, 0.45))),
+        radii=draw(hnp.arrays(F32, n, elements=st.sampled_from([0.25, 0.3, 0.45]) | f32s(0.25, 0.45))),
         vmax=vmax,
-        params=dict(dt=draw(st.sampled_from([0.1, 0.25, 0.5])),
-                    nd=draw(st.sampled_from([1.5, 3.0, 10.0])),
-                    mn=draw(st.sampled_from([0, 1, 2, 4, 10, 24]) | st.integers(0, n)),
-                    th=draw(st.sampled_from([1.0, 2.0, 5.0]))),
+        params=dict(
+            dt=draw(st.sampled_from([0.1, 0.25, 0.5])),
+            nd=draw(st.sampled_from([1.5, 3.0, 10.0])),
+            mn=draw(st.sampled_from([0, 1, 2, 4, 10, 24]) | st.integers(0, n)),
+            th=draw(st.sampled_from([1.0, 2.0, 5.0])),
+        ),
     )
 
 
@@ -184,8 +211,13 @@ def test_hypothesis_scenes_match_rvo2(pyrvo, scene):
     p = scene["params"]
     args = [scene[k] for k in ("pos", "vel", "pref", "radii", "vmax")]
     ref, _ = rvo_step(pyrvo, *args, **p)
-    out = orca_velocities(*(a[None] for a in args), neighbor_dist=p["nd"], max_neighbors=p["mn"],
-                          time_horizon=p["th"], dt=p["dt"])[0]
+    out = orca_velocities(
+        *(a[None] for a in args),
+        neighbor_dist=p["nd"],
+        max_neighbors=p["mn"],
+        time_horizon=p["th"],
+        dt=p["dt"],
+    )[0]
     assert np.isfinite(out).all()
     # RVO2 returns NaN only where a pair's cutoff vector w is nonzero but |w|**2 underflows (e.g.
     # agents 1e-32 m apart, standing): the one deviation, documented in orca; not this test's case.
@@ -193,19 +225,23 @@ def test_hypothesis_scenes_match_rvo2(pyrvo, scene):
     assert np.abs(ref - out).max(initial=0.0) <= 1e-5
 
 
-@pytest.mark.parametrize("seed, dt, nd, mn, th, lattice, n_max", [
-    (0, 0.25, 10.0, 10, 5.0, False, 30),
-    (1, 0.1, 3.0, 4, 2.0, False, 30),   # neighbour list truncated by count and by range
-    (2, 0.5, 1.5, 3, 1.0, False, 30),
-    (3, 0.25, 10.0, 3, 5.0, True, 10),  # ties in a single kd-tree leaf
-    (4, 0.25, 10.0, 5, 5.0, True, 30),  # ties across kd-tree leaves
-])
+@pytest.mark.parametrize(
+    "seed, dt, nd, mn, th, lattice, n_max",
+    [
+        (0, 0.25, 10.0, 10, 5.0, False, 30),
+        (1, 0.1, 3.0, 4, 2.0, False, 30),  # neighbour list truncated by count and by range
+        (2, 0.5, 1.5, 3, 1.0, False, 30),
+        (3, 0.25, 10.0, 3, 5.0, True, 10),  # ties in a single kd-tree leaf
+        (4, 0.25, 10.0, 5, 5.0, True, 30),  # ties across kd-tree leaves
+    ],
+)
 def test_matches_rvo2(pyrvo, seed, dt, nd, mn, th, lattice, n_max):
     rng = np.random.default_rng(seed)
     n_scenes = 250
     pos, vel, pref, radii, vmax, mask = random_scenes(rng, n_scenes, n_max, lattice)
-    out, used_lp3 = orca._orca_with_flags(pos, vel, pref, radii, vmax, neighbor_dist=nd,
-                                          max_neighbors=mn, time_horizon=th, dt=dt, mask=mask)
+    out, used_lp3 = orca._orca_with_flags(
+        pos, vel, pref, radii, vmax, neighbor_dist=nd, max_neighbors=mn, time_horizon=th, dt=dt, mask=mask
+    )
     assert np.all(out[~mask] == 0)
     worst = 0.0
     for c in range(n_scenes):
@@ -228,10 +264,16 @@ OVERSPEED = dict(
     pos=[[-0.33, -0.09], [-0.58, -0.24], [0.33, 0.53], [-0.37, 0.16]],
     vel=[[1.0, -0.5], [1.1, -0.2], [1.1, -0.3], [1.2, -0.5]],
     pref=[[0.5, -0.8], [-0.8, 0.8], [1.3, 0.4], [0.1, -1.2]],
-    radii=[0.44, 0.39, 0.37, 0.34], vmax=[1.1, 0.7, 1.1, 0.9],
+    radii=[0.44, 0.39, 0.37, 0.34],
+    vmax=[1.1, 0.7, 1.1, 0.9],
     params=dict(dt=0.25, nd=10.0, mn=10, th=5.0),
-    expected=[[1.0177015, -0.41747332], [-0.65192664, 0.25493395], [1.0513569, 0.32349446],
-              [-6.0976562, 5.2158203]])
+    expected=[
+        [1.0177015, -0.41747332],
+        [-0.65192664, 0.25493395],
+        [1.0513569, 0.32349446],
+        [-6.0976562, 5.2158203],
+    ],
+)
 
 # 11 agents on the unit grid {0..3} x {0..2} without (0, 0), all standing, all wanting +x, two
 # neighbours each. Agent 5 at (2, 1) has four neighbours at distance 1; RVO2's kd-tree (split at
@@ -239,10 +281,26 @@ OVERSPEED = dict(
 # [6, 1] and nearly stops. Index order would keep [1, 4]: full speed, off by 0.96 m/s.
 GRID = np.array([[x, y] for y in range(3) for x in range(4)][1:], float)
 TIES = dict(
-    pos=GRID.tolist(), vel=np.zeros((11, 2)).tolist(), pref=[[1.0, 0.0]] * 11,
-    radii=[0.3] * 11, vmax=[1.0] * 11, params=dict(dt=0.25, nd=10.0, mn=2, th=5.0),
-    expected=[[0.04, 0.0], [0.04, 0.0], [1.0, 0.0], [0.04, 0.0], [1.0, 0.0], [0.04, 0.0],
-              [1.0, 0.0], [0.04, 0.0], [1.0, 0.0], [0.04, 0.0], [1.0, 0.0]])
+    pos=GRID.tolist(),
+    vel=np.zeros((11, 2)).tolist(),
+    pref=[[1.0, 0.0]] * 11,
+    radii=[0.3] * 11,
+    vmax=[1.0] * 11,
+    params=dict(dt=0.25, nd=10.0, mn=2, th=5.0),
+    expected=[
+        [0.04, 0.0],
+        [0.04, 0.0],
+        [1.0, 0.0],
+        [0.04, 0.0],
+        [1.0, 0.0],
+        [0.04, 0.0],
+        [1.0, 0.0],
+        [0.04, 0.0],
+        [1.0, 0.0],
+        [0.04, 0.0],
+        [1.0, 0.0],
+    ],
+)
 TIES_NEIGHBORS = {4: [0, 8], 5: [6, 1], 9: [5, 10]}
 
 
@@ -256,8 +314,7 @@ def _hand_built(scene):
 def test_overlapping_overspeed_scene_by_hand():
     (pos, vel, pref, radii, vmax), kw = _hand_built(OVERSPEED)
     assert np.all(np.sum(vel * vel, 1) > vmax * vmax)
-    out, lp3 = orca._orca_with_flags(pos[None], vel[None], pref[None], radii[None], vmax[None],
-                                     **kw)
+    out, lp3 = orca._orca_with_flags(pos[None], vel[None], pref[None], radii[None], vmax[None], **kw)
     np.testing.assert_allclose(out[0], np.array(OVERSPEED["expected"], F32), rtol=0, atol=1e-5)
     assert lp3[0, 3] and np.hypot(*out[0, 3]) > 8 * vmax[3]  # RVO2's own overshoot, kept
     for agent in (0, 1, 3):  # these overlap one another: RVO2's collision branch
@@ -269,25 +326,31 @@ def test_neighbor_ties_follow_rvo2_kd_tree():
     (pos, vel, pref, radii, vmax), kw = _hand_built(TIES)
     for agent, neighbors in TIES_NEIGHBORS.items():
         np.testing.assert_array_equal(
-            orca.orca_half_planes(pos, vel, radii, agent, **kw)["neighbors"], neighbors)
+            orca.orca_half_planes(pos, vel, radii, agent, **kw)["neighbors"], neighbors
+        )
     out = orca_velocities(pos[None], vel[None], pref[None], radii[None], vmax[None], **kw)[0]
     np.testing.assert_allclose(out, np.array(TIES["expected"], F32), rtol=0, atol=1e-5)
     # Padding does not move the tree: absent agents (garbage included) are left out of it.
-    pad = [np.concatenate([a, np.full((2,) + a.shape[1:], np.nan, F32)]) for a in
-           (pos, vel, pref, radii, vmax)]
+    pad = [
+        np.concatenate([a, np.full((2,) + a.shape[1:], np.nan, F32)]) for a in (pos, vel, pref, radii, vmax)
+    ]
     mask = np.arange(13) < 11
     padded = orca_velocities(*(a[None] for a in pad), mask=mask[None], **kw)[0]
     np.testing.assert_array_equal(padded[:11], out)
 
 
 COINCIDENT = dict(  # test_coincident_agents_with_equal_velocities_ignore_each_other
-    pos=[[0.0, 0.0], [0.0, 0.0], [0.2, 0.1]], vel=[[0.0, 0.0]] * 3, pref=[[0.0, 0.0]] * 3,
-    radii=[0.3] * 3, vmax=[1.0] * 3, params=dict(dt=0.25, nd=10.0, mn=10, th=5.0),
-    expected=[[-0.67331254, -0.33665627], [-0.67331254, -0.33665627], [0.67331254, 0.33665627]])
+    pos=[[0.0, 0.0], [0.0, 0.0], [0.2, 0.1]],
+    vel=[[0.0, 0.0]] * 3,
+    pref=[[0.0, 0.0]] * 3,
+    radii=[0.3] * 3,
+    vmax=[1.0] * 3,
+    params=dict(dt=0.25, nd=10.0, mn=10, th=5.0),
+    expected=[[-0.67331254, -0.33665627], [-0.67331254, -0.33665627], [0.67331254, 0.33665627]],
+)
 
 
-@pytest.mark.parametrize("scene", [OVERSPEED, TIES, COINCIDENT],
-                         ids=["overspeed", "ties", "coincident"])
+@pytest.mark.parametrize("scene", [OVERSPEED, TIES, COINCIDENT], ids=["overspeed", "ties", "coincident"])
 def test_hand_built_scenes_are_rvo2s_answers(pyrvo, scene):
     args, kw = _hand_built(scene)
     ref, nbs = rvo_step(pyrvo, *args, **scene["params"])
@@ -308,8 +371,10 @@ def crossing_scene(rng, n_circle, n_square):
             g = -p
         else:
             p, g = rng.uniform(-5, 5, 2), rng.uniform(-5, 5, 2)
-        if all(np.linalg.norm(p - q) >= 0.62 and np.linalg.norm(g - h) >= 0.62
-               for q, h in zip(starts, goals, strict=True)):
+        if all(
+            np.linalg.norm(p - q) >= 0.62 and np.linalg.norm(g - h) >= 0.62
+            for q, h in zip(starts, goals, strict=True)
+        ):
             starts.append(p)
             goals.append(g)
     return np.array(starts, F32), np.array(goals)
@@ -343,15 +408,25 @@ def test_trajectories_match_rvo2(pyrvo):
     worst = 0.0
     for _ in range(200):
         pref = pref_towards(pos, goals)
-        vel = orca_velocities(pos, vel, pref, radii, vmax, neighbor_dist=10.0, max_neighbors=10,
-                              time_horizon=5.0, dt=0.25, mask=mask).astype(F32)
+        vel = orca_velocities(
+            pos,
+            vel,
+            pref,
+            radii,
+            vmax,
+            neighbor_dist=10.0,
+            max_neighbors=10,
+            time_horizon=5.0,
+            dt=0.25,
+            mask=mask,
+        ).astype(F32)
         pos = (pos + vel * dt).astype(F32)  # RVO2's Agent::update, in float32
         for b, sim in enumerate(sims):
             for k in range(mask[b].sum()):
                 sim.set_agent_pref_velocity(k, tuple(map(float, pref[b, k])))
             sim.do_step()
             ref = np.array([sim.get_agent_position(k).to_tuple() for k in range(mask[b].sum())])
-            worst = max(worst, float(np.abs(ref - pos[b, :mask[b].sum()]).max()))
+            worst = max(worst, float(np.abs(ref - pos[b, : mask[b].sum()]).max()))
     assert worst <= 1e-4
     assert np.abs(pos[~mask]).max() == 0  # padded agents never moved
 
@@ -389,8 +464,11 @@ def test_speed_limit_finite_and_masking(kw):
     speed = np.linalg.norm(out, axis=-1)
     vmax = kw["max_speeds"].astype(F32).astype(float)
     for b in range(mask.shape[0]):
-        sub = {k: (v[b : b + 1, mask[b]] if isinstance(v, np.ndarray) else v)
-               for k, v in kw.items() if k != "mask"}
+        sub = {
+            k: (v[b : b + 1, mask[b]] if isinstance(v, np.ndarray) else v)
+            for k, v in kw.items()
+            if k != "mask"
+        }
         np.testing.assert_array_equal(orca_velocities(**sub)[0], out[b, mask[b]])
         # A feasible LP stays in the max-speed disc up to float32 round-off, which grows with the
         # lines' distance |p| from the origin (RVO2's linearProgram1 discriminant: about
@@ -398,8 +476,7 @@ def test_speed_limit_finite_and_masking(kw):
         for k, agent in enumerate(np.flatnonzero(mask[b])):
             if lp3[b, agent]:
                 continue
-            hp = orca.orca_half_planes(sub["positions"][0], sub["velocities"][0],
-                                       sub["radii"][0], k, **lines)
+            hp = orca.orca_half_planes(sub["positions"][0], sub["velocities"][0], sub["radii"][0], k, **lines)
             far = np.linalg.norm(hp["points"], axis=1).max(initial=0.0)
             assert speed[b, agent] <= vmax[b, agent] * (1 + 1e-5) + 1e-3 * (1e-3 + far)
 
@@ -409,8 +486,9 @@ def test_speed_limit_finite_and_masking(kw):
 def test_unchecked_entry_is_the_checked_one(kw):
     np.testing.assert_array_equal(orca.orca_velocities_unchecked(**kw), orca_velocities(**kw))
     # Any float dtype and memory layout: it converts like the checked entry does.
-    views = {k: (np.asfortranarray(v) if isinstance(v, np.ndarray) and k != "mask" else v)
-             for k, v in kw.items()}
+    views = {
+        k: (np.asfortranarray(v) if isinstance(v, np.ndarray) and k != "mask" else v) for k, v in kw.items()
+    }
     np.testing.assert_array_equal(orca.orca_velocities_unchecked(**views), orca_velocities(**kw))
 
 
@@ -438,12 +516,34 @@ def test_unchecked_entry_defaults_and_padding():
     for m in (None, mask):
         np.testing.assert_array_equal(
             orca.orca_velocities_unchecked(pos, vel, pref, radii, vmax, mask=m),
-            orca_velocities(pos, vel, pref, radii, vmax, mask=m))
+            orca_velocities(pos, vel, pref, radii, vmax, mask=m),
+        )
         np.testing.assert_array_equal(
-            orca.orca_velocities_unchecked(pos, vel, pref, radii, vmax, neighbor_dist=2.0,
-                                            max_neighbors=3, time_horizon=1.5, dt=0.1, mask=m),
-            orca_velocities(pos, vel, pref, radii, vmax, neighbor_dist=2.0, max_neighbors=3,
-                            time_horizon=1.5, dt=0.1, mask=m))
+            orca.orca_velocities_unchecked(
+                pos,
+                vel,
+                pref,
+                radii,
+                vmax,
+                neighbor_dist=2.0,
+                max_neighbors=3,
+                time_horizon=1.5,
+                dt=0.1,
+                mask=m,
+            ),
+            orca_velocities(
+                pos,
+                vel,
+                pref,
+                radii,
+                vmax,
+                neighbor_dist=2.0,
+                max_neighbors=3,
+                time_horizon=1.5,
+                dt=0.1,
+                mask=m,
+            ),
+        )
 
 
 def test_coincident_agents_with_equal_velocities_ignore_each_other():
@@ -475,41 +575,51 @@ def test_head_on_by_hand():
 def test_lone_agent_gets_clipped_pref_velocity():
     pos = np.array([[[0.0, 0.0], [20.0, 0.0]]])  # the other agent is beyond neighbor_dist
     pref = np.array([[[3.0, 4.0], [0.3, -0.4]]])
-    out = orca_velocities(pos, np.zeros_like(pos), pref, np.full((1, 2), 0.3),
-                          np.array([[2.0, 2.0]]))
+    out = orca_velocities(pos, np.zeros_like(pos), pref, np.full((1, 2), 0.3), np.array([[2.0, 2.0]]))
     np.testing.assert_allclose(out[0], [[1.2, 1.6], [0.3, -0.4]], atol=1e-6)
 
 
 def _good():
-    return dict(positions=np.zeros((2, 3, 2)), velocities=np.zeros((2, 3, 2)),
-                pref_velocities=np.zeros((2, 3, 2)), radii=np.full((2, 3), 0.3),
-                max_speeds=np.ones((2, 3)))
+    return dict(
+        positions=np.zeros((2, 3, 2)),
+        velocities=np.zeros((2, 3, 2)),
+        pref_velocities=np.zeros((2, 3, 2)),
+        radii=np.full((2, 3), 0.3),
+        max_speeds=np.ones((2, 3)),
+    )
 
 
-@pytest.mark.parametrize("change, match", [
-    (dict(positions=np.zeros((2, 3))), "positions must have shape"),
-    (dict(velocities=np.zeros((2, 4, 2))), "velocities must have shape"),
-    (dict(radii=np.zeros((3,))), "radii must have shape"),
-    (dict(mask=np.ones((2, 3), int)), "mask must be a bool array"),
-    (dict(radii=np.full((2, 3), -0.1)), "radii must be >= 0"),
-    (dict(max_speeds=np.full((2, 3), -1.0)), "max_speeds must be >= 0"),
-    (dict(pref_velocities=np.full((2, 3, 2), np.nan)), "pref_velocities must be finite"),
-    (dict(positions=np.full((2, 3, 2), 1e39)), "positions must be finite and within float32"),
-    (dict(dt=0.0), "dt must be finite and > 0"),
-    (dict(dt=np.inf), "dt must be finite"),
-    (dict(time_horizon=-1.0), "time_horizon must be finite and > 0"),
-    (dict(neighbor_dist=-0.5), "neighbor_dist must be finite and >= 0"),
-    (dict(max_neighbors=-1), "max_neighbors must be an integer >= 0"),
-    (dict(max_neighbors=2.5), "max_neighbors must be an integer"),
-    (dict(max_neighbors=True), r"max_neighbors must be an integer >= 0; got True"),
-    (dict(dt="soon"), r"dt must be finite and > 0 \(in float32\); got 'soon'"),
-    # The message names the offending value and where it is.
-    (dict(radii=np.array([[0.3, 0.3, 0.3], [0.3, -0.1, 0.3]])),
-     r"radii must be >= 0 for present agents; got -0.1 at index \(1, 1\)"),
-    (dict(velocities=np.pad(np.full((1, 1, 1), np.inf), ((1, 0), (2, 0), (0, 1)))),
-     r"velocities must be finite and within float32 range for present agents; got inf at index "
-     r"\(1, 2, 0\)"),
-])
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (dict(positions=np.zeros((2, 3))), "positions must have shape"),
+        (dict(velocities=np.zeros((2, 4, 2))), "velocities must have shape"),
+        (dict(radii=np.zeros((3,))), "radii must have shape"),
+        (dict(mask=np.ones((2, 3), int)), "mask must be a bool array"),
+        (dict(radii=np.full((2, 3), -0.1)), "radii must be >= 0"),
+        (dict(max_speeds=np.full((2, 3), -1.0)), "max_speeds must be >= 0"),
+        (dict(pref_velocities=np.full((2, 3, 2), np.nan)), "pref_velocities must be finite"),
+        (dict(positions=np.full((2, 3, 2), 1e39)), "positions must be finite and within float32"),
+        (dict(dt=0.0), "dt must be finite and > 0"),
+        (dict(dt=np.inf), "dt must be finite"),
+        (dict(time_horizon=-1.0), "time_horizon must be finite and > 0"),
+        (dict(neighbor_dist=-0.5), "neighbor_dist must be finite and >= 0"),
+        (dict(max_neighbors=-1), "max_neighbors must be an integer >= 0"),
+        (dict(max_neighbors=2.5), "max_neighbors must be an integer"),
+        (dict(max_neighbors=True), r"max_neighbors must be an integer >= 0; got True"),
+        (dict(dt="soon"), r"dt must be finite and > 0 \(in float32\); got 'soon'"),
+        # The message names the offending value and where it is.
+        (
+            dict(radii=np.array([[0.3, 0.3, 0.3], [0.3, -0.1, 0.3]])),
+            r"radii must be >= 0 for present agents; got -0.1 at index \(1, 1\)",
+        ),
+        (
+            dict(velocities=np.pad(np.full((1, 1, 1), np.inf), ((1, 0), (2, 0), (0, 1)))),
+            r"velocities must be finite and within float32 range for present agents; got inf at index "
+            r"\(1, 2, 0\)",
+        ),
+    ],
+)
 def test_bad_inputs(change, match):
     kw = _good() | change
     with pytest.raises(ValueError, match=match):
@@ -537,6 +647,7 @@ def test_absent_agents_may_hold_garbage():
 
 
 # --- orca_half_planes: the kernel's own lines for one agent ---------------------------------------
+
 
 def _det(d, w):
     return d[..., 0] * w[..., 1] - d[..., 1] * w[..., 0]
@@ -599,27 +710,33 @@ def test_half_planes_overlap_and_out_of_range():
 
 
 def _good_scene():
-    return dict(positions=np.array([[0.0, 0.0], [1.0, 0.0]]), velocities=np.zeros((2, 2)),
-                radii=np.full(2, 0.3), agent=0)
+    return dict(
+        positions=np.array([[0.0, 0.0], [1.0, 0.0]]),
+        velocities=np.zeros((2, 2)),
+        radii=np.full(2, 0.3),
+        agent=0,
+    )
 
 
-@pytest.mark.parametrize("change, match", [
-    (dict(positions=np.zeros((1, 2, 2))), r"positions must have shape \(N, 2\)"),
-    (dict(velocities=np.zeros((3, 2))), "velocities must have shape"),
-    (dict(radii=np.zeros((2, 1))), "radii must have shape"),
-    (dict(agent=2), r"agent must be an integer index in \[0, 2\)"),
-    (dict(agent=-1), "agent must be an integer index"),
-    (dict(agent=0.0), "agent must be an integer index"),
-    (dict(agent=True), "agent must be an integer index"),
-    (dict(radii=np.array([0.3, -0.1])), "radii must be >= 0"),
-    (dict(velocities=np.array([[np.nan, 0.0], [0.0, 0.0]])), "velocities must be finite"),
-    (dict(time_horizon=0.0), "time_horizon must be finite and > 0"),
-    (dict(dt=-1.0), "dt must be finite and > 0"),
-    (dict(max_neighbors=1.5), "max_neighbors must be an integer"),
-])
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (dict(positions=np.zeros((1, 2, 2))), r"positions must have shape \(N, 2\)"),
+        (dict(velocities=np.zeros((3, 2))), "velocities must have shape"),
+        (dict(radii=np.zeros((2, 1))), "radii must have shape"),
+        (dict(agent=2), r"agent must be an integer index in \[0, 2\)"),
+        (dict(agent=-1), "agent must be an integer index"),
+        (dict(agent=0.0), "agent must be an integer index"),
+        (dict(agent=True), "agent must be an integer index"),
+        (dict(radii=np.array([0.3, -0.1])), "radii must be >= 0"),
+        (dict(velocities=np.array([[np.nan, 0.0], [0.0, 0.0]])), "velocities must be finite"),
+        (dict(time_horizon=0.0), "time_horizon must be finite and > 0"),
+        (dict(dt=-1.0), "dt must be finite and > 0"),
+        (dict(max_neighbors=1.5), "max_neighbors must be an integer"),
+    ],
+)
 def test_half_planes_bad_inputs(change, match):
     kw = _good_scene() | change
     agent = kw.pop("agent")
     with pytest.raises(ValueError, match=match):
-        orca.orca_half_planes(kw.pop("positions"), kw.pop("velocities"), kw.pop("radii"), agent,
-                              **kw)
+        orca.orca_half_planes(kw.pop("positions"), kw.pop("velocities"), kw.pop("radii"), agent, **kw)

@@ -29,8 +29,8 @@ def test_placement_rules(config):
         # on the 4 m circle within +-0.5 m noise per coordinate; goal is the antipode
         assert np.all(np.abs(np.hypot(*circle.T) - 4.0) <= 0.5 * np.sqrt(2) + 1e-9)
         np.testing.assert_allclose(goals[: config.num_circle_humans], -circle)
-        square_s = starts[config.num_circle_humans:]
-        square_g = goals[config.num_circle_humans:]
+        square_s = starts[config.num_circle_humans :]
+        square_g = goals[config.num_circle_humans :]
         assert np.all(np.abs(square_s) <= 5) and np.all(np.abs(square_g) <= 5)
         assert np.all(np.sign(square_s[:, 0]) != np.sign(square_g[:, 0]))
 
@@ -50,9 +50,17 @@ def test_impossible_crowd_gives_up_with_clear_error():
         sample_humans_reference(config, np.random.default_rng(0))
 
 
-@pytest.mark.parametrize("config", [GENERAL_DENSE, DENSE, CROWDNAV_CLASSIC,
-                                    dataclasses.replace(DENSE, num_square_humans=8, num_circle_humans=6,
-                                                        human_radius=0.45, placement_max_tries=400)])
+@pytest.mark.parametrize(
+    "config",
+    [
+        GENERAL_DENSE,
+        DENSE,
+        CROWDNAV_CLASSIC,
+        dataclasses.replace(
+            DENSE, num_square_humans=8, num_circle_humans=6, human_radius=0.45, placement_max_tries=400
+        ),
+    ],
+)
 def test_compiled_placement_is_the_reference_bit_for_bit(config):
     """Same crowds and the same generator state after (goal re-sampling draws on from there)."""
     seeds = [*range(300), *range(1_000_000, 1_000_100), *range(2_000_000, 2_000_100)]
@@ -79,9 +87,17 @@ def test_new_goal_in_square_and_away():
         assert np.hypot(*(goal - pos)) >= 0.8
 
 
-@pytest.mark.parametrize("field,value", [("human_radius", -0.1), ("v_pref", 0.0),
-                                         ("num_circle_humans", -1), ("time_step", 0.0),
-                                         ("scenario", "mall"), ("kinematics", "car")])
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("human_radius", -0.1),
+        ("v_pref", 0.0),
+        ("num_circle_humans", -1),
+        ("time_step", 0.0),
+        ("scenario", "mall"),
+        ("kinematics", "car"),
+    ],
+)
 def test_invalid_config_names_value(field, value):
     with pytest.raises(ValueError, match=field.split("_")[0]):
         EnvConfig(**{field: value})

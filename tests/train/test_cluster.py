@@ -19,8 +19,11 @@ from mibe_lab.reproduce import run_jobs
 from mibe_lab.results import Job
 from mibe_lab.retrain import DONE, RunSpec, retrain
 
-PLAN = (RunSpec("general_dense", "cadrl", 20), RunSpec("general_dense", "sarl", 20),
-        RunSpec("general_dense", "sarl_seed1", 20, seed=1))
+PLAN = (
+    RunSpec("general_dense", "cadrl", 20),
+    RunSpec("general_dense", "sarl", 20),
+    RunSpec("general_dense", "sarl_seed1", 20, seed=1),
+)
 """Three tiny runs: fast mode checkpoints ``last.pt`` every 10 episodes."""
 
 
@@ -59,8 +62,9 @@ def assert_same_weights(a: Path, b: Path) -> None:
         for key, tensor in (one.get(part) or {}).items():
             assert torch.equal(tensor, two[part][key]), f"{a.name}: {part}.{key} differs"
     assert one["best_val"] == two["best_val"]
-    assert {k: v for k, v in one["counters"].items() if k != "wall_s"} == \
-        {k: v for k, v in two["counters"].items() if k != "wall_s"}
+    assert {k: v for k, v in one["counters"].items() if k != "wall_s"} == {
+        k: v for k, v in two["counters"].items() if k != "wall_s"
+    }
 
 
 def free_port() -> int:
@@ -81,11 +85,18 @@ def test_address_parsing():
 @pytest.mark.parametrize("command", ["cli", "retrain"])
 def test_unreachable_address_is_a_clear_error_not_a_hang(tmp_path, command):
     address = f"127.0.0.1:{free_port()}" if command == "cli" else f"ray://127.0.0.1:{free_port()}"
-    args = (["-m", "mibe_lab.cli", "reproduce", "--retrain", "--out", str(tmp_path / "out")]
-            if command == "cli" else ["-m", "mibe_lab.retrain"])
+    args = (
+        ["-m", "mibe_lab.cli", "reproduce", "--retrain", "--out", str(tmp_path / "out")]
+        if command == "cli"
+        else ["-m", "mibe_lab.retrain"]
+    )
     start = time.perf_counter()
-    out = subprocess.run([sys.executable, *args, "--runs", str(tmp_path / "runs"), "--backend", "ray",
-                          "--address", address], capture_output=True, text=True, timeout=30)
+    out = subprocess.run(
+        [sys.executable, *args, "--runs", str(tmp_path / "runs"), "--backend", "ray", "--address", address],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert time.perf_counter() - start < 30
     assert out.returncode == 2 and f"cannot reach a Ray cluster at address '{address}'" in out.stderr
     assert not (tmp_path / "runs").exists()
@@ -183,13 +194,18 @@ def test_evaluations_on_ray_match_local(local_ray):
 
 def test_core_package_does_not_import_ray():
     code = "import sys, mibe_lab.cli, mibe_lab.reproduce, mibe_lab.retrain; print('ray' in sys.modules)"
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True).stdout.strip() == "False"
+    assert (
+        subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        == "False"
+    )
 
 
 def test_a_resumed_run_keeps_its_stored_config():
-    variant = RunSpec("general_dense", "mibe_centre", 40, overrides=("reward.apf_distance=centre",),
-                      learner="mibe")
+    variant = RunSpec(
+        "general_dense", "mibe_centre", 40, overrides=("reward.apf_distance=centre",), learner="mibe"
+    )
     args = variant.train_args(Path("runs"), resume=True)
     assert args[-1] == "--resume" and "--set" not in args  # `mibe-lab train` refuses --set with it
 

@@ -48,8 +48,10 @@ def test_training_crowds_stop_before_the_imitation_crowds(tmp_path):
 
 
 def test_overrides_apply_and_are_checked():
-    config = apply_overrides(default_config("mibe"), ["reward.apf_distance=centre", "train.lr=3e-4",
-                                                      "train.memory=\"episode\"", "plan.enabled=false"])
+    config = apply_overrides(
+        default_config("mibe"),
+        ["reward.apf_distance=centre", "train.lr=3e-4", 'train.memory="episode"', "plan.enabled=false"],
+    )
     assert config.reward.apf_distance == "centre" and config.train.lr == 3e-4
     assert config.train.memory == "episode" and config.plan.enabled is False
     with pytest.raises(ValueError, match="section.field=value"):
@@ -83,8 +85,11 @@ def test_validation_plans_as_the_test_does(tmp_path):
     trainer = Trainer(default_config("mibe", episodes=4), tmp_path / "a", progress=False)
     policy = trainer.greedy_policy()
     assert policy.plan_config == trainer.config.plan and policy.memory == "window"
-    proxy = Trainer(default_config("mibe", episodes=4, validate_with_planning=False, memory="episode"),
-                    tmp_path / "b", progress=False).greedy_policy()
+    proxy = Trainer(
+        default_config("mibe", episodes=4, validate_with_planning=False, memory="episode"),
+        tmp_path / "b",
+        progress=False,
+    ).greedy_policy()
     assert not proxy.plan_config.enabled and proxy.memory == "episode"
 
 
@@ -94,9 +99,16 @@ def test_window_memory_acts_on_exactly_the_training_input():
     history = 4
     env = scenario_config("general_dense")
     net = make_network("mibe", default_config("mibe").net).eval()
-    policy = QPlanningPolicy(net, StatePredictor(dt=env.time_step), env, default_config("mibe").reward,
-                             PlanConfig(enabled=False, width=1, depth=1), gamma=0.9, memory="window",
-                             window=history)
+    policy = QPlanningPolicy(
+        net,
+        StatePredictor(dt=env.time_step),
+        env,
+        default_config("mibe").reward,
+        PlanConfig(enabled=False, width=1, depth=1),
+        gamma=0.9,
+        memory="window",
+        window=history,
+    )
     sim = CrowdSim(env, 3)
     sim.reset(np.arange(3) + 7)
     tracker = HistoryTracker(3, env.num_humans, history)
@@ -116,8 +128,9 @@ def test_window_memory_acts_on_exactly_the_training_input():
 
 def test_final_q_is_the_last_step_of_the_window():
     for multi in (True, False):
-        net = make_network("mibe", default_config("mibe", multi_interaction=multi,
-                                                  reward_kind=None if multi else "mibe").net)
+        net = make_network(
+            "mibe", default_config("mibe", multi_interaction=multi, reward_kind=None if multi else "mibe").net
+        )
         robot, humans = torch.randn(5, 4, 6), torch.randn(5, 4, 3, 7)
         q, hidden = net.q_values(robot, humans)
         torch.testing.assert_close(net.final_q(robot, humans), q[:, -1])
@@ -140,8 +153,9 @@ def test_huber_loss_is_used(tmp_path):
             trainer.policy.act(sim.robot, sim.humans)
             sim.step(np.full((2, 2), 0.5))
             w = tracker.windows(sim.robot, sim.humans)
-            trainer.replay.add(*w, np.zeros(2, dtype=np.int64), np.full(2, 50.0, np.float32),
-                               np.zeros(2, bool))
+            trainer.replay.add(
+                *w, np.zeros(2, dtype=np.int64), np.full(2, 50.0, np.float32), np.zeros(2, bool)
+            )
             tracker.push(sim.robot, sim.humans, np.arange(2))
         torch.manual_seed(0)
         losses[loss] = float(trainer.td_loss(trainer.replay.sample(8, np.random.default_rng(0))).detach())
@@ -152,9 +166,19 @@ def test_huber_loss_is_used(tmp_path):
 def test_a_run_stopped_before_its_first_checkpoint_starts_its_logs_over(tmp_path):
     tmp_path.joinpath("train_log.csv").write_text("episode,env_steps\n1,40\n2,80\n")
     tmp_path.joinpath("val_log.csv").write_text("episode,success_rate\n")
-    trainer = Trainer(default_config("sg_dqn", episodes=2, num_envs=2, warmup_transitions=8,
-                                     batch_size=8, eval_interval=10, val_episodes=2), tmp_path,
-                      progress=False)
+    trainer = Trainer(
+        default_config(
+            "sg_dqn",
+            episodes=2,
+            num_envs=2,
+            warmup_transitions=8,
+            batch_size=8,
+            eval_interval=10,
+            val_episodes=2,
+        ),
+        tmp_path,
+        progress=False,
+    )
     trainer.train()
     rows = tmp_path.joinpath("train_log.csv").read_text().splitlines()
     assert rows[0].startswith("episode,env_steps,updates") and len(rows) == 1 + trainer.counters["episodes"]

@@ -51,10 +51,13 @@ def test_run_spec_arguments():
     seed_args = seed.train_args(Path("r"))
     assert seed.method == "sg_dqn" and seed_args[seed_args.index("--seed") + 1] == "2"
     assert "--reward-kind" not in seed_args and "--set" not in seed_args
-    variant = RunSpec("general_dense", "mibe_centre", 40, overrides=("reward.apf_distance=centre",),
-                      learner="mibe")
+    variant = RunSpec(
+        "general_dense", "mibe_centre", 40, overrides=("reward.apf_distance=centre",), learner="mibe"
+    )
     assert variant.method == "mibe" and variant.train_args(Path("r"))[-2:] == [
-        "--set", "reward.apf_distance=centre"]
+        "--set",
+        "reward.apf_distance=centre",
+    ]
     with pytest.raises(ValueError, match="episodes=0"):
         RunSpec("dense", "sarl", 0)
 
@@ -87,8 +90,9 @@ def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
     # the stamp sits beside the config: the shipped config still loads, tree search and all
     from mibe_lab.config import ExperimentConfig
 
-    config = ExperimentConfig.from_dict({k: shipped[k] for k in ("method", "seed", "env", "reward",
-                                                                 "net", "plan", "train")})
+    config = ExperimentConfig.from_dict(
+        {k: shipped[k] for k in ("method", "seed", "env", "reward", "net", "plan", "train")}
+    )
     assert config.plan.depth >= 1 and config.plan.width >= 1
     messages = []
     assert run_one(spec, tmp_path / "fresh_runs", log=messages.append, data_dir=data) == target
@@ -124,8 +128,12 @@ def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
 def test_method_of_shipped_names():
     from mibe_lab.train.methods import method_of, shipped_base
 
-    assert [method_of(n) for n in ("mibe_plain_position", "mibe_seed2", "sg_dqn_seed1", "sarl")] == \
-        ["mibe", "mibe", "sg_dqn", "sarl"]
+    assert [method_of(n) for n in ("mibe_plain_position", "mibe_seed2", "sg_dqn_seed1", "sarl")] == [
+        "mibe",
+        "mibe",
+        "sg_dqn",
+        "sarl",
+    ]
     assert shipped_base("mibe_position_seed1") == "mibe_position"
 
 
@@ -136,16 +144,20 @@ def test_the_campaign_ships_into_its_own_data_root(tmp_path, monkeypatch):
     monkeypatch.setattr(settings, "CAMPAIGN_DIR", tmp_path / "campaign")
     spec = RunSpec("general_dense", "sarl", 30)
     seen = []
-    retrain.retrain(tmp_path / "runs", jobs=1, plan=(spec,),
-                    finish=lambda s, folder, data: seen.append(data) or folder,
-                    find_shipped=lambda s, data: tmp_path / "campaign" / "x.pt"
-                    if data is None else None)
+    retrain.retrain(
+        tmp_path / "runs",
+        jobs=1,
+        plan=(spec,),
+        finish=lambda s, folder, data: seen.append(data) or folder,
+        find_shipped=lambda s, data: tmp_path / "campaign" / "x.pt" if data is None else None,
+    )
     assert seen == []  # the default data root is the campaign's: found there, nothing ran
     target = tmp_path / "campaign/checkpoints/general_dense/sarl.pt"
     target.parent.mkdir(parents=True)
     target.write_bytes(b"")
-    target.with_suffix(".json").write_text(json.dumps({**spec.config().to_dict(),
-                                                       "plan_entry": retrain.plan_stamp(spec)}))
+    target.with_suffix(".json").write_text(
+        json.dumps({**spec.config().to_dict(), "plan_entry": retrain.plan_stamp(spec)})
+    )
     assert _shipped_checkpoint(spec, None) == target
 
 

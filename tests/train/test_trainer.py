@@ -10,9 +10,19 @@ from mibe_lab.checkpoint import CheckpointError, load_checkpoint, save_checkpoin
 from mibe_lab.train.methods import LEARNED_METHODS, default_config
 from mibe_lab.train.trainer import Trainer
 
-SMALL = dict(episodes=12, num_envs=4, warmup_transitions=64, batch_size=16, eval_interval=12,
-             val_episodes=4, checkpoint_interval=6, imitation_episodes=8, imitation_epochs=1,
-             target_update=20, replay_size=5000)
+SMALL = dict(
+    episodes=12,
+    num_envs=4,
+    warmup_transitions=64,
+    batch_size=16,
+    eval_interval=12,
+    val_episodes=4,
+    checkpoint_interval=6,
+    imitation_episodes=8,
+    imitation_epochs=1,
+    target_update=20,
+    replay_size=5000,
+)
 
 
 def _trainer(method, out, **kw):
@@ -103,8 +113,13 @@ def test_loss_falls_on_fixed_batch(tmp_path):
     humans = np.stack([w[1] for w in windows], 1).astype(np.float32)
     from mibe_lab.train.replay import Batch
 
-    batch = Batch(robot, humans, rng.integers(0, 81, 32), rng.uniform(-0.3, 0.3, 32).astype(np.float32),
-                  np.ones(32, bool))
+    batch = Batch(
+        robot,
+        humans,
+        rng.integers(0, 81, 32),
+        rng.uniform(-0.3, 0.3, 32).astype(np.float32),
+        np.ones(32, bool),
+    )
     losses = []
     for _ in range(200):
         loss = t.td_loss(batch)

@@ -21,8 +21,10 @@ def _write_logs(run, episodes=30):
 
 
 def test_running_success_by_hand():
-    train = [{"episode": str(k), "outcome": o} for k, o in enumerate(["success", "collision", "success",
-                                                                       "success"], 1)]
+    train = [
+        {"episode": str(k), "outcome": o}
+        for k, o in enumerate(["success", "collision", "success", "success"], 1)
+    ]
     episodes, rate = running_success(train, window=2)
     assert list(episodes) == [2, 3, 4] and np.allclose(rate, [0.5, 0.5, 1.0])
     with pytest.raises(ValueError, match="window"):

@@ -58,8 +58,7 @@ def test_plot_draws_every_half_plane_and_the_permitted_region():
     assert not any("of 3" in label for label in labels)  # out of range: no line
     assert drawn["scene_ax"] is None and len(drawn["figure"].axes) == 1
     # Shaded forbidden sides: one polygon per line, all on the forbidden side.
-    shades = [p for p in ax.patches
-              if isinstance(p, Polygon) and p.get_label() != "permitted velocities"]
+    shades = [p for p in ax.patches if isinstance(p, Polygon) and p.get_label() != "permitted velocities"]
     assert len(shades) == 2
     for shade, p, d in zip(shades, drawn["points"], drawn["directions"], strict=True):
         assert np.all(_det(d, shade.get_xy() - p) <= 1e-9)
@@ -78,8 +77,9 @@ def _inside(poly, v):
 
 
 def test_scene_panel_and_custom_labels():
-    drawn = plot_half_planes(POS, VEL, RAD, 0, PREF, 1.0, show_scene=True,
-                             labels=["R", "1", "2", "3"], colors=["k", "r", "g", "b"])
+    drawn = plot_half_planes(
+        POS, VEL, RAD, 0, PREF, 1.0, show_scene=True, labels=["R", "1", "2", "3"], colors=["k", "r", "g", "b"]
+    )
     assert len(drawn["figure"].axes) == 2
     circles = [p for p in drawn["scene_ax"].patches if isinstance(p, Circle)]
     assert len(circles) == 4 and np.allclose(circles[1].center, POS[1])
@@ -98,8 +98,7 @@ def test_infeasible_scene_is_flagged():
 
 
 def test_view_moves_and_reaims_the_agent():
-    fig, drawn = orca_view(POS, VEL, RAD, 0, x=-1.0, y=0.5, heading=90.0, speed=0.5,
-                           pref_velocity=PREF)
+    fig, drawn = orca_view(POS, VEL, RAD, 0, x=-1.0, y=0.5, heading=90.0, speed=0.5, pref_velocity=PREF)
     np.testing.assert_allclose(drawn["positions"][0], [-1.0, 0.5])
     np.testing.assert_allclose(drawn["velocities"][0], [0.0, 0.5], atol=1e-12)
     np.testing.assert_array_equal(drawn["positions"][1:], POS[1:])  # the others stay put
@@ -118,13 +117,16 @@ def test_explorer_builds_and_updates():
     sliders[0].value = 1.0  # triggers a redraw; must not raise
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(positions=np.zeros((4, 3))), "expected positions"),
-    (dict(radii=np.zeros(3)), "expected positions"),
-    (dict(agent=4), "agent must be an index"),
-    (dict(colors=["k"]), "colors has 1 entries"),
-    (dict(labels=["a", "b"]), "labels has 2 entries"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(positions=np.zeros((4, 3))), "expected positions"),
+        (dict(radii=np.zeros(3)), "expected positions"),
+        (dict(agent=4), "agent must be an index"),
+        (dict(colors=["k"]), "colors has 1 entries"),
+        (dict(labels=["a", "b"]), "labels has 2 entries"),
+    ],
+)
 def test_bad_inputs(kwargs, match):
     kw = dict(positions=POS, velocities=VEL, radii=RAD, agent=0) | kwargs
     with pytest.raises(ValueError, match=match):

@@ -96,8 +96,11 @@ def test_save_trajectory_png(records, tmp_path):
 
 
 def test_plot_comparison_one_axes_per_case(records):
-    cases = {"ORCA": episode_case(records, 1), "again": episode_case(records, 1),
-             "short": episode_case(records, 0)[:2]}
+    cases = {
+        "ORCA": episode_case(records, 1),
+        "again": episode_case(records, 1),
+        "short": episode_case(records, 0)[:2],
+    }
     fig = plot_comparison(cases, ncols=2)
     assert len(fig.axes) == 3
     t_end = (len(records.robot_path[1]) - 1) * DT
@@ -116,12 +119,15 @@ def test_animation_frames_html_and_gif(records, tmp_path):
     assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
 
 
-@pytest.mark.parametrize("robot_shape, human_shape, bad", [
-    ((5, 8), (5, 3, 5), "robot_path"),
-    ((5, 9), (5, 3, 4), "human_path"),
-    ((5, 9), (5, 5), "human_path"),
-    ((5, 9), (6, 3, 5), "robot_path"),
-])
+@pytest.mark.parametrize(
+    "robot_shape, human_shape, bad",
+    [
+        ((5, 8), (5, 3, 5), "robot_path"),
+        ((5, 9), (5, 3, 4), "human_path"),
+        ((5, 9), (5, 5), "human_path"),
+        ((5, 9), (6, 3, 5), "robot_path"),
+    ],
+)
 def test_bad_shapes_raise(robot_shape, human_shape, bad):
     robot, humans = np.zeros(robot_shape), np.zeros(human_shape)
     for fn in (plot_trajectory, animate_episode):

@@ -23,8 +23,14 @@ CONFIG = scenario_config("general_dense")
 def policy():
     torch.manual_seed(0)
     net = MIBE(NetConfig(embed_dim=16, hidden_dim=16, gat_layers=1)).eval()
-    return QPlanningPolicy(net, ConstantVelocityPredictor(dt=CONFIG.time_step), CONFIG, RewardConfig(),
-                           PlanConfig(width=2, depth=3), gamma=TrainConfig.gamma)
+    return QPlanningPolicy(
+        net,
+        ConstantVelocityPredictor(dt=CONFIG.time_step),
+        CONFIG,
+        RewardConfig(),
+        PlanConfig(width=2, depth=3),
+        gamma=TrainConfig.gamma,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +44,17 @@ def scenes():
 
 def _plan(policy, scenes, width, depth, keep_tree=True):
     robot, humans = (torch.as_tensor(x, dtype=torch.float32) for x in scenes)
-    return plan(policy.q_fn, policy.predictor, policy.reward_fn, robot, humans, width=width,
-                depth=depth, gamma_bar=policy.gamma_bar, keep_tree=keep_tree)
+    return plan(
+        policy.q_fn,
+        policy.predictor,
+        policy.reward_fn,
+        robot,
+        humans,
+        width=width,
+        depth=depth,
+        gamma_bar=policy.gamma_bar,
+        keep_tree=keep_tree,
+    )
 
 
 def _by_gid(ax, gid):
@@ -100,8 +115,7 @@ def test_plot_tree_in_space_places_nodes_at_planned_positions(policy, scenes):
     for lv in range(1, depth):
         circles = _by_gid(ax, f"predicted {lv}")
         assert len(circles) == n
-        np.testing.assert_allclose([c.center for c in circles], result.tree[lv].humans[1, :, :2],
-                                   rtol=1e-6)
+        np.testing.assert_allclose([c.center for c in circles], result.tree[lv].humans[1, :, :2], rtol=1e-6)
     # the view is centred on the robot unless asked for the whole scene
     ax = T.plot_tree_in_space(result, 1, window=1.5)
     assert ax.get_xlim() == pytest.approx((scenes[0][1, 0] - 1.5, scenes[0][1, 0] + 1.5))
@@ -142,8 +156,7 @@ def test_planning_view_numbers_match_the_planner(policy, scenes):
     assert (drawn["speed"], drawn["heading"]) == pytest.approx(T.action_speed_heading(drawn["action"]))
     assert drawn["latency_ms"] > 0 and drawn["nodes"] == 13
     # d = 1 is the argmax of the plain Q; parts work as well as a policy, and the policy is untouched
-    _, greedy = T.planning_view((policy.net, policy.predictor), robot, humans, width=2, depth=1,
-                                repeats=1)
+    _, greedy = T.planning_view((policy.net, policy.predictor), robot, humans, width=2, depth=1, repeats=1)
     assert greedy["action"] == greedy["greedy_action"] == drawn["greedy_action"]
     assert policy.plan_config == PlanConfig(width=2, depth=3) and policy.last_plan is None
 
@@ -167,8 +180,16 @@ def test_terminal_steps_are_marked(policy):
         q[:, 65], q[:, 66] = 1.0, 0.5  # 1 m/s at the goal, then 22.5 degrees to its left
         return q, hidden_
 
-    result = plan(forward_first, policy.predictor, policy.reward_fn, robot, humans, width=2, depth=3,
-                  gamma_bar=policy.gamma_bar)
+    result = plan(
+        forward_first,
+        policy.predictor,
+        policy.reward_fn,
+        robot,
+        humans,
+        width=2,
+        depth=3,
+        gamma_bar=policy.gamma_bar,
+    )
     terminal = torch.cat([lv.terminal[0] for lv in result.tree]).numpy()
     assert terminal.any()
     for draw in (T.plot_tree, T.plot_tree_in_space):

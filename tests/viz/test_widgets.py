@@ -90,8 +90,9 @@ def test_episode_reward_terms_match_reward_terms_step_by_step(records):
     k = 3
     before, after = slice(k, k + 1), slice(k + 1, k + 2)
     events = step_events(robot_path[before], human_path[before], robot_path[after], human_path[after])
-    single = reward_terms(config, robot_path[before], human_path[before], robot_path[after],
-                          human_path[after], events, DT)
+    single = reward_terms(
+        config, robot_path[before], human_path[before], robot_path[after], human_path[after], events, DT
+    )
     for term in TERMS:
         assert terms[term][k] == pytest.approx(single[term][0])
 
@@ -111,8 +112,9 @@ def test_reward_view_returns_per_kind(records):
     assert isinstance(fig, Figure)
     base = RewardConfig(zeta=0.2, tau=-0.5)
     for kind in W.REWARD_KINDS_SHOWN:
-        terms = W.episode_reward_terms(dataclasses.replace(base, kind=kind), records.robot_path[i],
-                                       records.human_path[i], DT)
+        terms = W.episode_reward_terms(
+            dataclasses.replace(base, kind=kind), records.robot_path[i], records.human_path[i], DT
+        )
         assert drawn["returns"][kind] == pytest.approx(terms["total"].sum())
     assert drawn["terms"]["goal"][-1] == pytest.approx(base.varsigma)  # success pays varsigma
 
@@ -154,9 +156,12 @@ def test_attention_view_draws_the_robot_row(scene):
 
 def test_explorers_build_and_update_without_a_browser(scene, records):
     robot, humans = scene
-    built = [W.apf_explorer(robot, humans), W.reward_explorer(records, DT),
-             W.angular_grid_explorer(robot, humans),
-             W.attention_explorer(_gat_attention(), robot, humans)]
+    built = [
+        W.apf_explorer(robot, humans),
+        W.reward_explorer(records, DT),
+        W.angular_grid_explorer(robot, humans),
+        W.attention_explorer(_gat_attention(), robot, humans),
+    ]
     for box in built:
         assert isinstance(box, widgets.VBox)
         sliders, out = box.children
