@@ -32,14 +32,13 @@ their hidden state down the tree: a child starts from its parent's hidden after 
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import lru_cache
 from typing import NamedTuple
 
 import torch
 
 from mibe_lab.config import EnvConfig
 from mibe_lab.frames import check_state
-from mibe_lab.sim.actions import NUM_ACTIONS, action_table
+from mibe_lab.sim.actions import NUM_ACTIONS, next_robot
 
 Tensor = torch.Tensor
 QFn = Callable[[Tensor, Tensor, Tensor | None, Tensor | None], tuple[Tensor, Tensor | None]]
@@ -87,37 +86,6 @@ class PlanResult(NamedTuple):
     """Recurrent memory after processing the root state (None for non-recurrent networks)."""
     tree: tuple[PlanLevel, ...]
     """``depth`` levels, root first (empty when ``plan(..., keep_tree=False)``)."""
-
-
-@lru_cache(maxsize=8)
-def _action_polar(device: torch.device, dtype: torch.dtype) -> tuple[Tensor, Tensor]:
-    """Speed at v_pref = 1 and angle from the goal direction of every action, ``(81,)`` each."""
-    table = torch.as_tensor(action_table(1.0), dtype=dtype, device=device)
-    return table[:, 0].contiguous(), table[:, 1].contiguous()
-
-
-def propagate_robot(robot: Tensor, actions: Tensor, dt: float) -> Tensor:
-    """The robot after one step of robot-centric holonomic actions (as ``CrowdSim.step`` moves it).
-
-    Args:
-        robot: ``(M, 9)`` world robot states.
-        actions: ``(M,)`` long action indices in the frame whose x-axis points at the goal.
-        dt: step length, s.
-
-    Returns:
-        ``(M, 9)``: position + velocity * dt, the action's world velocity (speed scaled by each row's
-        v_pref, ``mibe_lab.sim.actions.robot_frame_velocities``), heading = the velocity's direction
-        (unchanged when stopping).
-    """
-    unit_speed, angle = _action_polar(robot.device, robot.dtype)
-    speed = unit_speed[actions] * robot[:, 7]
-    to_goal = robot[:, 5:7] - robot[:, 0:2]
-    heading = angle[actions] + torch.atan2(to_goal[:, 1], to_goal[:, 0])
-    velocity = speed[:, None] * torch.stack([torch.cos(heading), torch.sin(heading)], -1)
-    # wrapped like atan2 of the velocity: the simulator keeps theta in (-pi, pi]
-    wrapped = torch.pi - torch.remainder(torch.pi - heading, 2 * torch.pi)
-    theta = torch.where(speed > 0, wrapped, robot[:, 8])
-    return torch.cat([robot[:, 0:2] + velocity * dt, velocity, robot[:, 4:8], theta[:, None]], -1)
 
 
 def _per_node(x: Tensor | None, nodes_per_env: int) -> Tensor | None:
@@ -188,7 +156,7 @@ def plan(
     for level in range(1, depth):
         top_q, top_a = q.topk(w, dim=-1)
         tops.append((top_q, top_a))
-        node_robot = propagate_robot(robots[-1].repeat_interleave(w, 0), top_a.reshape(-1), dt)
+        node_robot = next_robot(robots[-1].repeat_interleave(w, 0), top_a.reshape(-1), dt, frame="robot")
         crowds.append(predictor(crowds[-1], mask))
         if node_hidden is not None:
             node_hidden = node_hidden.repeat_interleave(w, 0)
@@ -206,7 +174,8 @@ def plan(
             torch.cat([_per_node(crowds[lv - 1], w**lv) for lv in levels]),
             torch.cat([robots[lv] for lv in levels]),
             torch.cat([_per_node(crowds[lv], w**lv) for lv in levels]),
-            None if mask is None else torch.cat([_per_node(mask, w**lv) for lv in levels]))
+            None if mask is None else torch.cat([_per_node(mask, w**lv) for lv in levels]),
+        )
         sizes = [b * w**lv for lv in levels]
         rewards, terminals = list(r_all.split(sizes)), list(t_all.split(sizes))
     # backward: Q^1 = Q at the leaves, then eq. 25 up to the root
@@ -228,23 +197,39 @@ def plan(
         action = top_a.gather(1, edge_q[0].argmax(-1, keepdim=True)).squeeze(1)
         q_out = qs[0].scatter(1, top_a, edge_q[0])
     tree = _tree(robots, crowds, tops, rewards, terminals, edge_q, values, b, w) if keep_tree else ()
-    return PlanResult(action, q_out, qs[0], q_out.gather(1, action[:, None]).squeeze(1),
-                      hidden_after_root, tree)
+    return PlanResult(
+        action, q_out, qs[0], q_out.gather(1, action[:, None]).squeeze(1), hidden_after_root, tree
+    )
 
 
 def _tree(robots, crowds, tops, rewards, terminals, edge_q, values, b, w) -> tuple[PlanLevel, ...]:
     """Reshape the flat per-level node tensors into ``PlanLevel``s ``(B, K, ...)``."""
     device = robots[0].device
     none = torch.full((b, 1), -1, dtype=torch.long, device=device)
-    root = PlanLevel(robots[0].view(b, 1, -1), crowds[0], none, none,
-                     torch.zeros_like(values[0]).view(b, 1),
-                     torch.zeros((b, 1), dtype=torch.bool, device=device),
-                     values[0].view(b, 1), values[0].view(b, 1))
+    root = PlanLevel(
+        robots[0].view(b, 1, -1),
+        crowds[0],
+        none,
+        none,
+        torch.zeros_like(values[0]).view(b, 1),
+        torch.zeros((b, 1), dtype=torch.bool, device=device),
+        values[0].view(b, 1),
+        values[0].view(b, 1),
+    )
     levels = [root]
     for lv in range(1, len(robots)):
         k = w**lv
         parent = (torch.arange(k, device=device) // w).expand(b, k)
-        levels.append(PlanLevel(robots[lv].view(b, k, -1), crowds[lv], tops[lv - 1][1].reshape(b, k),
-                                parent, rewards[lv - 1].view(b, k), terminals[lv - 1].view(b, k),
-                                edge_q[lv - 1].reshape(b, k), values[lv].view(b, k)))
+        levels.append(
+            PlanLevel(
+                robots[lv].view(b, k, -1),
+                crowds[lv],
+                tops[lv - 1][1].reshape(b, k),
+                parent,
+                rewards[lv - 1].view(b, k),
+                terminals[lv - 1].view(b, k),
+                edge_q[lv - 1].reshape(b, k),
+                values[lv].view(b, k),
+            )
+        )
     return tuple(levels)

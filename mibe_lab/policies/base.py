@@ -7,9 +7,27 @@ velocities; learned policies convert to the robot-centric frame themselves (one 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What a discrete-action policy chose at one step, for a batch of ``B`` episodes."""
+
+    velocity: np.ndarray
+    """``(B, 2)`` world-frame robot velocities, m/s (what ``act`` returns)."""
+    action: np.ndarray
+    """``(B,)`` int64 indices into the 81 actions, read in ``frame``: ``sim.actions.velocities(action,
+    robot, frame=frame)`` gives ``velocity`` back. 0 (stop) on rows that were not live."""
+    value: np.ndarray
+    """``(B,)`` the value that chose the action (lookahead ``r + gamma_bar V(s')``, or the planned
+    Q); NaN on rows that were not live (no decision was made there)."""
+    frame: str
+    """``world`` (value policies: the env's indices) or ``robot`` (Q policies: indices from the
+    goal direction, as the Q network outputs them); ``sim.actions.FRAMES``."""
 
 
 class Policy(Protocol):
@@ -28,8 +46,12 @@ class Policy(Protocol):
         """
 
 
-def on_live_rows(act: Callable[[np.ndarray, np.ndarray], np.ndarray], robot: np.ndarray,
-                 humans: np.ndarray, live: np.ndarray | None) -> np.ndarray:
+def on_live_rows(
+    act: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    robot: np.ndarray,
+    humans: np.ndarray,
+    live: np.ndarray | None,
+) -> np.ndarray:
     """Run a stateless ``act`` on the live rows only; finished rows get velocity 0."""
     if live is None or np.all(live):
         return act(robot, humans)

@@ -1,18 +1,19 @@
 """Learned policies: one-step value lookahead (CADRL, LSTM-RL, SARL) and Q + tree search (RGL, SG-DQN, MIBE).
 
 Both take world-frame NumPy states at the boundary, work in float32 torch inside and return
-world-frame velocities ``(B, 2)``. After ``act`` they expose ``last_actions`` ``(B,)`` (the chosen
-action indices, for the replay buffer) and ``last_values`` ``(B,)`` (the value that chose them).
+world-frame velocities ``(B, 2)``. ``decide`` returns the whole ``Decision`` (velocity, action index,
+value and the frame the index is read in); after either, ``last_decision`` holds it (the trainer's
+replay buffer stores its actions).
 Exploration is epsilon-greedy from a ``numpy.random.Generator`` seeded once: with probability
 ``epsilon`` an action uniform over the 81.
 
 * ``ValueLookaheadPolicy`` (CrowdNav): for every one of the 81 world-frame actions of
   ``mibe_lab.sim.actions`` move the robot, move the humans one step at their current velocity, score
   ``r + gamma_bar * V(s')`` with the environment's reward (just ``r`` when the step ends the
-  episode) and take the best; ``last_actions`` are world-frame indices, as the env takes them.
+  episode) and take the best; its actions are world-frame indices, as the env takes them.
 * ``QPlanningPolicy``: the eq. 25 tree search of ``mibe_lab.inductive_bias.tree_search`` over a Q
   network and a state predictor (plain argmax Q when planning is off or depth is 1);
-  ``last_actions`` are robot-centric indices, as the Q network outputs them. A recurrent network's
+  its actions are robot-centric indices, as the Q network outputs them. A recurrent network's
   hidden state follows each episode: ``act`` keeps the memory after the current state, ``reset``
   clears it at episode starts.
 """
@@ -30,7 +31,8 @@ from mibe_lab.inductive_bias.rewards import reward
 from mibe_lab.inductive_bias.tree_search import PlanResult, Predictor, plan
 from mibe_lab.nets.base import featurize
 from mibe_lab.policies.adapters import environment_reward_fn, network_q_fn
-from mibe_lab.sim.actions import NUM_ACTIONS, action_table, action_velocities
+from mibe_lab.policies.base import Decision
+from mibe_lab.sim.actions import NUM_ACTIONS, action_velocities, next_robot, robot_frame_velocities
 from mibe_lab.sim.events import step_events
 
 
@@ -40,15 +42,34 @@ def _device(net: Any) -> torch.device:
 
 
 class _EpsilonGreedy:
-    """Shared epsilon-greedy bookkeeping (seeded generator, ``last_actions``/``last_values``)."""
+    """Shared epsilon-greedy bookkeeping (seeded generator, ``last_decision``)."""
+
+    frame = "world"
+    """How this policy's action indices are read (``Decision.frame``)."""
 
     def __init__(self, epsilon: float, seed: int) -> None:
         if not 0.0 <= epsilon <= 1.0:
             raise ValueError(f"epsilon={epsilon!r}; allowed: 0 <= epsilon <= 1")
         self.epsilon = epsilon
         self.rng = np.random.default_rng(seed)
-        self.last_actions = np.zeros(0, dtype=np.int64)
-        self.last_values = np.zeros(0, dtype=np.float32)
+        self.last_decision = self._decision(np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0, np.float32))
+
+    def _decision(self, velocity: np.ndarray, action: np.ndarray, value: np.ndarray) -> Decision:
+        return Decision(velocity, np.asarray(action, dtype=np.int64), value, self.frame)
+
+    def _on_live(self, decide: Any, robot: np.ndarray, humans: np.ndarray, live: np.ndarray) -> Decision:
+        """``decide`` on the live rows; the others stop (action 0, value NaN)."""
+        idx = np.nonzero(live)[0]
+        velocity, action = np.zeros((len(robot), 2)), np.zeros(len(robot), dtype=np.int64)
+        value = np.full(len(robot), np.nan, dtype=np.float32)
+        if len(idx):
+            inner = decide(robot[idx], humans[idx])
+            velocity[idx], action[idx], value[idx] = inner.velocity, inner.action, inner.value
+        return self._decision(velocity, action, value)
+
+    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
+        """World velocities ``(B, 2)`` of ``decide``."""
+        return self.decide(robot, humans, live).velocity
 
     def rng_state(self) -> dict:
         """The exploration generator's state (saved in checkpoints for exact resume)."""
@@ -80,35 +101,26 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
 
     name = "value_lookahead"
 
-    def __init__(self, net: Any, env_config: EnvConfig, reward_config: RewardConfig, *, gamma: float,
-                 epsilon: float = 0.0, seed: int = 0) -> None:
+    def __init__(
+        self,
+        net: Any,
+        env_config: EnvConfig,
+        reward_config: RewardConfig,
+        *,
+        gamma: float,
+        epsilon: float = 0.0,
+        seed: int = 0,
+    ) -> None:
         if net.kind != "value" or net.recurrent:
             raise ValueError("ValueLookaheadPolicy needs a non-recurrent value network")
         super().__init__(epsilon, seed)
         self.net, self.env_config, self.reward_config = net, env_config, reward_config
         self.gamma_bar = discount_per_step(gamma, env_config)
         self.device = _device(net)
-        table = torch.as_tensor(action_table(env_config.v_pref, env_config.kinematics),
-                                dtype=torch.float32, device=self.device)
-        self._speed, self._angle = table[:, 0], table[:, 1]
+        self._all_actions = torch.arange(NUM_ACTIONS, device=self.device)
 
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
         """No per-episode memory."""
-
-    def _next_robot(self, robot: torch.Tensor) -> torch.Tensor:
-        """``(B, 9) -> (B, 81, 9)``: the robot after each action, as ``action_velocities`` moves it."""
-        theta = robot[:, 8:9]
-        if self.env_config.kinematics == "holonomic":
-            heading = self._angle.expand(robot.shape[0], -1)
-            new_theta = torch.where(self._speed > 0, heading, theta)
-        else:
-            heading = theta + self._angle
-            new_theta = torch.remainder(heading + torch.pi, 2 * torch.pi) - torch.pi
-        vx, vy = self._speed * torch.cos(heading), self._speed * torch.sin(heading)
-        dt = self.env_config.time_step
-        rest = robot[:, None, 4:8].expand(-1, NUM_ACTIONS, -1)
-        return torch.cat([torch.stack([robot[:, None, 0] + vx * dt, robot[:, None, 1] + vy * dt,
-                                       vx, vy], -1), rest, new_theta[..., None]], -1)
 
     @torch.no_grad()
     def lookahead_values(self, robot: np.ndarray, humans: np.ndarray) -> torch.Tensor:
@@ -123,34 +135,45 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
         rep_r = r.repeat_interleave(NUM_ACTIONS, 0)
         rep_h = h.repeat_interleave(NUM_ACTIONS, 0)
         rep_next_h = next_h.repeat_interleave(NUM_ACTIONS, 0)
-        next_r = self._next_robot(r).reshape(rows, -1)
+        c = self.env_config
+        next_r = next_robot(
+            r[:, None],
+            self._all_actions,
+            c.time_step,
+            kinematics=c.kinematics,
+            v_pref=c.v_pref,
+            wrap_theta=False,
+        ).reshape(rows, -1)
         events = step_events(rep_r, rep_h, next_r, rep_next_h, d_safe=self.env_config.discomfort_dist)
-        rew = reward(self.reward_config, rep_r, rep_h, next_r, rep_next_h, events,
-                     self.env_config.time_step, validate=False)  # checked once above
+        rew = reward(
+            self.reward_config,
+            rep_r,
+            rep_h,
+            next_r,
+            rep_next_h,
+            events,
+            self.env_config.time_step,
+            validate=False,
+        )  # checked once above
         f = featurize(next_r, rep_next_h)
         v = self.net.value(f.robot.unsqueeze(1), f.humans.unsqueeze(1), None)[:, -1]
         terminal = events.collision | events.success
         return (rew + self.gamma_bar * torch.where(terminal, 0.0, v)).view(b, NUM_ACTIONS)
 
-    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
-        """World velocities ``(B, 2)`` of the best lookahead action (or a random one)."""
+    def decide(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> Decision:
+        """The best lookahead action (or a random one) of every live row."""
         if live is not None and not np.all(live):  # stateless: act on the live rows alone
-            idx = np.nonzero(live)[0]
-            out, actions = np.zeros((len(robot), 2)), np.zeros(len(robot), dtype=np.int64)
-            if len(idx):
-                out[idx] = self.act(robot[idx], humans[idx])
-                actions[idx] = self.last_actions
-            self.last_actions = actions
-            return out
+            self.last_decision = self._on_live(self.decide, robot, humans, live)
+            return self.last_decision
         values = self.lookahead_values(robot, humans)
-        greedy = values.argmax(-1).cpu().numpy()
-        actions = self._explore(greedy)
-        self.last_actions = actions
-        self.last_values = values.gather(1, torch.as_tensor(actions, device=self.device)[:, None]) \
-            .squeeze(1).cpu().numpy()
+        actions = self._explore(values.argmax(-1).cpu().numpy())
+        value = (
+            values.gather(1, torch.as_tensor(actions, device=self.device)[:, None]).squeeze(1).cpu().numpy()
+        )
         c = self.env_config
         velocity, _ = action_velocities(actions, np.asarray(robot)[:, 8], c.v_pref, c.kinematics)
-        return velocity
+        self.last_decision = self._decision(velocity, actions, value)
+        return self.last_decision
 
 
 class QPlanningPolicy(_EpsilonGreedy):
@@ -176,19 +199,34 @@ class QPlanningPolicy(_EpsilonGreedy):
     """
 
     name = "q_planning"
+    frame = "robot"
     MEMORIES = ("episode", "window")
 
-    def __init__(self, net: Any, predictor: Predictor, env_config: EnvConfig,
-                 reward_config: RewardConfig, plan_config: PlanConfig, *, gamma: float,
-                 epsilon: float = 0.0, seed: int = 0, blend: str = "paper",
-                 keep_tree: bool = False, memory: str = "episode", window: int = 4) -> None:
+    def __init__(
+        self,
+        net: Any,
+        predictor: Predictor,
+        env_config: EnvConfig,
+        reward_config: RewardConfig,
+        plan_config: PlanConfig,
+        *,
+        gamma: float,
+        epsilon: float = 0.0,
+        seed: int = 0,
+        blend: str = "paper",
+        keep_tree: bool = False,
+        memory: str = "episode",
+        window: int = 4,
+    ) -> None:
         if memory not in self.MEMORIES:
             raise ValueError(f"memory={memory!r}; allowed: {self.MEMORIES}")
         if window < 1:
             raise ValueError(f"window={window!r}; must be >= 1")
         if env_config.kinematics != "holonomic":
-            raise ValueError("Q networks index holonomic robot-centric actions; "
-                             f"kinematics={env_config.kinematics!r} is not supported")
+            raise ValueError(
+                "Q networks index holonomic robot-centric actions; "
+                f"kinematics={env_config.kinematics!r} is not supported"
+            )
         super().__init__(epsilon, seed)
         self.net, self.predictor = net, predictor
         self.env_config, self.plan_config, self.blend = env_config, plan_config, blend
@@ -205,7 +243,6 @@ class QPlanningPolicy(_EpsilonGreedy):
         """``window`` mode: the ``window - 1`` states before the current one, ``(B, W - 1, 9)`` and
         ``(B, W - 1, N, 5)``; rows of NaN mark an episode start (filled with its first state)."""
         self.last_plan: PlanResult | None = None
-        self._unit_speed, self._angle = action_table(1.0).T
 
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
         """Zero the hidden state of ``indices`` (all rows, and a new batch size, when None)."""
@@ -222,22 +259,24 @@ class QPlanningPolicy(_EpsilonGreedy):
         self.hidden = self.hidden.clone()
         self.hidden[torch.as_tensor(np.asarray(indices), device=self.hidden.device)] = 0.0
 
-    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
-        """World velocities ``(B, 2)`` of the planned action (or a random one).
+    def decide(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> Decision:
+        """The planned action (or a random one) of every live row.
 
         With ``live``, only running episodes are planned for; the others keep their memory.
         """
         if live is None or np.all(live):
-            return self._act(robot, humans)
+            self.last_decision = self._decide(robot, humans)
+            return self.last_decision
         idx = np.nonzero(live)[0]
         full, full_past = self.hidden, self.past
-        out = np.zeros((len(robot), 2))
-        actions = np.zeros(len(robot), dtype=np.int64)
-        if len(idx):
+
+        def on_rows(robot_rows: np.ndarray, human_rows: np.ndarray) -> Decision:
             self.hidden = None if full is None else full[torch.as_tensor(idx)]
             self.past = None if full_past is None else (full_past[0][idx], full_past[1][idx])
-            out[idx] = self._act(robot[idx], humans[idx])
-            actions[idx] = self.last_actions
+            return self._decide(robot_rows, human_rows)
+
+        self.last_decision = self._on_live(on_rows, robot, humans, live)
+        if len(idx):
             new = self.hidden
             if new is not None:
                 merged = new.new_zeros((len(robot), *new.shape[1:])) if full is None else full.clone()
@@ -245,18 +284,22 @@ class QPlanningPolicy(_EpsilonGreedy):
                 new = merged
             self.hidden = new
             if self.past is not None:
-                merged_past = self._start_past(robot, humans) if full_past is None else (
-                    full_past[0].copy(), full_past[1].copy())
+                merged_past = (
+                    self._start_past(robot, humans)
+                    if full_past is None
+                    else (full_past[0].copy(), full_past[1].copy())
+                )
                 merged_past[0][idx], merged_past[1][idx] = self.past
                 self.past = merged_past
-        self.last_actions = actions
-        return out
+        return self.last_decision
 
     def _start_past(self, robot: np.ndarray, humans: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """An empty window (every row at an episode start) for this batch."""
         k = self.window - 1
-        return (np.full((len(robot), k, robot.shape[-1]), np.nan),
-                np.zeros((len(robot), k, *humans.shape[1:])))
+        return (
+            np.full((len(robot), k, robot.shape[-1]), np.nan),
+            np.zeros((len(robot), k, *humans.shape[1:])),
+        )
 
     def _window_memory(self, robot: np.ndarray, humans: np.ndarray) -> torch.Tensor | None:
         """``window`` mode: the memory after the ``window - 1`` previous states; shifts the window."""
@@ -269,37 +312,53 @@ class QPlanningPolicy(_EpsilonGreedy):
         hidden = None
         if self.window > 1:
             b, k = past_r.shape[:2]
-            f = featurize(torch.as_tensor(past_r.reshape(b * k, -1), dtype=torch.float32, device=self.device),
-                          torch.as_tensor(past_h.reshape(b * k, *past_h.shape[2:]), dtype=torch.float32,
-                                          device=self.device))
+            f = featurize(
+                torch.as_tensor(past_r.reshape(b * k, -1), dtype=torch.float32, device=self.device),
+                torch.as_tensor(
+                    past_h.reshape(b * k, *past_h.shape[2:]), dtype=torch.float32, device=self.device
+                ),
+            )
             with torch.no_grad():
-                hidden = self.net.memory_after(f.robot.reshape(b, k, -1),
-                                               f.humans.reshape(b, k, *f.humans.shape[1:]))
-            self.past = (np.concatenate([past_r[:, 1:], robot[:, None]], 1),
-                         np.concatenate([past_h[:, 1:], humans[:, None]], 1))
+                hidden = self.net.memory_after(
+                    f.robot.reshape(b, k, -1), f.humans.reshape(b, k, *f.humans.shape[1:])
+                )
+            self.past = (
+                np.concatenate([past_r[:, 1:], robot[:, None]], 1),
+                np.concatenate([past_h[:, 1:], humans[:, None]], 1),
+            )
         return hidden
 
-    def _act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
+    def _decide(self, robot: np.ndarray, humans: np.ndarray) -> Decision:
         check_state(robot, humans)
         if self.hidden is not None and self.hidden.shape[0] != robot.shape[0]:
-            raise ValueError(f"batch of {robot.shape[0]} but hidden state for {self.hidden.shape[0]}; "
-                             "call reset(batch_size) first")
+            raise ValueError(
+                f"batch of {robot.shape[0]} but hidden state for {self.hidden.shape[0]}; "
+                "call reset(batch_size) first"
+            )
         r = torch.as_tensor(robot, dtype=torch.float32, device=self.device)
         h = torch.as_tensor(humans, dtype=torch.float32, device=self.device)
         c = self.plan_config
         depth = c.depth if c.enabled else 1
         hidden = self._window_memory(robot, humans) if self.memory == "window" else self.hidden
-        result = plan(self.q_fn, self.predictor, self.reward_fn, r, h, width=c.width, depth=depth,
-                      gamma_bar=self.gamma_bar, hidden=hidden, dt=self.env_config.time_step,
-                      blend=self.blend, keep_tree=self.keep_tree)
+        result = plan(
+            self.q_fn,
+            self.predictor,
+            self.reward_fn,
+            r,
+            h,
+            width=c.width,
+            depth=depth,
+            gamma_bar=self.gamma_bar,
+            hidden=hidden,
+            dt=self.env_config.time_step,
+            blend=self.blend,
+            keep_tree=self.keep_tree,
+        )
         self.last_plan = result
         self.hidden = None if self.memory == "window" else result.hidden_after_root
         actions = self._explore(result.action.cpu().numpy())
-        self.last_actions = actions
-        self.last_values = result.q.gather(1, torch.as_tensor(actions, device=self.device)[:, None]) \
-            .squeeze(1).cpu().numpy()
-        # robot_frame_velocities with the table built once (it rebuilds it per call)
-        robot = np.asarray(robot, dtype=float)
-        speed = self._unit_speed[actions] * robot[:, 7]
-        heading = self._angle[actions] + np.arctan2(robot[:, 6] - robot[:, 1], robot[:, 5] - robot[:, 0])
-        return np.stack([speed * np.cos(heading), speed * np.sin(heading)], -1)
+        value = (
+            result.q.gather(1, torch.as_tensor(actions, device=self.device)[:, None]).squeeze(1).cpu().numpy()
+        )
+        velocity = robot_frame_velocities(actions, np.asarray(robot, dtype=float), v_pref=None)
+        return self._decision(velocity, actions, value)

@@ -31,10 +31,10 @@ import numpy as np
 import torch
 
 from mibe_lab.config import EnvConfig, ShieldConfig
-from mibe_lab.frames import check_state, goal_heading
+from mibe_lab.frames import check_state
 from mibe_lab.policies.base import Policy
 from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
-from mibe_lab.sim.actions import NUM_ACTIONS, action_table, action_velocities
+from mibe_lab.sim.actions import NUM_ACTIONS, velocities
 from mibe_lab.sim.events import closest_approach
 
 TIERS = ("discomfort", "contact", "fallback")
@@ -69,8 +69,13 @@ def predict_humans(humans: np.ndarray, steps: int, dt: float, predictor: Any = N
     return torch.stack(knots, 1).double().numpy()
 
 
-def sweep_clearance(robot: np.ndarray, velocities: np.ndarray, human_knots: np.ndarray,
-                    human_radius: np.ndarray, horizon: float) -> np.ndarray:
+def sweep_clearance(
+    robot: np.ndarray,
+    velocities: np.ndarray,
+    human_knots: np.ndarray,
+    human_radius: np.ndarray,
+    horizon: float,
+) -> np.ndarray:
     """Smallest surface distance between the robot disc, held at each velocity, and each human.
 
     Args:
@@ -97,8 +102,9 @@ def sweep_clearance(robot: np.ndarray, velocities: np.ndarray, human_knots: np.n
     return centre - robot[:, None, None, 4] - human_radius[:, None, :]
 
 
-def choose(clearance: np.ndarray, current: np.ndarray, ranking: np.ndarray,
-           distances: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+def choose(
+    clearance: np.ndarray, current: np.ndarray, ranking: np.ndarray, distances: tuple[float, ...]
+) -> tuple[np.ndarray, np.ndarray]:
     """The shield's choice among candidates (steps 4 and 5 of the module docstring).
 
     Args:
@@ -147,20 +153,25 @@ class Shielded:
     ``last_clearance`` ``(B, 82)`` (``min_i c_ki``, m). ``stats`` counts decisions and overrides.
     """
 
-    def __init__(self, policy: Policy, env_config: EnvConfig, config: ShieldConfig | None = None,
-                 *, predictor: Any = None) -> None:
+    def __init__(
+        self,
+        policy: Policy,
+        env_config: EnvConfig,
+        config: ShieldConfig | None = None,
+        *,
+        predictor: Any = None,
+    ) -> None:
         config = config or ShieldConfig()
         self.policy, self.env_config, self.config = policy, env_config, config
         self.name = f"shielded_{policy.name}"
         if config.prediction == "learned" and predictor is None:
             predictor = policy.predictor if isinstance(policy, QPlanningPolicy) else None
             if predictor is None:
-                raise ValueError(f"shield prediction='learned' needs a predictor: pass predictor= or "
-                                 f"wrap a QPlanningPolicy (got {type(policy).__name__})")
+                raise ValueError(
+                    f"shield prediction='learned' needs a predictor: pass predictor= or "
+                    f"wrap a QPlanningPolicy (got {type(policy).__name__})"
+                )
         self.predictor = predictor if config.prediction == "learned" else None
-        self._unit_speed, self._angle = action_table(1.0).T
-        self._world_table = action_velocities(np.arange(NUM_ACTIONS), np.zeros(NUM_ACTIONS),
-                                              env_config.v_pref)[0]
         self.last_choice = np.zeros(0, dtype=np.int64)
         self.last_tier = np.zeros(0, dtype=np.int64)
         self.last_clearance = np.zeros((0, NUM_ACTIONS + 1))
@@ -185,11 +196,15 @@ class Shielded:
             policy excluded, per call).
         """
         d = self._decisions
-        out: dict[str, Any] = {"decisions": d, "overrides": self._overrides,
-                               "override_fraction": self._overrides / d if d else float("nan")}
+        out: dict[str, Any] = {
+            "decisions": d,
+            "overrides": self._overrides,
+            "override_fraction": self._overrides / d if d else float("nan"),
+        }
         out.update({name: int(self._tiers[t]) for t, name in enumerate(TIERS, 1)})
-        out.update(calls=self._calls,
-                   ms_per_call=1e3 * self._seconds / self._calls if self._calls else float("nan"))
+        out.update(
+            calls=self._calls, ms_per_call=1e3 * self._seconds / self._calls if self._calls else float("nan")
+        )
         return out
 
     def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
@@ -213,17 +228,18 @@ class Shielded:
         self._seconds += time.perf_counter() - start
         return velocity
 
-    def _shield(self, robot: np.ndarray, humans: np.ndarray, own: np.ndarray,
-                idx: np.ndarray) -> np.ndarray:
+    def _shield(self, robot: np.ndarray, humans: np.ndarray, own: np.ndarray, idx: np.ndarray) -> np.ndarray:
         c, e = self.config, self.env_config
         speed, v_pref = np.sqrt((own**2).sum(-1, keepdims=True)), robot[:, 7:8]
         own = np.where(speed > v_pref + TOLERANCE, own * v_pref / np.maximum(speed, 1e-12), own)
         candidates = np.concatenate([own[:, None], self._action_velocities(robot)], 1)  # (L, 82, 2)
         knots = predict_humans(humans, c.horizon_steps, e.time_step, self.predictor)
-        clearance = sweep_clearance(robot, candidates, knots, humans[..., 4],
-                                    c.horizon_steps * e.time_step)
-        current = np.sqrt(((humans[..., :2] - robot[:, None, :2]) ** 2).sum(-1)) \
-            - humans[..., 4] - robot[:, None, 4]
+        clearance = sweep_clearance(robot, candidates, knots, humans[..., 4], c.horizon_steps * e.time_step)
+        current = (
+            np.sqrt(((humans[..., :2] - robot[:, None, :2]) ** 2).sum(-1))
+            - humans[..., 4]
+            - robot[:, None, 4]
+        )
         distances = (e.discomfort_dist + c.margin, c.margin)
         ranking = np.full(candidates.shape[:2], -np.inf)
         ranking[:, 0] = np.inf
@@ -242,21 +258,18 @@ class Shielded:
 
     def _action_velocities(self, robot: np.ndarray) -> np.ndarray:
         """``(L, 81, 2)`` world velocities of the wrapped policy's 81 actions, in its own index frame."""
-        if isinstance(self.policy, ValueLookaheadPolicy):
+        if isinstance(self.policy, ValueLookaheadPolicy):  # the env's indices at the scene's v_pref
             e = self.env_config
-            if e.kinematics == "holonomic":  # world-frame headings: the same table at every state
-                return np.broadcast_to(self._world_table, (len(robot), NUM_ACTIONS, 2))
-            actions = np.tile(np.arange(NUM_ACTIONS), len(robot))
-            theta = np.repeat(robot[:, 8], NUM_ACTIONS)
-            velocity, _ = action_velocities(actions, theta, e.v_pref, e.kinematics)
-            return velocity.reshape(len(robot), NUM_ACTIONS, 2)
-        speed = self._unit_speed[None] * robot[:, 7:8]
-        angle = self._angle[None] + (goal_heading(robot)[:, None] if isinstance(
-            self.policy, QPlanningPolicy) else 0.0)  # Q networks index from the goal direction
-        return np.stack([speed * np.cos(angle), speed * np.sin(angle)], -1)
+            frame, kinematics, v_pref = "world", e.kinematics, e.v_pref
+        else:  # Q networks index from the goal direction; others get world-frame actions
+            frame = self.policy.frame if isinstance(self.policy, QPlanningPolicy) else "world"
+            kinematics, v_pref = "holonomic", None
+        every = np.arange(NUM_ACTIONS)[None]
+        return velocities(every, robot[:, None], frame=frame, kinematics=kinematics, v_pref=v_pref)[0]
 
-    def _ranking(self, robot: np.ndarray, humans: np.ndarray, own: np.ndarray,
-                 rows: np.ndarray) -> np.ndarray:
+    def _ranking(
+        self, robot: np.ndarray, humans: np.ndarray, own: np.ndarray, rows: np.ndarray
+    ) -> np.ndarray:
         """``(R, 81)`` the policy's preference over its actions on ``rows`` (larger is better)."""
         if isinstance(self.policy, ValueLookaheadPolicy):
             return self.policy.lookahead_values(robot[rows], humans[rows]).cpu().double().numpy()

@@ -65,10 +65,74 @@ def _table(v_pref: float, kinematics: str) -> np.ndarray:
     return table
 
 
+FRAMES = ("world", "robot")
+"""How an action's heading index is read: ``world`` (a world-frame angle, or a turn of the unicycle;
+what the env takes) or ``robot`` (an angle from the robot's goal direction, the robot-centric frame
+of ``mibe_lab.frames`` that Q networks index)."""
+
+
+def _check_actions(actions: np.ndarray) -> None:
+    if actions.size and (
+        actions.min() < 0 or actions.max() >= NUM_ACTIONS or not np.issubdtype(actions.dtype, np.integer)
+    ):
+        raise ValueError(f"actions must be integers in [0, {NUM_ACTIONS}); got {actions!r}")
+
+
+@lru_cache(maxsize=16)
+def _torch_table(v_pref: float, kinematics: str, device: Any, dtype: Any) -> Any:
+    """``_table`` as a tensor, built once per device and dtype."""
+    import torch
+
+    return torch.tensor(np.array(_table(v_pref, kinematics)), dtype=dtype, device=device)
+
+
+def _velocities(
+    actions: Any,
+    theta: Any,
+    goal_angle: Any | None,
+    row_v_pref: Any | None,
+    v_pref: float,
+    kinematics: str,
+    wrap_theta: bool = True,
+) -> tuple[Any, Any]:
+    """The action model, written once for NumPy and torch (``action_velocities`` has the contract).
+
+    ``goal_angle`` None reads headings in the world frame, else from that angle (robot frame);
+    ``row_v_pref`` None scales speeds by ``v_pref``, else by each row's own v_pref;
+    ``wrap_theta=False`` keeps a holonomic heading unwrapped (``velocities``).
+    """
+    xp = array_module(theta)
+    if xp is np:
+        table = _table(float(1.0 if row_v_pref is not None else v_pref), kinematics)
+        wrap = np.mod
+    else:
+        table = _torch_table(
+            float(1.0 if row_v_pref is not None else v_pref), kinematics, theta.device, theta.dtype
+        )
+        wrap = xp.remainder
+    speed, angle = table[actions, 0], table[actions, 1]
+    if row_v_pref is not None:
+        speed = speed * row_v_pref
+    if kinematics == "unicycle":
+        heading = theta + angle
+        new_theta = wrap(heading + np.pi, 2 * np.pi) - np.pi
+    else:
+        heading = angle if goal_angle is None else angle + goal_angle
+        # a holonomic robot faces where it moves: the heading wrapped into (-pi, pi], the range of
+        # the simulator's atan2 of the velocity
+        facing = np.pi - wrap(np.pi - heading, 2 * np.pi) if wrap_theta else heading
+        new_theta = xp.where(speed > 0, facing, theta)
+    if speed.shape != new_theta.shape:  # world-frame actions shared by a batch of robots
+        broadcast = np.broadcast_arrays if xp is np else xp.broadcast_tensors
+        speed, heading, new_theta = broadcast(speed, heading, new_theta)
+    velocity = xp.stack([speed * xp.cos(heading), speed * xp.sin(heading)], -1)
+    return velocity, new_theta
+
+
 def action_velocities(
     actions: np.ndarray, theta: np.ndarray, v_pref: float = 1.0, kinematics: str = "holonomic"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """World-frame velocity and new heading for a batch of action indices.
+    """World-frame velocity and new heading for a batch of world-frame action indices (the env's).
 
     Args:
         actions: ``(B,)`` integer action indices in ``[0, 81)``.
@@ -81,22 +145,18 @@ def action_velocities(
         it stops); a unicycle turns first, then moves along its new heading.
     """
     actions = np.asarray(actions)
-    if actions.size and (actions.min() < 0 or actions.max() >= NUM_ACTIONS
-                         or not np.issubdtype(actions.dtype, np.integer)):
-        raise ValueError(f"actions must be integers in [0, {NUM_ACTIONS}); got {actions!r}")
-    table = _table(float(v_pref), kinematics)
-    speed, angle = table[actions, 0], table[actions, 1]
-    heading = angle if kinematics == "holonomic" else theta + angle
-    velocity = np.stack([speed * np.cos(heading), speed * np.sin(heading)], -1)
-    if kinematics == "holonomic":
-        # same convention as CrowdSim (atan2 of the velocity, in (-pi, pi])
-        new_theta = np.where(speed > 0, np.arctan2(np.sin(heading), np.cos(heading)), theta)
-    else:
-        new_theta = np.mod(heading + np.pi, 2 * np.pi) - np.pi
-    return velocity, new_theta
+    _check_actions(actions)
+    return _velocities(actions, np.asarray(theta), None, None, v_pref, kinematics)
 
 
-def robot_frame_velocities(actions: Any, robot: Any, v_pref: float = 1.0) -> Any:
+def _goal_angle(robot: Any) -> Any:
+    """Angle of the robot-to-goal vector, ``(...,)`` in rad (the robot frame's x-axis)."""
+    xp = array_module(robot)
+    atan2 = np.arctan2 if xp is np else xp.atan2
+    return atan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
+
+
+def robot_frame_velocities(actions: Any, robot: Any, v_pref: float | None = 1.0) -> Any:
     """World velocities of holonomic actions indexed in the robot-centric frame.
 
     Learned Q networks see the frame whose x-axis points at the goal (``mibe_lab.frames``), so their
@@ -104,23 +164,87 @@ def robot_frame_velocities(actions: Any, robot: Any, v_pref: float = 1.0) -> Any
     axes. NumPy or torch in, same out.
 
     Args:
-        actions: ``(...,)`` integer indices in ``[0, 81)``, leading shape matching ``robot``'s.
+        actions: ``(...,)`` integer indices in ``[0, 81)``, broadcast against ``robot[..., 0]``.
         robot: ``(..., 9)`` world robot states (their goal direction defines the frame).
-        v_pref: preferred speed, m/s.
+        v_pref: preferred speed, m/s; None = each row's own (``robot[..., 7]``).
 
     Returns:
         ``(..., 2)`` world-frame velocities, m/s.
     """
+    return velocities(actions, robot, frame="robot", v_pref=v_pref)[0]
+
+
+def velocities(
+    actions: Any,
+    robot: Any,
+    *,
+    frame: str = "world",
+    kinematics: str = "holonomic",
+    v_pref: float | None = None,
+    wrap_theta: bool = True,
+) -> tuple[Any, Any]:
+    """World velocity and new heading of ``actions`` taken from ``robot`` states (NumPy or torch).
+
+    Args:
+        actions: ``(...,)`` integer indices in ``[0, 81)``, broadcast against ``robot[..., 0]``.
+        robot: ``(..., 9)`` world robot states.
+        frame: how the indices are read (``FRAMES``); ``robot`` needs holonomic kinematics.
+        kinematics: ``holonomic`` or ``unicycle``.
+        v_pref: preferred speed, m/s; None = each row's own (``robot[..., 7]``).
+        wrap_theta: wrap a holonomic heading into (-pi, pi] (the simulator's range). ``False`` keeps
+            the world-frame table angle in [0, 2 pi), as the value lookahead has always scored its
+            next states (the features see only the heading's sine and cosine, but the last bits
+            differ, and the shipped tables were made that way).
+
+    Returns:
+        ``(velocity (..., 2), new_theta (...,))``, as ``action_velocities``.
+    """
+    if frame not in FRAMES:
+        raise ValueError(f"frame={frame!r}; allowed: {FRAMES}")
+    if frame == "robot" and kinematics != "holonomic":
+        raise ValueError(f"frame='robot' indexes holonomic actions; kinematics={kinematics!r}")
+    if array_module(robot) is np:
+        robot, actions = np.asarray(robot), np.asarray(actions)
+        _check_actions(actions)
+    row_v_pref = robot[..., 7] if v_pref is None else None
+    goal_angle = _goal_angle(robot) if frame == "robot" else None
+    scale = 1.0 if v_pref is None else v_pref
+    return _velocities(actions, robot[..., 8], goal_angle, row_v_pref, scale, kinematics, wrap_theta)
+
+
+def next_robot(
+    robot: Any,
+    actions: Any,
+    dt: float,
+    *,
+    frame: str = "world",
+    kinematics: str = "holonomic",
+    v_pref: float | None = None,
+    wrap_theta: bool = True,
+) -> Any:
+    """The robot after one step of ``actions``, as ``CrowdSim.step`` moves it (NumPy or torch).
+
+    Args:
+        robot: ``(..., 9)`` world robot states.
+        actions: ``(...,)`` integer indices in ``[0, 81)``, broadcast against ``robot[..., 0]`` (e.g.
+            ``robot (B, 1, 9)`` with all 81 actions ``(81,)`` gives ``(B, 81, 9)``).
+        dt: step length, s.
+        frame: how the indices are read (``FRAMES``); ``robot`` needs holonomic kinematics.
+        kinematics: ``holonomic`` or ``unicycle``.
+        v_pref: preferred speed, m/s; None = each row's own (``robot[..., 7]``).
+        wrap_theta: as ``velocities``.
+
+    Returns:
+        ``(..., 9)``: position + velocity * dt, the action's velocity, radius, goal and v_pref
+        unchanged, the new heading of ``action_velocities``.
+    """
     xp = array_module(robot)
-    table = _table(float(v_pref), "holonomic")
+    velocity, theta = velocities(
+        actions, robot, frame=frame, kinematics=kinematics, v_pref=v_pref, wrap_theta=wrap_theta
+    )
+    shape = velocity.shape[:-1]
+    position = robot[..., 0:2] + velocity * dt
     if xp is np:
-        actions = np.asarray(actions)
-        speed, angle = table[actions, 0], table[actions, 1]
-        rot = np.arctan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
-        heading = angle + rot
-        return np.stack([speed * np.cos(heading), speed * np.sin(heading)], -1)
-    t = xp.as_tensor(table, dtype=robot.dtype, device=robot.device)
-    speed, angle = t[actions, 0], t[actions, 1]
-    rot = xp.atan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
-    heading = angle + rot
-    return xp.stack([speed * xp.cos(heading), speed * xp.sin(heading)], -1)
+        rest = np.broadcast_to(robot[..., 4:8], (*shape, 4))
+        return np.concatenate([position, velocity, rest, theta[..., None]], -1)
+    return xp.cat([position, velocity, robot[..., 4:8].expand(*shape, 4), theta[..., None]], -1)

@@ -62,8 +62,7 @@ from mibe_lab.train.run_folder import (
     truncate_log,
 )
 
-__all__ = ["RESUMABLE_CHANGES", "TRAIN_FIELDS", "VAL_FIELDS", "Trainer", "resumed_config",
-           "seed_everything"]
+__all__ = ["RESUMABLE_CHANGES", "TRAIN_FIELDS", "VAL_FIELDS", "Trainer", "resumed_config", "seed_everything"]
 
 
 def seed_everything(seed: int) -> None:
@@ -79,15 +78,18 @@ class Trainer:
     max_minutes, num_envs) replaces the stored one, so a run can be extended.
     """
 
-    def __init__(self, config: ExperimentConfig, out: str | Path, *, resume: bool = False,
-                 progress: bool = True) -> None:
+    def __init__(
+        self, config: ExperimentConfig, out: str | Path, *, resume: bool = False, progress: bool = True
+    ) -> None:
         self.out = Path(out)
         if resume:
             data = load_checkpoint(self.out / "last.pt", method=config.method)
             config = resumed_config(checkpoint_config(data), config)
         elif (self.out / "last.pt").exists():
-            raise ValueError(f"{self.out} already holds a run; pass resume=True (--resume) to continue "
-                             "it or choose another --out")
+            raise ValueError(
+                f"{self.out} already holds a run; pass resume=True (--resume) to continue "
+                "it or choose another --out"
+            )
         else:  # logs without a checkpoint: a run stopped before its first last.pt starts over
             for name in ("train_log.csv", "val_log.csv"):
                 (self.out / name).unlink(missing_ok=True)
@@ -100,13 +102,22 @@ class Trainer:
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=train.lr)
         self.is_q = self.net.kind == "q"
         self.predictor = StatePredictor(dt=env.time_step) if self.is_q else None
-        self.predictor_optimizer = (torch.optim.Adam(self.predictor.parameters(), lr=train.predictor_lr)
-                                    if self.predictor is not None else None)
+        self.predictor_optimizer = (
+            torch.optim.Adam(self.predictor.parameters(), lr=train.predictor_lr)
+            if self.predictor is not None
+            else None
+        )
         self.history = train.history if self.net.recurrent else 1
         self.replay = ReplayBuffer(train.replay_size, env.num_humans, self.history)
         self.rng = np.random.default_rng(config.seed)
-        self.counters = {"episodes": 0, "env_steps": 0, "updates": 0, "next_seed": 0,
-                         "imitation_done": 0, "wall_s": 0.0}
+        self.counters = {
+            "episodes": 0,
+            "env_steps": 0,
+            "updates": 0,
+            "next_seed": 0,
+            "imitation_done": 0,
+            "wall_s": 0.0,
+        }
         self.best_val = -1.0
         self._last_val: tuple[tuple[int, int], dict[str, Any]] | None = None
         self.policy = self._make_policy(train_plan=train.plan_while_training, seed=config.seed)
@@ -117,14 +128,24 @@ class Trainer:
     def _make_policy(self, *, train_plan: bool, seed: int, epsilon: float = 0.0):
         c = self.config
         if not self.is_q:
-            return ValueLookaheadPolicy(self.net, c.env, c.reward, gamma=c.train.gamma, epsilon=epsilon,
-                                        seed=seed)
+            return ValueLookaheadPolicy(
+                self.net, c.env, c.reward, gamma=c.train.gamma, epsilon=epsilon, seed=seed
+            )
         plan = c.plan if train_plan else PlanConfig(enabled=False, width=1, depth=1)
         # collection, validation and test share one memory (TrainConfig.memory): with ``window`` the
         # network acts on exactly the windows it is trained on
-        return QPlanningPolicy(self.net, self.predictor, c.env, c.reward, plan, gamma=c.train.gamma,
-                               epsilon=epsilon, seed=seed, memory=c.train.memory,
-                               window=c.train.history)
+        return QPlanningPolicy(
+            self.net,
+            self.predictor,
+            c.env,
+            c.reward,
+            plan,
+            gamma=c.train.gamma,
+            epsilon=epsilon,
+            seed=seed,
+            memory=c.train.memory,
+            window=c.train.history,
+        )
 
     def epsilon(self) -> float:
         """Exploration rate at the current episode count."""
@@ -173,7 +194,7 @@ class Trainer:
             order = torch.as_tensor(self.rng.permutation(steps))
             total = 0.0
             for start in range(0, steps, c.train.batch_size):
-                idx = order[start:start + c.train.batch_size]
+                idx = order[start : start + c.train.batch_size]
                 if self.is_q:
                     q, _ = self.net.q_values(robot[idx], humans[idx])
                     pred = q[:, 0].gather(1, action[idx, None])[:, 0]
@@ -188,14 +209,19 @@ class Trainer:
             first = last if epoch == 0 else first
         # demonstrations also seed the replay buffer (CrowdNav keeps its imitation memory)
         if self.history == 1:
-            self.replay.add(np.stack([demos.robot, demos.next_robot], 1),
-                            np.stack([demos.humans, demos.next_humans], 1), demos.action,
-                            demos.reward, demos.terminal)
+            self.replay.add(
+                np.stack([demos.robot, demos.next_robot], 1),
+                np.stack([demos.humans, demos.next_humans], 1),
+                demos.action,
+                demos.reward,
+                demos.terminal,
+            )
         if self.predictor is not None:
             for start in range(0, steps, c.train.batch_size):
                 sl = slice(start, start + c.train.batch_size)
-                p_loss = self.predictor.loss(torch.as_tensor(demos.humans[sl]),
-                                             torch.as_tensor(demos.next_humans[sl]))
+                p_loss = self.predictor.loss(
+                    torch.as_tensor(demos.humans[sl]), torch.as_tensor(demos.next_humans[sl])
+                )
                 self.predictor_optimizer.zero_grad()
                 p_loss.backward()
                 self.predictor_optimizer.step()
@@ -208,8 +234,10 @@ class Trainer:
         """The next ``count`` training crowds of this run's stream (never validation or test ones)."""
         first = self.counters["next_seed"]
         if first + count > DEMO_SEED_OFFSET:
-            raise ValueError(f"training crowd {first + count} of seed {self.config.seed} would reach the "
-                             f"imitation crowds; at most {DEMO_SEED_OFFSET} training episodes per run")
+            raise ValueError(
+                f"training crowd {first + count} of seed {self.config.seed} would reach the "
+                f"imitation crowds; at most {DEMO_SEED_OFFSET} training episodes per run"
+            )
         base = PHASE_SEEDS["train"] + self.config.seed * SEED_STRIDE + first
         self.counters["next_seed"] += count
         return np.arange(base, base + count)
@@ -221,8 +249,12 @@ class Trainer:
         c, t = self.config, self.config.train
         self.out.mkdir(parents=True, exist_ok=True)
         if self.counters["episodes"] == 0 and not (self.out / "config.json").exists():
-            (self.out / "config.json").write_text(json.dumps(
-                {**c.to_dict(), "git_commit": git_commit(), "package_version": package_version()}, indent=2))
+            (self.out / "config.json").write_text(
+                json.dumps(
+                    {**c.to_dict(), "git_commit": git_commit(), "package_version": package_version()},
+                    indent=2,
+                )
+            )
         start_wall = time.perf_counter() - self.counters["wall_s"]
         if uses_imitation(c.method) and not self.counters["imitation_done"] and t.imitation_episodes > 0:
             info = self.imitate()
@@ -236,8 +268,14 @@ class Trainer:
         ep_return = np.zeros(n_env)
         recent: list[float] = []
         losses: list[float] = []
-        bar = tqdm(total=t.episodes, initial=self.counters["episodes"], disable=not self.progress,
-                   desc=f"{c.method}", unit="ep", dynamic_ncols=True)
+        bar = tqdm(
+            total=t.episodes,
+            initial=self.counters["episodes"],
+            disable=not self.progress,
+            desc=f"{c.method}",
+            unit="ep",
+            dynamic_ncols=True,
+        )
         update_credit = 0.0
         next_ckpt = (self.counters["episodes"] // t.checkpoint_interval + 1) * t.checkpoint_interval
         next_eval = (self.counters["episodes"] // t.eval_interval + 1) * t.eval_interval
@@ -247,7 +285,7 @@ class Trainer:
         steps = rollout(sim, self.policy, c.reward, until_done=False)
         for step in steps if self.counters["episodes"] < t.episodes else ():
             events, rewards = step.events, step.reward
-            actions = np.asarray(self.policy.last_actions)
+            actions = self.policy.last_decision.action
             robot_w, humans_w = tracker.windows(sim.robot, sim.humans)
             terminal = events.collision | events.success
             self.replay.add(robot_w, humans_w, actions, rewards, terminal)
@@ -261,16 +299,26 @@ class Trainer:
                     update_credit -= 1
             ended = np.nonzero(events.done)[0]
             for i in ended:
-                outcome = ("success" if events.success[i] else
-                           "collision" if events.collision[i] else "timeout")
+                outcome = (
+                    "success" if events.success[i] else "collision" if events.collision[i] else "timeout"
+                )
                 self.counters["episodes"] += 1
                 recent = (recent + [outcome == "success"])[-100:]
-                self._log("train_log.csv", TRAIN_FIELDS, {
-                    "episode": self.counters["episodes"], "env_steps": self.counters["env_steps"],
-                    "updates": self.counters["updates"], "outcome": outcome,
-                    "time": float(sim.time[i]), "return": float(ep_return[i]),
-                    "loss": float(np.mean(losses[-50:])) if losses else float("nan"),
-                    "epsilon": self.policy.epsilon, "wall_s": time.perf_counter() - start_wall})
+                self._log(
+                    "train_log.csv",
+                    TRAIN_FIELDS,
+                    {
+                        "episode": self.counters["episodes"],
+                        "env_steps": self.counters["env_steps"],
+                        "updates": self.counters["updates"],
+                        "outcome": outcome,
+                        "time": float(sim.time[i]),
+                        "return": float(ep_return[i]),
+                        "loss": float(np.mean(losses[-50:])) if losses else float("nan"),
+                        "epsilon": self.policy.epsilon,
+                        "wall_s": time.perf_counter() - start_wall,
+                    },
+                )
                 bar.update(1)
             if len(ended):
                 bar.set_postfix(success=f"{np.mean(recent):.2f}", eps=f"{self.policy.epsilon:.2f}")
@@ -296,8 +344,12 @@ class Trainer:
         # no second validation of the same weights when the run ended on a validation
         summary = self._last_val[1] if self._last_val and self._last_val[0] == point else self.validate()
         self.save("last.pt")
-        return {**self.counters, "best_val_success": self.best_val, "final_val": summary,
-                "stopped_by_time": stopped_by_time}
+        return {
+            **self.counters,
+            "best_val_success": self.best_val,
+            "final_val": summary,
+            "stopped_by_time": stopped_by_time,
+        }
 
     def greedy_policy(self):
         """The trained policy without exploration, acting as it is tested.
@@ -305,18 +357,20 @@ class Trainer:
         With its tree search when ``TrainConfig.validate_with_planning``, else greedily on Q (a cheaper
         proxy).
         """
-        return self._make_policy(train_plan=self.config.train.validate_with_planning,
-                                 seed=self.config.seed)
+        return self._make_policy(train_plan=self.config.train.validate_with_planning, seed=self.config.seed)
 
     def validate(self) -> dict[str, Any]:
         """Success etc. over ``val_episodes`` fixed validation episodes; keeps ``best.pt``."""
         c = self.config
-        records = run_episodes(self.greedy_policy(), c.env, c.train.val_episodes, phase="val",
-                               seed=c.seed)
+        records = run_episodes(self.greedy_policy(), c.env, c.train.val_episodes, phase="val", seed=c.seed)
         m = compute_metrics(records)
-        row = {"episode": self.counters["episodes"], "env_steps": self.counters["env_steps"],
-               "updates": self.counters["updates"], **{k: m[k] for k in VAL_FIELDS if k in m},
-               "wall_s": self.counters["wall_s"]}
+        row = {
+            "episode": self.counters["episodes"],
+            "env_steps": self.counters["env_steps"],
+            "updates": self.counters["updates"],
+            **{k: m[k] for k in VAL_FIELDS if k in m},
+            "wall_s": self.counters["wall_s"],
+        }
         self._log("val_log.csv", VAL_FIELDS, row)
         self._last_val = ((self.counters["episodes"], self.counters["updates"]), m)
         if m["success_rate"] > self.best_val:
@@ -328,10 +382,15 @@ class Trainer:
     def state(self) -> dict[str, Any]:
         """Everything needed to resume (no replay buffer)."""
         payload: dict[str, Any] = {
-            "config": self.config.to_json(), "method": self.config.method, "git_commit": git_commit(),
-            "model": self.net.state_dict(), "target": self.target.state_dict(),
-            "optimizer": self.optimizer.state_dict(), "counters": dict(self.counters),
-            "best_val": self.best_val, "torch_rng": torch.get_rng_state(),
+            "config": self.config.to_json(),
+            "method": self.config.method,
+            "git_commit": git_commit(),
+            "model": self.net.state_dict(),
+            "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "counters": dict(self.counters),
+            "best_val": self.best_val,
+            "torch_rng": torch.get_rng_state(),
             "numpy_rng": json.dumps(self.rng.bit_generator.state),
             "policy_rng": json.dumps(self.policy.rng_state()),
         }
@@ -364,7 +423,9 @@ class Trainer:
             truncate_log(self.out / name, self.counters[key])
         rows = read_rows(self.out / "val_log.csv")
         if rows and (int(rows[-1]["episode"]), int(rows[-1]["updates"])) == (
-                self.counters["episodes"], self.counters["updates"]):
+            self.counters["episodes"],
+            self.counters["updates"],
+        ):
             # these weights were validated before the interruption: finishing needs no second run
             self._last_val = ((self.counters["episodes"], self.counters["updates"]), rows[-1])
 

@@ -9,10 +9,10 @@ import pytest
 import torch
 
 from mibe_lab.config import EnvConfig, RewardConfig
-from mibe_lab.inductive_bias.tree_search import plan, propagate_robot
+from mibe_lab.inductive_bias.tree_search import plan
 from mibe_lab.nets.base import featurize
 from mibe_lab.policies.adapters import environment_reward_fn, network_q_fn
-from mibe_lab.sim.actions import NUM_ACTIONS, robot_frame_velocities
+from mibe_lab.sim.actions import NUM_ACTIONS, next_robot
 
 DT = 0.25
 GAMMA_BAR = 0.9
@@ -45,8 +45,11 @@ ROWS = {"root": {SLOW: 0.6, FAST: 0.5}, "fast": {FAST: 1.0, SLOW: 0.0}, "slow": 
 def hand_q_fn(robot, humans, mask, hidden):
     speed = robot[:, 2:4].norm(dim=-1)
     q = torch.full((robot.shape[0], NUM_ACTIONS), -1.0)
-    for name, rows in (("root", speed < 0.05), ("slow", (speed > 0.05) & (speed < 0.5)),
-                       ("fast", speed > 0.5)):
+    for name, rows in (
+        ("root", speed < 0.05),
+        ("slow", (speed > 0.05) & (speed < 0.5)),
+        ("fast", speed > 0.5),
+    ):
         for a, v in ROWS[name].items():
             q[rows, a] = v
     return q, hidden
@@ -64,8 +67,18 @@ def hand_reward_fn(terminal_fast=False):
 
 
 def hand_plan(depth, blend="paper", terminal_fast=False):
-    return plan(hand_q_fn, constant_velocity, hand_reward_fn(terminal_fast), robot_at_rest(),
-                far_human(), width=2, depth=depth, gamma_bar=GAMMA_BAR, dt=DT, blend=blend)
+    return plan(
+        hand_q_fn,
+        constant_velocity,
+        hand_reward_fn(terminal_fast),
+        robot_at_rest(),
+        far_human(),
+        width=2,
+        depth=depth,
+        gamma_bar=GAMMA_BAR,
+        dt=DT,
+        blend=blend,
+    )
 
 
 def test_hand_computed_width_2_depth_2():
@@ -112,8 +125,17 @@ def test_terminal_children_do_not_bootstrap():
         q, hidden = hand_q_fn(robot, humans, mask, hidden)
         return torch.where(robot[:, 2:4].norm(dim=-1, keepdim=True) > 0.5, float("nan"), q), hidden
 
-    result = plan(nan_after_fast, constant_velocity, hand_reward_fn(True), robot_at_rest(), far_human(),
-                  width=2, depth=3, gamma_bar=GAMMA_BAR, dt=DT)
+    result = plan(
+        nan_after_fast,
+        constant_velocity,
+        hand_reward_fn(True),
+        robot_at_rest(),
+        far_human(),
+        width=2,
+        depth=3,
+        gamma_bar=GAMMA_BAR,
+        dt=DT,
+    )
     assert result.q[0, FAST].item() == pytest.approx(0.5 / 3 + 2 / 3 * 0.1)
 
 
@@ -150,8 +172,9 @@ def test_depth_one_and_width_one_are_argmax_q(width, depth):
     robot, humans = random_scene(5, 3)
     q_fn = random_q_fn()
     reward_fn = environment_reward_fn(RewardConfig(), EnvConfig())
-    result = plan(q_fn, constant_velocity, reward_fn, robot, humans, width=width, depth=depth,
-                  gamma_bar=GAMMA_BAR)
+    result = plan(
+        q_fn, constant_velocity, reward_fn, robot, humans, width=width, depth=depth, gamma_bar=GAMMA_BAR
+    )
     assert torch.equal(result.action, q_fn(robot, humans, None, None)[0].argmax(-1))
     if depth == 1:
         assert torch.equal(result.q, result.root_q) and len(result.tree) == 1
@@ -166,8 +189,15 @@ def test_batched_equals_one_at_a_time():
     kwargs = dict(width=3, depth=3, gamma_bar=GAMMA_BAR)
     batched = plan(q_fn, constant_velocity, reward_fn, robot, humans, mask=mask, **kwargs)
     for i in range(6):
-        one = plan(q_fn, constant_velocity, reward_fn, robot[i:i + 1], humans[i:i + 1],
-                   mask=mask[i:i + 1], **kwargs)
+        one = plan(
+            q_fn,
+            constant_velocity,
+            reward_fn,
+            robot[i : i + 1],
+            humans[i : i + 1],
+            mask=mask[i : i + 1],
+            **kwargs,
+        )
         assert one.action.item() == batched.action[i].item()
         torch.testing.assert_close(one.q[0], batched.q[i], atol=1e-6, rtol=1e-6)
     assert not torch.equal(batched.q, batched.root_q)  # the search did change values
@@ -211,8 +241,17 @@ def test_hidden_state_is_carried_down_the_tree():
         return q, hidden + r[:, 1, None, None]
 
     start = torch.randn(b, n + 1, size)
-    result = plan(q_fn, constant_velocity, hand_reward_fn(), robot, humans, width=width, depth=depth,
-                  gamma_bar=GAMMA_BAR, hidden=start)
+    result = plan(
+        q_fn,
+        constant_velocity,
+        hand_reward_fn(),
+        robot,
+        humans,
+        width=width,
+        depth=depth,
+        gamma_bar=GAMMA_BAR,
+        hidden=start,
+    )
     assert torch.equal(seen[0][0], start)
     torch.testing.assert_close(result.hidden_after_root, start + robot[:, 1, None, None])
     for level in range(1, depth):
@@ -221,26 +260,26 @@ def test_hidden_state_is_carried_down_the_tree():
         torch.testing.assert_close(hidden, parent_hidden[parent] + parent_py[parent, None, None])
 
 
-def test_propagate_robot_follows_robot_frame_actions():
-    robot, _ = random_scene(81, 1, seed=4)
-    actions = torch.arange(NUM_ACTIONS)
-    nxt = propagate_robot(robot, actions, DT)
-    velocity = robot_frame_velocities(actions, robot, 1.0)
-    torch.testing.assert_close(nxt[:, 2:4], velocity)
-    torch.testing.assert_close(nxt[:, :2], robot[:, :2] + DT * velocity)
-    torch.testing.assert_close(nxt[:, 4:8], robot[:, 4:8])
-    assert nxt[0, 8] == robot[0, 8]  # stop keeps the heading
-    torch.testing.assert_close(nxt[1:, 8], torch.atan2(velocity[1:, 1], velocity[1:, 0]))
-    # heading 0 of the robot-centric frame points at the goal
+def test_the_tree_moves_the_robot_by_the_one_action_model():
+    """The planner expands robot-centric actions with ``sim.actions.next_robot``: heading 0 of the
+    robot-centric frame points at the goal."""
     goal = robot_at_rest()
-    assert propagate_robot(goal, torch.tensor([FAST]), DT)[0, :4].tolist() == \
-        pytest.approx([0.0, -3.75, 0.0, 1.0], abs=1e-6)
+    moved = next_robot(goal, torch.tensor([FAST]), DT, frame="robot")
+    assert moved[0, :4].tolist() == pytest.approx([0.0, -3.75, 0.0, 1.0], abs=1e-6)
 
 
 def test_tree_levels_describe_the_search():
     robot, humans = random_scene(2, 3)
-    result = plan(random_q_fn(), constant_velocity, environment_reward_fn(RewardConfig(), EnvConfig()),
-                  robot, humans, width=3, depth=3, gamma_bar=GAMMA_BAR)
+    result = plan(
+        random_q_fn(),
+        constant_velocity,
+        environment_reward_fn(RewardConfig(), EnvConfig()),
+        robot,
+        humans,
+        width=3,
+        depth=3,
+        gamma_bar=GAMMA_BAR,
+    )
     assert [lv.robot.shape[1] for lv in result.tree] == [1, 3, 9]
     level1, level2 = result.tree[1], result.tree[2]
     assert level2.parent[0].tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 2]
@@ -248,8 +287,17 @@ def test_tree_levels_describe_the_search():
     assert torch.equal(level1.action, top)
     torch.testing.assert_close(result.q.gather(1, top), level1.q)
     torch.testing.assert_close(result.tree[0].value[:, 0], result.value)
-    bare = plan(random_q_fn(), constant_velocity, environment_reward_fn(RewardConfig(), EnvConfig()),
-                robot, humans, width=3, depth=3, gamma_bar=GAMMA_BAR, keep_tree=False)
+    bare = plan(
+        random_q_fn(),
+        constant_velocity,
+        environment_reward_fn(RewardConfig(), EnvConfig()),
+        robot,
+        humans,
+        width=3,
+        depth=3,
+        gamma_bar=GAMMA_BAR,
+        keep_tree=False,
+    )
     assert bare.tree == () and torch.equal(bare.q, result.q)
 
 

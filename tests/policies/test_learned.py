@@ -78,9 +78,9 @@ def test_value_lookahead_hand_computed():
     policy = ValueLookaheadPolicy(GoalValueNet(), ENV, RewardConfig(), gamma=GAMMA)
     robot, humans = scene()
     velocity = policy.act(robot, humans)
-    assert policy.last_actions.tolist() == [UP_FULL_SPEED]
+    assert policy.last_decision.action.tolist() == [UP_FULL_SPEED]
     np.testing.assert_allclose(velocity, [[0.0, 1.0]], atol=1e-12)
-    assert policy.last_values[0] == pytest.approx(0.025 - GAMMA_BAR * 7.75, abs=1e-5)
+    assert policy.last_decision.value[0] == pytest.approx(0.025 - GAMMA_BAR * 7.75, abs=1e-5)
 
 
 def oracle_lookahead(robot, humans, reward_config, env=ENV):
@@ -101,8 +101,9 @@ def oracle_lookahead(robot, humans, reward_config, env=ENV):
     return np.array(values)
 
 
-@pytest.mark.parametrize(("kind", "kinematics"), [("mibe", "holonomic"), ("crowdnav", "holonomic"),
-                                                  ("sg_dqn", "unicycle")])
+@pytest.mark.parametrize(
+    ("kind", "kinematics"), [("mibe", "holonomic"), ("crowdnav", "holonomic"), ("sg_dqn", "unicycle")]
+)
 def test_value_lookahead_avoids_a_human_like_the_oracle(kind, kinematics):
     # a human just ahead: going straight up collides (the closest approach is < 0.6 m)
     env = EnvConfig(kinematics=kinematics)
@@ -111,7 +112,7 @@ def test_value_lookahead_avoids_a_human_like_the_oracle(kind, kinematics):
     policy.act(robot, humans)
     expected = oracle_lookahead(robot, humans, RewardConfig(kind=kind), env)
     np.testing.assert_allclose(policy.lookahead_values(robot, humans)[0].numpy(), expected, atol=1e-5)
-    assert policy.last_actions[0] == expected.argmax()
+    assert policy.last_decision.action[0] == expected.argmax()
     if kinematics == "holonomic":
         assert expected.argmax() != UP_FULL_SPEED
         assert expected[UP_FULL_SPEED] == pytest.approx(RewardConfig(kind=kind).tau, abs=0.1)
@@ -123,10 +124,19 @@ def test_epsilon_one_is_random_and_reproducible(which):
 
     def make(seed):
         if which == "value":
-            return ValueLookaheadPolicy(GoalValueNet(), ENV, RewardConfig(), gamma=GAMMA, epsilon=1.0,
-                                        seed=seed)
-        return QPlanningPolicy(GoalQNet(), constant_velocity, ENV, RewardConfig(),
-                               PlanConfig(width=2, depth=2), gamma=GAMMA, epsilon=1.0, seed=seed)
+            return ValueLookaheadPolicy(
+                GoalValueNet(), ENV, RewardConfig(), gamma=GAMMA, epsilon=1.0, seed=seed
+            )
+        return QPlanningPolicy(
+            GoalQNet(),
+            constant_velocity,
+            ENV,
+            RewardConfig(),
+            PlanConfig(width=2, depth=2),
+            gamma=GAMMA,
+            epsilon=1.0,
+            seed=seed,
+        )
 
     runs = []
     for seed in (7, 7, 8):
@@ -134,37 +144,71 @@ def test_epsilon_one_is_random_and_reproducible(which):
         actions = []
         for _ in range(3):
             velocity = policy.act(robot, humans)
-            assert velocity.shape == (64, 2) and policy.last_values.shape == (64,)
+            assert velocity.shape == (64, 2) and policy.last_decision.value.shape == (64,)
             if which == "q":  # robot-centric indices
-                expected = robot_frame_velocities(policy.last_actions, robot, ENV.v_pref)
+                expected = robot_frame_velocities(policy.last_decision.action, robot, ENV.v_pref)
             else:  # world-frame indices
-                expected = action_velocities(policy.last_actions, robot[:, 8], ENV.v_pref)[0]
+                expected = action_velocities(policy.last_decision.action, robot[:, 8], ENV.v_pref)[0]
             np.testing.assert_allclose(velocity, expected, atol=1e-12)
-            actions.append(policy.last_actions.copy())
+            actions.append(policy.last_decision.action.copy())
         runs.append(np.stack(actions))
     assert np.array_equal(runs[0], runs[1]) and not np.array_equal(runs[0], runs[2])
     assert len(np.unique(runs[0])) > 40  # 192 uniform draws over 81 actions
 
 
-@pytest.mark.parametrize("plan_config", [PlanConfig(enabled=False), PlanConfig(width=2, depth=1),
-                                         PlanConfig(width=2, depth=5)])
+@pytest.mark.parametrize("which", ["value", "q"])
+def test_a_decision_reads_back_through_the_one_action_model(which):
+    """``Decision.action`` read in ``Decision.frame`` by ``sim.actions.velocities`` is the velocity;
+    rows that are not live stop, with action 0 and no value (NaN), and ``act`` is ``decide``'s
+    velocity. Regression: the live-row path left ``last_values`` one row per *live* episode."""
+    from mibe_lab.sim.actions import velocities
+
+    robot, humans = scene(b=5)
+    if which == "value":
+        policy = ValueLookaheadPolicy(GoalValueNet(), ENV, RewardConfig(), gamma=GAMMA, epsilon=0.5)
+    else:
+        policy = QPlanningPolicy(
+            GoalQNet(),
+            constant_velocity,
+            ENV,
+            RewardConfig(),
+            PlanConfig(width=2, depth=2),
+            gamma=GAMMA,
+            epsilon=0.5,
+        )
+    live = np.array([True, False, True, True, False])
+    decision = policy.decide(robot, humans, live)
+    assert decision is policy.last_decision and decision.frame == ("world" if which == "value" else "robot")
+    assert decision.action.shape == decision.value.shape == (5,)
+    assert decision.action[~live].tolist() == [0, 0] and np.isnan(decision.value[~live]).all()
+    assert np.isfinite(decision.value[live]).all()
+    expected, _ = velocities(decision.action, robot, frame=decision.frame, v_pref=ENV.v_pref)
+    np.testing.assert_allclose(decision.velocity[live], expected[live], atol=1e-12)
+    np.testing.assert_array_equal(decision.velocity[~live], 0.0)
+
+
+@pytest.mark.parametrize(
+    "plan_config", [PlanConfig(enabled=False), PlanConfig(width=2, depth=1), PlanConfig(width=2, depth=5)]
+)
 def test_q_planning_heads_for_the_goal(plan_config):
-    policy = QPlanningPolicy(GoalQNet(), constant_velocity, ENV, RewardConfig(), plan_config,
-                             gamma=GAMMA, keep_tree=True)
+    policy = QPlanningPolicy(
+        GoalQNet(), constant_velocity, ENV, RewardConfig(), plan_config, gamma=GAMMA, keep_tree=True
+    )
     # goal to the right: robot-centric "straight at the goal" is world +x
     robot, humans = scene(b=2)
     robot[1, 5:7] = (4.0, -4.0)
     velocity = policy.act(robot, humans)
-    assert policy.last_actions.tolist() == [AT_GOAL_FULL_SPEED] * 2
+    assert policy.last_decision.action.tolist() == [AT_GOAL_FULL_SPEED] * 2
     np.testing.assert_allclose(velocity, [[0.0, 1.0], [1.0, 0.0]], atol=1e-6)
-    np.testing.assert_allclose(policy.last_values, policy.last_plan.value.numpy())
+    np.testing.assert_allclose(policy.last_decision.value, policy.last_plan.value.numpy())
     assert len(policy.last_plan.tree) == (plan_config.depth if plan_config.enabled else 1)
 
 
 def test_reset_zeroes_hidden_only_for_given_indices():
     net = GoalQNet(recurrent=True)
-    policy = QPlanningPolicy(net, constant_velocity, ENV, RewardConfig(), PlanConfig(width=2, depth=3),
-                             gamma=GAMMA)
+    policy = QPlanningPolicy(
+        net, constant_velocity, ENV, RewardConfig(), PlanConfig(width=2, depth=3), gamma=GAMMA
+    )
     robot, humans = scene(b=3)
     policy.reset(3)
     for _ in range(3):
@@ -204,14 +248,15 @@ def test_real_networks_smoke():
             policy = ValueLookaheadPolicy(net, ENV, RewardConfig(), gamma=GAMMA)
         else:
             predictor = nets.StatePredictor(ENV.time_step).eval()
-            policy = QPlanningPolicy(net, predictor, ENV, RewardConfig(), PlanConfig(width=2, depth=3),
-                                    gamma=GAMMA)
+            policy = QPlanningPolicy(
+                net, predictor, ENV, RewardConfig(), PlanConfig(width=2, depth=3), gamma=GAMMA
+            )
         policy.reset(2)
         for _ in range(2):
             velocity = policy.act(robot, humans)
             assert velocity.shape == (2, 2) and np.isfinite(velocity).all(), name
             assert np.linalg.norm(velocity, axis=-1).max() <= ENV.v_pref + 1e-6
-        assert policy.last_actions.shape == (2,) and policy.last_values.shape == (2,)
+        assert policy.last_decision.action.shape == (2,) and policy.last_decision.value.shape == (2,)
 
 
 def test_live_rows_only_planned_and_memory_kept():
@@ -226,8 +271,14 @@ def test_live_rows_only_planned_and_memory_kept():
 
     torch.manual_seed(0)
     net = make_network("mibe")
-    pol = QPlanningPolicy(net, ConstantVelocityPredictor(0.25), GENERAL_DENSE, RewardConfig(),
-                          PlanConfig(width=2, depth=2), gamma=0.9)
+    pol = QPlanningPolicy(
+        net,
+        ConstantVelocityPredictor(0.25),
+        GENERAL_DENSE,
+        RewardConfig(),
+        PlanConfig(width=2, depth=2),
+        gamma=0.9,
+    )
     sim = CrowdSim(GENERAL_DENSE, 3)
     sim.reset([0, 1, 2])
     pol.reset(3)
@@ -247,9 +298,16 @@ def _mibe_window_policy(window=4):
 
     torch.manual_seed(0)
     net = make_network("mibe").eval()
-    return QPlanningPolicy(net, ConstantVelocityPredictor(0.25), GENERAL_DENSE, RewardConfig(),
-                           PlanConfig(enabled=False, width=1, depth=1), gamma=0.9, memory="window",
-                           window=window)
+    return QPlanningPolicy(
+        net,
+        ConstantVelocityPredictor(0.25),
+        GENERAL_DENSE,
+        RewardConfig(),
+        PlanConfig(enabled=False, width=1, depth=1),
+        gamma=0.9,
+        memory="window",
+        window=window,
+    )
 
 
 def _states(steps=6, b=2):
@@ -311,5 +369,6 @@ def test_window_memory_restarts_at_reset_and_follows_live_rows():
     torch.testing.assert_close(a.last_plan.root_q[0], b.last_plan.root_q[0], atol=1e-5, rtol=1e-5)
     np.testing.assert_allclose(a.past[0][2], robots[2, :3])  # a finished row keeps its window
     with pytest.raises(ValueError, match="memory="):
-        QPlanningPolicy(a.net, a.predictor, a.env_config, RewardConfig(), PlanConfig(), gamma=0.9,
-                        memory="forever")
+        QPlanningPolicy(
+            a.net, a.predictor, a.env_config, RewardConfig(), PlanConfig(), gamma=0.9, memory="forever"
+        )

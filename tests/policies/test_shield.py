@@ -72,8 +72,14 @@ class GoalValueNet(torch.nn.Module):
 
 
 def q_policy():
-    return QPlanningPolicy(GoalQNet(), ConstantVelocityPredictor(dt=ENV.time_step), ENV, RewardConfig(),
-                           PlanConfig(enabled=False), gamma=GAMMA)
+    return QPlanningPolicy(
+        GoalQNet(),
+        ConstantVelocityPredictor(dt=ENV.time_step),
+        ENV,
+        RewardConfig(),
+        PlanConfig(enabled=False),
+        gamma=GAMMA,
+    )
 
 
 def value_policy():
@@ -96,9 +102,17 @@ def step_in_sim(robot, humans, velocity):
 
 # ---- configuration ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize(("field", "value"), [("horizon_steps", 0), ("horizon_steps", 1.5),
-                                              ("horizon_steps", True), ("margin", -0.1),
-                                              ("prediction", "oracle")])
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("horizon_steps", 0),
+        ("horizon_steps", 1.5),
+        ("horizon_steps", True),
+        ("margin", -0.1),
+        ("prediction", "oracle"),
+    ],
+)
 def test_config_rejects_bad_values(field, value):
     with pytest.raises(ValueError, match=field):
         ShieldConfig(**{field: value})
@@ -115,6 +129,7 @@ def test_learned_prediction_needs_a_predictor():
 
 
 # ---- the sweep, by hand --------------------------------------------------------------------
+
 
 def test_sweep_head_on_by_hand():
     # robot at the origin moving +x at 1 m/s, a still human 2 m ahead; radii 0.3 + 0.3
@@ -141,17 +156,21 @@ speed = st.floats(-1.0, 1.0, allow_nan=False)
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.tuples(coordinate, coordinate, speed, speed), min_size=1, max_size=6),
-       st.tuples(coordinate, coordinate), st.lists(st.tuples(speed, speed), min_size=1, max_size=4),
-       st.integers(1, 8))
+@given(
+    st.lists(st.tuples(coordinate, coordinate, speed, speed), min_size=1, max_size=6),
+    st.tuples(coordinate, coordinate),
+    st.lists(st.tuples(speed, speed), min_size=1, max_size=4),
+    st.integers(1, 8),
+)
 def test_sweep_matches_dense_sampling(humans, start, velocities, steps):
     robot, h = scene(tuple(humans), robot=start, goal=(0.0, 4.0))
     v = np.array([velocities], dtype=float)
     horizon = steps * ENV.time_step
     got = sweep_clearance(robot, v, predict_humans(h, steps, ENV.time_step), h[..., 4], horizon)
     t = np.linspace(0.0, horizon, 4001)[:, None, None, None, None]  # (T, B, K, N, 2)
-    rel = (h[None, :, None, :, :2] + h[None, :, None, :, 2:4] * t) - (robot[None, :, None, None, :2]
-                                                                      + v[None, :, :, None] * t)
+    rel = (h[None, :, None, :, :2] + h[None, :, None, :, 2:4] * t) - (
+        robot[None, :, None, None, :2] + v[None, :, :, None] * t
+    )
     sampled = np.sqrt((rel**2).sum(-1)).min(0) - 0.6  # (1, K, N)
     gap = 2 * math.sqrt(8) * horizon / 4000  # relative speed <= 2 sqrt(2) m/s
     assert np.all(got <= sampled + 1e-9) and np.all(got >= sampled - gap)
@@ -164,21 +183,27 @@ def test_learned_predictor_rollout_matches_constant_velocity():
     assert knots.shape == (1, 7, 2, 2) and straight.shape == (1, 2, 2, 2)
     np.testing.assert_allclose(knots[:, -1], straight[:, -1], atol=1e-5)
     v = np.array([[[0.0, 1.0], [0.7, 0.7], [0.0, 0.0]]])
-    np.testing.assert_allclose(sweep_clearance(robot, v, knots, humans[..., 4], 1.5),
-                               sweep_clearance(robot, v, straight, humans[..., 4], 1.5), atol=1e-5)
+    np.testing.assert_allclose(
+        sweep_clearance(robot, v, knots, humans[..., 4], 1.5),
+        sweep_clearance(robot, v, straight, humans[..., 4], 1.5),
+        atol=1e-5,
+    )
 
 
 # ---- the choice, by hand -------------------------------------------------------------------
 
+
 def test_choose_by_hand():
     distances = (0.2, 0.0)
     ranking = np.array([[np.inf, 3.0, 2.0, 1.0]] * 4)
-    clearance = np.array([
-        [[0.5], [0.5], [0.5], [0.5]],     # the policy's own velocity passes: kept
-        [[0.1], [0.1], [0.3], [0.25]],    # own fails the discomfort test: best-ranked passing (2)
-        [[0.1], [-0.1], [0.05], [0.15]],  # none passes 0.2; contact test: best-ranked of 0, 2, 3 -> 0
-        [[-0.3], [-0.1], [-0.2], [-0.1]],  # every sweep touches: widest (1 and 3), better ranked (1)
-    ])
+    clearance = np.array(
+        [
+            [[0.5], [0.5], [0.5], [0.5]],  # the policy's own velocity passes: kept
+            [[0.1], [0.1], [0.3], [0.25]],  # own fails the discomfort test: best-ranked passing (2)
+            [[0.1], [-0.1], [0.05], [0.15]],  # none passes 0.2; contact test: best-ranked of 0, 2, 3 -> 0
+            [[-0.3], [-0.1], [-0.2], [-0.1]],  # every sweep touches: widest (1 and 3), better ranked (1)
+        ]
+    )
     current = np.full((4, 1), 1.0)
     choice, tier = choose(clearance, current, ranking, distances)
     assert choice.tolist() == [0, 2, 0, 1] and tier.tolist() == [1, 1, 2, 3]
@@ -220,10 +245,15 @@ def test_q_shield_takes_the_best_q_among_accepted():
     q = policy.last_plan.q[0].double().numpy()
     candidates = robot_frame_velocities(np.arange(NUM_ACTIONS), np.repeat(robot, NUM_ACTIONS, 0))
     steps = shield.config.horizon_steps
-    clearance = sweep_clearance(robot, candidates[None], predict_humans(humans, steps, ENV.time_step),
-                                humans[..., 4], steps * ENV.time_step)[0]
+    clearance = sweep_clearance(
+        robot,
+        candidates[None],
+        predict_humans(humans, steps, ENV.time_step),
+        humans[..., 4],
+        steps * ENV.time_step,
+    )[0]
     accepted = (clearance >= np.minimum(ENV.discomfort_dist, current_gap(robot, humans)) - 1e-9).all(-1)
-    assert accepted.any() and not accepted[policy.last_actions[0]]
+    assert accepted.any() and not accepted[policy.last_decision.action[0]]
     best = int(np.where(accepted, q, -np.inf).argmax())
     np.testing.assert_allclose(velocity[0], candidates[best], atol=1e-12)
     assert shield.last_choice[0] == best + 1
@@ -239,12 +269,14 @@ def test_value_shield_ranks_with_the_world_frame_lookahead(kinematics):
     shield = Shielded(policy, env, ShieldConfig(horizon_steps=4))
     velocity = shield.act(robot, humans)
     values = policy.lookahead_values(robot, humans)[0].double().numpy()
-    candidates, _ = action_velocities(np.arange(NUM_ACTIONS), np.repeat(robot[:, 8], NUM_ACTIONS),
-                                      kinematics=kinematics)
-    clearance = sweep_clearance(robot, candidates[None], predict_humans(humans, 4, ENV.time_step),
-                                humans[..., 4], 1.0)[0]
+    candidates, _ = action_velocities(
+        np.arange(NUM_ACTIONS), np.repeat(robot[:, 8], NUM_ACTIONS), kinematics=kinematics
+    )
+    clearance = sweep_clearance(
+        robot, candidates[None], predict_humans(humans, 4, ENV.time_step), humans[..., 4], 1.0
+    )[0]
     accepted = (clearance >= np.minimum(ENV.discomfort_dist, current_gap(robot, humans)) - 1e-9).all(-1)
-    assert not accepted[policy.last_actions[0]] and accepted.any()
+    assert not accepted[policy.last_decision.action[0]] and accepted.any()
     best = int(np.where(accepted, values, -np.inf).argmax())
     np.testing.assert_allclose(velocity[0], candidates[best], atol=1e-12)
 
@@ -278,7 +310,7 @@ def test_batched_equals_one_at_a_time():
     shield = Shielded(OrcaPolicy(ENV), ENV)
     batched = shield.act(robot, humans)
     for i in range(6):
-        np.testing.assert_array_equal(batched[i], shield.act(robot[i:i + 1], humans[i:i + 1])[0])
+        np.testing.assert_array_equal(batched[i], shield.act(robot[i : i + 1], humans[i : i + 1])[0])
 
 
 # ---- invariants over random scenes -----------------------------------------------------------
@@ -287,12 +319,21 @@ human = st.tuples(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), speed, speed)
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(human, min_size=1, max_size=8), st.tuples(st.floats(-1.0, 1.0), st.floats(-3.0, 1.0)),
-       st.integers(1, 8), st.floats(0.0, 0.3), st.sampled_from(["orca", "straight", "q", "value"]))
+@given(
+    st.lists(human, min_size=1, max_size=8),
+    st.tuples(st.floats(-1.0, 1.0), st.floats(-3.0, 1.0)),
+    st.integers(1, 8),
+    st.floats(0.0, 0.3),
+    st.sampled_from(["orca", "straight", "q", "value"]),
+)
 def test_random_scenes_finite_below_v_pref_and_never_rejected(humans, start, steps, margin, which):
     robot, h = scene(tuple(humans), robot=start)
-    make = {"orca": lambda: OrcaPolicy(ENV), "straight": StraightToGoal, "q": q_policy,
-            "value": value_policy}[which]
+    make = {
+        "orca": lambda: OrcaPolicy(ENV),
+        "straight": StraightToGoal,
+        "q": q_policy,
+        "value": value_policy,
+    }[which]
     shield = Shielded(make(), ENV, ShieldConfig(horizon_steps=steps, margin=margin))
     velocity = shield.act(robot, h)
     assert np.isfinite(velocity).all()
@@ -306,12 +347,14 @@ def test_random_scenes_finite_below_v_pref_and_never_rejected(humans, start, ste
     elif which == "value":
         actions, _ = action_velocities(np.arange(NUM_ACTIONS), np.repeat(robot[:, 8], NUM_ACTIONS))
     else:
-        actions = action_table(1.0)[:, :1] * np.stack([np.cos(action_table(1.0)[:, 1]),
-                                                         np.sin(action_table(1.0)[:, 1])], -1)
+        actions = action_table(1.0)[:, :1] * np.stack(
+            [np.cos(action_table(1.0)[:, 1]), np.sin(action_table(1.0)[:, 1])], -1
+        )
     candidates = np.concatenate([own, actions])[None]
     np.testing.assert_allclose(velocity[0], candidates[0, shield.last_choice[0]], atol=1e-12)
-    clearance = sweep_clearance(robot, candidates, predict_humans(h, steps, ENV.time_step), h[..., 4],
-                                steps * ENV.time_step)[0]
+    clearance = sweep_clearance(
+        robot, candidates, predict_humans(h, steps, ENV.time_step), h[..., 4], steps * ENV.time_step
+    )[0]
     current = current_gap(robot, h)
     chosen = clearance[shield.last_choice[0]]
     for tier, distance in enumerate((ENV.discomfort_dist + margin, margin), 1):
@@ -346,6 +389,7 @@ def test_nan_velocity_of_the_policy_is_never_passed_on():
 
 # ---- a crowd ---------------------------------------------------------------------------------
 
+
 def test_shielded_orca_collides_less_on_200_crowds():
     config = scenario_config("general_dense")
     plain = compute_metrics(run_episodes(OrcaPolicy(config), config, 200))
@@ -360,8 +404,23 @@ def test_cli_evaluate_with_shield(tmp_path, capsys):
     from mibe_lab.cli import main
 
     out = tmp_path / "m.json"
-    assert main(["evaluate", "--episodes", "4", "--phase", "val", "--shield", "--shield-horizon", "2",
-                 "--json", str(out)]) == 0
+    assert (
+        main(
+            [
+                "evaluate",
+                "--episodes",
+                "4",
+                "--phase",
+                "val",
+                "--shield",
+                "--shield-horizon",
+                "2",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert "horizon_steps=2" in capsys.readouterr().out
     stored = json.loads(out.read_text())
     assert stored["shield"]["horizon_steps"] == 2 and stored["shield_stats"]["decisions"] > 0
@@ -369,6 +428,7 @@ def test_cli_evaluate_with_shield(tmp_path, capsys):
 
 
 # ---- the notebook's exercise checkers --------------------------------------------------------
+
 
 def swept_clearance_solution(p_robot, v_robot, p_human, v_human, radius_sum, horizon):
     dp, dv = np.subtract(p_human, p_robot), np.subtract(v_human, v_robot)
