@@ -36,6 +36,8 @@ import pytest
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 NOTEBOOKS = REPO / "notebooks"
+SHOWN_DATA = ("data/results", "data/figures")
+"""Folders whose files notebooks show by a markdown link (``![...](../data/figures/...)``)."""
 SHOTS = REPO / "out" / "browser"
 
 VIEWPORT = {"width": 1536, "height": 864}
@@ -232,8 +234,15 @@ def start_lab(home: Path) -> Lab:
         RuntimeError: with the server log, if it exits or does not answer within
             ``START_TIMEOUT_S``.
     """
-    root = home / "notebooks"
+    site = home / "repository"  # the server's root: notebooks/ and data/ below it, as in the repository
+    root = site / "notebooks"
     shutil.copytree(NOTEBOOKS, root, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    # the figures the notebooks show by reference (``../data/...`` in markdown) are served too
+    for shown in SHOWN_DATA:
+        (site / shown).mkdir(parents=True)
+        for image in (REPO / shown).glob("*.*"):
+            if image.suffix in (".png", ".gif"):  # copies: the server refuses links out of its root
+                shutil.copy2(image, site / shown / image.name)
     folders = {
         name: home / name for name in ("config", "data", "runtime", "settings", "workspaces", "ipython")
     }
@@ -265,7 +274,7 @@ def start_lab(home: Path) -> Lab:
         "--ip=127.0.0.1",
         f"--port={port}",
         f"--IdentityProvider.token={token}",
-        f"--ServerApp.root_dir={root}",
+        f"--ServerApp.root_dir={site}",
         "--ServerApp.terminals_enabled=False",
         "--LabApp.extension_manager=readonly",
         "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
@@ -291,6 +300,11 @@ def start_lab(home: Path) -> Lab:
                     f"JupyterLab did not start (exit code {process.poll()}):\n{lab.log_tail()}"
                 ) from None
             time.sleep(0.5)
+
+
+def root_relative(lab: Lab, name: str) -> str:
+    """``name`` (a file in the notebook folder) as a path under the server's root."""
+    return f"{lab.root.name}/{name}"
 
 
 def stop_lab(lab: Lab) -> None:
@@ -545,11 +559,13 @@ class Notebook:
     def open(self) -> None:
         """Open the notebook alone (a reset workspace) and wait for its kernel to be idle."""
         start = time.monotonic()
-        self.page.goto(f"{self.lab.url}/lab/tree/{self.name}?reset&token={self.lab.token}")
+        self.page.goto(
+            f"{self.lab.url}/lab/tree/{root_relative(self.lab, self.name)}?reset&token={self.lab.token}"
+        )
         self.page.wait_for_function(
             f"(name) => window.jupyterapp && {PANEL} && {PANEL}.context && "
             f"{PANEL}.context.path === name && {PANEL}.context.isReady && {PANEL}.sessionContext",
-            arg=self.name,
+            arg=root_relative(self.lab, self.name),
             timeout=START_TIMEOUT_S * 1000,
         )
         self.wait_idle(steady=2.0)  # the kernel's info reply rewrites kernelspec and language_info
