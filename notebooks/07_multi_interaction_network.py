@@ -53,7 +53,8 @@ from mibe_lab.policies.loading import policy_from_checkpoint
 from mibe_lab.rollout import reference_scene
 from mibe_lab.viz.attention_plot import plot_attention
 from mibe_lab.viz.notebook import compact_figures
-from mibe_lab.viz.tree_plot import action_label, plot_q_polar
+from mibe_lab.viz.q_plot import plot_q_polar
+from mibe_lab.viz.tree_plot import action_label
 
 compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 

@@ -62,16 +62,8 @@ from mibe_lab.policies.learned import QPlanningPolicy
 from mibe_lab.policies.loading import policy_from_checkpoint
 from mibe_lab.rollout import reference_scene
 from mibe_lab.viz.notebook import compact_figures
-from mibe_lab.viz.tree_plot import (
-    action_label,
-    chosen_path,
-    plan_decision,
-    planning_explorer,
-    planning_view,
-    plot_tree,
-    plot_tree_in_space,
-    tree_size,
-)
+from mibe_lab.viz.planning_plot import plan_decision, planning_explorer, planning_view
+from mibe_lab.viz.tree_plot import action_label, chosen_path, plot_tree, plot_tree_in_space, tree_size
 
 compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 

@@ -13,32 +13,24 @@ step's reward and the blended value ``Q^d(parent, action)`` of eq. 25.
   path in red.
 * ``plot_tree_in_space``: the robot's planned positions of every branch over the scene, with the
   predicted humans of each level as fading circles.
-* ``plot_q_polar``: 81 Q values as a polar heat map, speed (rings) x heading (robot frame, the goal
-  straight up).
-* ``planning_view`` / ``planning_explorer``: one decision at width w and depth d, drawn and timed,
-  and the sliders around it (``mibe_lab.viz.explorer``).
+
+Q over the action set is drawn by ``mibe_lab.viz.q_plot``; the whole decision, with its sliders, by
+``mibe_lab.viz.planning_plot``.
 """
 
 from __future__ import annotations
 
-import time
-from typing import Any
-
-import ipywidgets as widgets
 import numpy as np
-import torch
 from matplotlib import patheffects
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
-from matplotlib.colors import Normalize, to_rgb
+from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from mibe_lab.config import PlanConfig, RewardConfig, TrainConfig, scenario_config
-from mibe_lab.inductive_bias.tree_search import PlanResult, plan
-from mibe_lab.policies.learned import QPlanningPolicy
-from mibe_lab.sim.actions import NUM_HEADINGS, NUM_SPEEDS, speeds
-from mibe_lab.viz.explorer import draw_scene, slider_explorer
+from mibe_lab.inductive_bias.tree_search import PlanResult
+from mibe_lab.sim.actions import NUM_HEADINGS, speeds
+from mibe_lab.viz.explorer import draw_scene
 from mibe_lab.viz.trajectories import GOAL_COLOR, ROBOT_COLOR, human_color
 
 PATH_COLOR = GOAL_COLOR  # the chosen path, and the chosen action in the Q map
@@ -46,11 +38,6 @@ VALUE_CMAP = "viridis"
 _TEXT_HALO = [patheffects.withStroke(linewidth=2.0, foreground="white")]
 MAX_EDGE_LABELS = 16
 """Levels with more edges than this label only the chosen path's edge (the rest would overlap)."""
-VIEW_FIGSIZE = (9.8, 8.6)
-"""``planning_view``'s figure, inches: the tree across the top, the scene and the Q map below.
-At 100 dpi it is 980 px wide, so JupyterLab shows it at full size (a notebook beside the file
-browser on a 1536 px wide screen has about 1,100 px); a wider one is scaled down until its labels
-are unreadable."""
 
 
 # --- reading a plan -----------------------------------------------------------------------------
@@ -288,280 +275,3 @@ def plot_tree_in_space(
         ax.set(xlim=(robot[0] - window, robot[0] + window), ylim=(robot[1] - window, robot[1] + window))
     ax.set_title(f"{len(all_xy)} planned robot positions, humans predicted {depth - 1} steps", fontsize=9)
     return ax
-
-
-# --- Q over the action set ----------------------------------------------------------------------
-
-
-def q_grid(q: Any) -> tuple[float, np.ndarray]:
-    """81 Q values -> ``(stop, (5 speeds, 16 headings) grid)``; index ``1 + 16 k + j``."""
-    q = np.asarray(q, dtype=float).reshape(-1)
-    if q.shape != (1 + NUM_SPEEDS * NUM_HEADINGS,):
-        raise ValueError(f"q has shape {q.shape}; expected (81,)")
-    return float(q[0]), q[1:].reshape(NUM_SPEEDS, NUM_HEADINGS)
-
-
-def _action_polar_xy(action: int) -> tuple[float, float]:
-    """Where an action sits in ``plot_q_polar``: (angle, ring centre)."""
-    if action == 0:
-        return 0.0, 0.0
-    k, j = divmod(int(action) - 1, NUM_HEADINGS)
-    return 2 * np.pi * j / NUM_HEADINGS, k + 1.5
-
-
-def plot_q_polar(
-    q: Any,
-    ax: Axes | None = None,
-    *,
-    chosen: int | None = None,
-    expanded: Any = (),
-    v_pref: float = 1.0,
-    title: str | None = None,
-    colorbar: bool = True,
-) -> Axes:
-    """81 Q values as a polar heat map: rings = speeds (stop in the centre), angle = heading.
-
-    Headings are robot-centric (``mibe_lab.nets.base``): 0 is the goal direction, drawn straight
-    up, and angles grow counter-clockwise, as in a scene whose goal is up.
-
-    Args:
-        q: ``(81,)`` values (numpy or torch).
-        ax: polar axes; a new figure when None.
-        chosen: action to ring in red (e.g. the planner's choice); the argmax of ``q`` gets a white
-            star (say so in the title: there is no legend).
-        expanded: actions to mark with small black dots (e.g. the root's top-w).
-        v_pref: preferred speed, m/s (ring labels).
-        title: axes title.
-        colorbar: add a colour bar.
-
-    Returns:
-        The polar axes; the heat map is ``ax.collections[0]`` with rows = stop then the 5 speeds.
-    """
-    stop, grid = q_grid(q)
-    ax = _check_ax(ax, (4.5, 4.5), polar=True)
-    ax.set_theta_zero_location("N")
-    theta = np.linspace(-np.pi / NUM_HEADINGS, 2 * np.pi - np.pi / NUM_HEADINGS, NUM_HEADINGS + 1)
-    rings = np.arange(NUM_SPEEDS + 2, dtype=float)
-    values = np.concatenate([np.full((1, NUM_HEADINGS), stop), grid])
-    mesh = ax.pcolormesh(
-        theta,
-        rings,
-        values,
-        cmap=VALUE_CMAP,
-        shading="flat",
-        norm=Normalize(values.min(), values.max()),
-        ec="white",
-        lw=0.3,
-    )
-    ax.set_yticks(rings[1:-1] + 0.5, [f"{s:.2f}" for s in speeds(v_pref)], fontsize=6)
-    for label in ax.get_yticklabels():
-        label.set_path_effects(_TEXT_HALO)
-    ax.set_rlabel_position(-180 / NUM_HEADINGS)  # on a cell border, between two headings
-    ax.set_xticks(
-        np.radians(np.arange(0, 360, 45)),
-        ["goal", "+45°", "+90°", "+135°", "180°", "-135°", "-90°", "-45°"],
-        fontsize=7,
-    )
-    ax.set_ylim(0, rings[-1])
-    ax.grid(False)
-    q_flat = np.concatenate([[stop], grid.ravel()])
-    ax.plot(
-        *_action_polar_xy(int(np.argmax(q_flat))),
-        marker="*",
-        ms=12,
-        color="white",
-        mec="black",
-        ls="",
-        zorder=5,
-    )
-    dots = [_action_polar_xy(int(a)) for a in np.asarray(expanded, dtype=int).ravel()]
-    ax.plot(*np.reshape(dots, (-1, 2)).T, marker="o", ms=4, color="black", mec="white", ls="", zorder=5)
-    if chosen is not None:
-        ax.plot(
-            *_action_polar_xy(int(chosen)),
-            marker="o",
-            ms=13,
-            mfc="none",
-            mec=PATH_COLOR,
-            mew=2,
-            ls="",
-            zorder=6,
-        )
-    if title:
-        ax.set_title(title, fontsize=9, pad=12)
-    if colorbar:
-        ax.figure.colorbar(mesh, ax=ax, shrink=0.7, pad=0.1, label="Q")
-    return ax
-
-
-# --- the view and its explorer ------------------------------------------------------------------
-
-
-def _as_policy(policy_or_parts: Any) -> QPlanningPolicy:
-    """A ``QPlanningPolicy``, or ``(net, predictor)`` wrapped in one for the general_dense scene."""
-    if isinstance(policy_or_parts, QPlanningPolicy):
-        return policy_or_parts
-    if isinstance(policy_or_parts, tuple) and len(policy_or_parts) == 2:
-        net, predictor = policy_or_parts
-        return QPlanningPolicy(
-            net,
-            predictor,
-            scenario_config("general_dense"),
-            RewardConfig(),
-            PlanConfig(),
-            gamma=TrainConfig.gamma,
-        )
-    raise TypeError(
-        "planning_view takes a QPlanningPolicy or a (q_network, predictor) tuple, "
-        f"not {type(policy_or_parts).__name__}"
-    )
-
-
-def plan_decision(
-    policy_or_parts: Any,
-    robot: Any,
-    humans: Any,
-    width: int,
-    depth: int,
-    *,
-    hidden: torch.Tensor | None = None,
-    keep_tree: bool = True,
-) -> PlanResult:
-    """``tree_search.plan`` for one scene with the policy's Q network, predictor, reward and discount.
-
-    The policy itself is not changed (its plan config, hidden state and ``last_plan`` stay).
-
-    Args:
-        policy_or_parts: a ``QPlanningPolicy`` or ``(q_network, predictor)`` (general_dense scene).
-        robot: ``(9,)`` or ``(1, 9)`` world robot state.
-        humans: ``(N, 5)`` or ``(1, N, 5)`` world human states.
-        width: w.
-        depth: d.
-        hidden: recurrent memory before the scene, ``(1, N + 1, H)``; None = an episode start.
-        keep_tree: keep the levels for drawing.
-    """
-    policy = _as_policy(policy_or_parts)
-    r = torch.as_tensor(np.asarray(robot, dtype=np.float32).reshape(1, -1), device=policy.device)
-    humans = np.asarray(humans, dtype=np.float32)
-    h = torch.as_tensor(humans.reshape(1, *humans.shape[-2:]), device=policy.device)
-    return plan(
-        policy.q_fn,
-        policy.predictor,
-        policy.reward_fn,
-        r,
-        h,
-        width=width,
-        depth=depth,
-        gamma_bar=policy.gamma_bar,
-        hidden=hidden,
-        dt=policy.env_config.time_step,
-        blend=policy.blend,
-        keep_tree=keep_tree,
-    )
-
-
-def planning_view(
-    policy_or_parts: Any,
-    robot: Any,
-    humans: Any,
-    width: int = 2,
-    depth: int = 5,
-    *,
-    hidden: torch.Tensor | None = None,
-    repeats: int = 5,
-    window: float | None = 2.0,
-) -> tuple[Figure, dict[str, Any]]:
-    """One planning decision at width w and depth d: the tree, its branches in space, the root's Q.
-
-    Args:
-        policy_or_parts: a ``QPlanningPolicy`` or ``(q_network, predictor)`` (general_dense scene).
-        robot: ``(9,)`` world robot state.
-        humans: ``(N, 5)`` world human states.
-        width: w, actions expanded per node.
-        depth: d, planning depth (1 = argmax Q).
-        hidden: recurrent memory before the scene; None = an episode start.
-        repeats: timed calls (after one warm-up); the latency is their median.
-        window: half-width of the scene panel around the robot, m (None: whole scene).
-
-    Returns:
-        The figure and ``{"action", "greedy_action" (argmax of the plain Q), "speed" m/s,
-        "heading" deg (robot frame), "value", "latency_ms", "q" (81,) expanded, "root_q" (81,),
-        "nodes"}``. The latency is one ``plan`` call without the tree (as ``QPlanningPolicy.act``
-        runs it), on whatever threads torch has.
-    """
-    if repeats < 1:
-        raise ValueError(f"repeats={repeats!r}; must be >= 1")
-    policy = _as_policy(policy_or_parts)
-    timings = []
-    for k in range(repeats + 1):
-        start = time.perf_counter()
-        plan_decision(policy, robot, humans, width, depth, hidden=hidden, keep_tree=False)
-        if k:  # the first call warms caches up
-            timings.append((time.perf_counter() - start) * 1e3)
-    result = plan_decision(policy, robot, humans, width, depth, hidden=hidden)
-    action = int(result.action[0])
-    q, root_q = result.q[0].cpu().numpy(), result.root_q[0].cpu().numpy()
-    v_pref = float(np.asarray(robot).reshape(-1)[7])
-    top = np.unique(result.tree[1].action[0].cpu().numpy()) if depth > 1 else np.array([], int)
-    fig = Figure(figsize=VIEW_FIGSIZE, layout="constrained")
-    grid = fig.add_gridspec(2, 2, height_ratios=[1.15, 1.0])
-    plot_tree(result, ax=fig.add_subplot(grid[0, :]))
-    plot_tree_in_space(result, ax=fig.add_subplot(grid[1, 0]), window=window)
-    plot_q_polar(
-        root_q,
-        ax=fig.add_subplot(grid[1, 1], projection="polar"),
-        chosen=action,
-        expanded=top,
-        v_pref=v_pref,
-        title="network Q at the root (robot frame)\n☆ argmax Q, red ring: chosen, dots: expanded",
-    )
-    latency = float(np.median(timings))
-    fig.suptitle(
-        f"w = {width}, d = {depth}: {action_label(action, v_pref)} "
-        f"(argmax Q: {action_label(int(root_q.argmax()), v_pref)}), {latency:.1f} ms",
-        fontsize=11,
-    )
-    speed, heading = action_speed_heading(action, v_pref)
-    return fig, {
-        "action": action,
-        "greedy_action": int(root_q.argmax()),
-        "speed": speed,
-        "heading": heading,
-        "value": float(result.value[0]),
-        "latency_ms": latency,
-        "q": q,
-        "root_q": root_q,
-        "nodes": tree_size(width, depth),
-    }
-
-
-def planning_explorer(
-    policy_or_parts: Any,
-    robot: Any,
-    humans: Any,
-    *,
-    hidden: torch.Tensor | None = None,
-    max_width: int = 4,
-    max_depth: int = 6,
-    window: float | None = 2.0,
-) -> widgets.VBox:
-    """Sliders over w and d for ``planning_view`` (the policy's defaults as starting values)."""
-    policy = _as_policy(policy_or_parts)
-    start = policy.plan_config
-    controls = {
-        "width": widgets.IntSlider(
-            min(start.width, max_width), 1, max_width, description="w", continuous_update=False
-        ),
-        "depth": widgets.IntSlider(
-            min(start.depth, max_depth), 1, max_depth, description="d", continuous_update=False
-        ),
-    }
-    return slider_explorer(
-        planning_view,
-        controls,
-        policy_or_parts=policy,
-        robot=robot,
-        humans=humans,
-        hidden=hidden,
-        window=window,
-    )

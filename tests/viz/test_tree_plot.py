@@ -14,6 +14,8 @@ from mibe_lab.nets import MIBE, ConstantVelocityPredictor  # noqa: E402
 from mibe_lab.policies.learned import QPlanningPolicy  # noqa: E402
 from mibe_lab.sim.actions import speeds  # noqa: E402
 from mibe_lab.sim.crowd import CrowdSim  # noqa: E402
+from mibe_lab.viz import planning_plot as P  # noqa: E402
+from mibe_lab.viz import q_plot as Q  # noqa: E402
 from mibe_lab.viz import tree_plot as T  # noqa: E402
 
 CONFIG = scenario_config("general_dense")
@@ -123,15 +125,15 @@ def test_plot_tree_in_space_places_nodes_at_planned_positions(policy, scenes):
 
 def test_plot_q_polar_lays_out_speed_by_heading():
     q = np.arange(81, dtype=float)
-    ax = T.plot_q_polar(q, chosen=5)
+    ax = Q.plot_q_polar(q, chosen=5)
     mesh = ax.collections[0]
     values = np.asarray(mesh.get_array()).reshape(6, 16)
     np.testing.assert_allclose(values[0], 0.0)  # the stop disc
     np.testing.assert_allclose(values[1:], q[1:].reshape(5, 16))  # ring k, heading j
     with pytest.raises(ValueError, match="polar"):
-        T.plot_q_polar(q, ax=Figure().add_subplot())
+        Q.plot_q_polar(q, ax=Figure().add_subplot())
     with pytest.raises(ValueError, match="81"):
-        T.q_grid(np.zeros(80))
+        Q.q_grid(np.zeros(80))
 
 
 def test_bad_inputs(policy, scenes):
@@ -140,12 +142,12 @@ def test_bad_inputs(policy, scenes):
     with pytest.raises(IndexError, match="env_index"):
         T.chosen_path(_plan(policy, scenes, 2, 2), 2)
     with pytest.raises(TypeError, match="QPlanningPolicy"):
-        T.planning_view("not a policy", scenes[0][0], scenes[1][0])
+        P.planning_view("not a policy", scenes[0][0], scenes[1][0])
 
 
 def test_planning_view_numbers_match_the_planner(policy, scenes):
     robot, humans = scenes[0][0], scenes[1][0]
-    fig, drawn = T.planning_view(policy, robot, humans, width=3, depth=3, repeats=2)
+    fig, drawn = P.planning_view(policy, robot, humans, width=3, depth=3, repeats=2)
     assert isinstance(fig, Figure) and len(fig.axes) >= 3
     result = _plan(policy, (robot[None], humans[None]), 3, 3)
     assert drawn["action"] == result.action.item()
@@ -156,13 +158,13 @@ def test_planning_view_numbers_match_the_planner(policy, scenes):
     assert (drawn["speed"], drawn["heading"]) == pytest.approx(T.action_speed_heading(drawn["action"]))
     assert drawn["latency_ms"] > 0 and drawn["nodes"] == 13
     # d = 1 is the argmax of the plain Q; parts work as well as a policy, and the policy is untouched
-    _, greedy = T.planning_view((policy.net, policy.predictor), robot, humans, width=2, depth=1, repeats=1)
+    _, greedy = P.planning_view((policy.net, policy.predictor), robot, humans, width=2, depth=1, repeats=1)
     assert greedy["action"] == greedy["greedy_action"] == drawn["greedy_action"]
     assert policy.plan_config == PlanConfig(width=2, depth=3) and policy.last_plan is None
 
 
 def test_planning_explorer_has_sliders_over_w_and_d(policy, scenes):
-    box = T.planning_explorer(policy, scenes[0][0], scenes[1][0], max_width=3, max_depth=3)
+    box = P.planning_explorer(policy, scenes[0][0], scenes[1][0], max_width=3, max_depth=3)
     assert isinstance(box, widgets.VBox)
     sliders = box.children[0].children
     assert [s.description for s in sliders] == ["w", "d"]
