@@ -146,7 +146,20 @@ def action_velocities(
     """
     actions = np.asarray(actions)
     _check_actions(actions)
+    if kinematics == "holonomic":  # the same 81 velocities at every state: look them up
+        velocity, heading = _world_holonomic(float(v_pref))
+        return velocity[actions], np.where(actions > 0, heading[actions], theta)
     return _velocities(actions, np.asarray(theta), None, None, v_pref, kinematics)
+
+
+@lru_cache(maxsize=16)
+def _world_holonomic(v_pref: float) -> tuple[np.ndarray, np.ndarray]:
+    """``_velocities`` of all 81 world-frame holonomic actions: velocity ``(81, 2)`` and the heading
+    ``(81,)`` each moving action turns the robot to, read-only (they do not depend on the state)."""
+    every = np.arange(NUM_ACTIONS)
+    velocity, heading = _velocities(every, np.zeros(NUM_ACTIONS), None, None, v_pref, "holonomic")
+    velocity.flags.writeable = heading.flags.writeable = False
+    return velocity, heading
 
 
 def _goal_angle(robot: Any) -> Any:

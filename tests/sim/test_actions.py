@@ -159,3 +159,18 @@ def test_robot_frame_heading_is_measured_from_the_goal(action, gx, gy, v_pref):
     if speed > 0:  # the angle between goal direction and velocity is the action's heading
         between = math.atan2(velocity[1], velocity[0]) - math.atan2(gy, gx)
         assert math.remainder(between - angle, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("batch", [1, 3, 81, 256])
+def test_the_env_lookup_is_the_computed_action_model(batch):
+    """The env reads world-frame holonomic velocities from a table of the 81; they are bit for bit
+    what the action model computes for any batch (stop keeps the heading)."""
+    from mibe_lab.sim.actions import _velocities
+
+    g = np.random.default_rng(batch)
+    actions, theta = g.integers(0, NUM_ACTIONS, batch), g.uniform(-math.pi, math.pi, batch)
+    for v_pref in (1.0, 0.7):
+        looked_up = action_velocities(actions, theta, v_pref)
+        computed = _velocities(actions, theta, None, None, v_pref, "holonomic")
+        for mine, theirs in zip(looked_up, computed, strict=True):
+            np.testing.assert_array_equal(mine, theirs)
