@@ -27,6 +27,7 @@ APF_DISTANCES = ("surface", "centre")
 COLLISION_TERMS = ("tau_only", "literal")
 MEMORIES = ("window", "episode")
 LOSSES = ("mse", "huber")
+CHECKPOINT_SELECT = ("success_then_time", "success")
 
 PHASE_SEEDS = {"train": 0, "val": 1_000_000, "test": 2_000_000}
 """First crowd seed of each phase: training, validation and test crowds never overlap."""
@@ -314,6 +315,13 @@ class TrainConfig:
     input the network trains on; ``episode`` carries it through the whole episode."""
     loss: str = "mse"
     """TD loss (``LOSSES``): ``mse`` (CrowdNav family) or ``huber`` (smooth L1, delta 1)."""
+    checkpoint_select: str = "success_then_time"
+    """How ``best.pt`` is chosen among the validations (``CHECKPOINT_SELECT``):
+    ``success_then_time`` keeps the highest validation success, and among equal successes the
+    shorter mean navigation time; ``success`` keeps the first validation with the highest success.
+    With 100 validation crowds a good run reaches 1.00 early and often (SARL on general_dense at
+    episode 1,000 of 10,000), so the first-best rule ships an early, slow checkpoint of a run
+    that went on learning; the paper ranks methods by time at equal success."""
     max_minutes: float = 0.0
     """Stop after this much wall time (0 = no limit); the run stays resumable."""
 
@@ -339,6 +347,10 @@ class TrainConfig:
         _check(self.updates_per_step >= 0, f"updates_per_step={self.updates_per_step!r}; must be >= 0")
         _check(self.memory in MEMORIES, f"memory={self.memory!r}; allowed: {MEMORIES}")
         _check(self.loss in LOSSES, f"loss={self.loss!r}; allowed: {LOSSES}")
+        _check(
+            self.checkpoint_select in CHECKPOINT_SELECT,
+            f"checkpoint_select={self.checkpoint_select!r}; allowed: {CHECKPOINT_SELECT}",
+        )
         _check(self.warmup_transitions >= 0, f"warmup_transitions={self.warmup_transitions!r}; must be >= 0")
         _check(self.max_minutes >= 0, f"max_minutes={self.max_minutes!r}; must be >= 0")
 
@@ -415,7 +427,12 @@ class ExperimentConfig:
 
 LEGACY: dict[str, dict[str, Any]] = {
     "reward": {"apf_distance": "surface", "collision_terms": "tau_only"},
-    "train": {"validate_with_planning": False, "memory": "window", "loss": "mse"},
+    "train": {
+        "validate_with_planning": False,
+        "memory": "window",
+        "loss": "mse",
+        "checkpoint_select": "success",
+    },
 }
 """What a stored config that predates a field meant by it: configs written before these switches
 existed are read with the behaviour they were trained and tested with (memory: their tests used the

@@ -35,6 +35,7 @@ BASE: dict[str, Any] = {
     "train.lr": 1e-3,
     "train.updates_per_step": 1.0,
     "train.history": 4,
+    "train.checkpoint_select": "success",
 }
 """The recipe of every run before the study, spelled out so that the study does not depend on the
 package defaults it decides (validation with planning is part of the protocol, not a variant)."""

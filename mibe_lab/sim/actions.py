@@ -154,8 +154,11 @@ def action_velocities(
 
 @lru_cache(maxsize=16)
 def _world_holonomic(v_pref: float) -> tuple[np.ndarray, np.ndarray]:
-    """``_velocities`` of all 81 world-frame holonomic actions: velocity ``(81, 2)`` and the heading
-    ``(81,)`` each moving action turns the robot to, read-only (they do not depend on the state)."""
+    """``_velocities`` of all 81 world-frame holonomic actions, read-only.
+
+    Velocity ``(81, 2)`` and the heading ``(81,)`` each moving action turns the robot to: neither
+    depends on the state.
+    """
     every = np.arange(NUM_ACTIONS)
     velocity, heading = _velocities(every, np.zeros(NUM_ACTIONS), None, None, v_pref, "holonomic")
     velocity.flags.writeable = heading.flags.writeable = False

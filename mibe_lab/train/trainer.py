@@ -14,7 +14,8 @@ rules are ``train.run_folder``. Exploration is epsilon-greedy, linear from ``eps
 
 A run folder holds ``config.json``, ``train_log.csv`` (one row per finished training episode),
 ``val_log.csv``, ``last.pt`` (every ``checkpoint_interval`` episodes, for ``--resume``), ``best.pt``
-(best validation success); ``mibe-lab train`` then draws ``learning_curve.png`` from the logs
+(best validation success, ties to the shorter validation time: ``TrainConfig.checkpoint_select``);
+``mibe-lab train`` then draws ``learning_curve.png`` from the logs
 (``viz.curves``; training itself draws nothing). Resuming restores networks, optimizers,
 counters and RNG states; the replay buffer is refilled from scratch (it is not saved: 100k windows
 would make checkpoints large), which costs ``warmup_transitions`` steps without updates.
@@ -119,6 +120,8 @@ class Trainer:
             "wall_s": 0.0,
         }
         self.best_val = -1.0
+        self.best_time = float("inf")
+        """Mean validation navigation time of ``best.pt`` (s; inf before any success)."""
         self._last_val: tuple[tuple[int, int], dict[str, Any]] | None = None
         self.policy = self._make_policy(train_plan=train.plan_while_training, seed=config.seed)
         if resume:
@@ -360,7 +363,10 @@ class Trainer:
         return self._make_policy(train_plan=self.config.train.validate_with_planning, seed=self.config.seed)
 
     def validate(self) -> dict[str, Any]:
-        """Success etc. over ``val_episodes`` fixed validation episodes; keeps ``best.pt``."""
+        """Success etc. over ``val_episodes`` fixed validation episodes; keeps ``best.pt``.
+
+        ``best.pt`` follows ``TrainConfig.checkpoint_select``.
+        """
         c = self.config
         records = run_episodes(self.greedy_policy(), c.env, c.train.val_episodes, phase="val", seed=c.seed)
         m = compute_metrics(records)
@@ -373,8 +379,14 @@ class Trainer:
         }
         self._log("val_log.csv", VAL_FIELDS, row)
         self._last_val = ((self.counters["episodes"], self.counters["updates"]), m)
-        if m["success_rate"] > self.best_val:
-            self.best_val = m["success_rate"]
+        nav_time = float(m["nav_time"]) if np.isfinite(m["nav_time"]) else float("inf")
+        better = m["success_rate"] > self.best_val or (
+            c.train.checkpoint_select == "success_then_time"
+            and m["success_rate"] == self.best_val
+            and nav_time < self.best_time
+        )
+        if better:
+            self.best_val, self.best_time = m["success_rate"], nav_time
             self.save("best.pt")
         return m
 
@@ -390,6 +402,7 @@ class Trainer:
             "optimizer": self.optimizer.state_dict(),
             "counters": dict(self.counters),
             "best_val": self.best_val,
+            "best_time": self.best_time,
             "torch_rng": torch.get_rng_state(),
             "numpy_rng": json.dumps(self.rng.bit_generator.state),
             "policy_rng": json.dumps(self.policy.rng_state()),
@@ -414,6 +427,7 @@ class Trainer:
                 self.predictor_optimizer.load_state_dict(data["predictor_optimizer"])
             self.counters.update(data["counters"])
             self.best_val = float(data["best_val"])
+            self.best_time = float(data.get("best_time", float("inf")))  # older runs: first-best
             torch.set_rng_state(data["torch_rng"])
             self.rng.bit_generator.state = json.loads(data["numpy_rng"])
             self.policy.set_rng_state(json.loads(data["policy_rng"]))

@@ -180,3 +180,44 @@ def test_ship_drops_repeated_log_rows(tmp_path):
     src.write_bytes(b"episode,success_rate\r\n10,0.5\r\n20,0.7\r\n20,0.7\r\n20,0.7\r\n")
     _copy_log(src, tmp_path / "out.csv")
     assert (tmp_path / "out.csv").read_bytes() == b"episode,success_rate\r\n10,0.5\r\n20,0.7\r\n"
+
+
+@pytest.mark.parametrize(
+    ("rule", "kept"),
+    [("success_then_time", [True, False, True, False, True]), ("success", [True, False, False, False, True])],
+)
+def test_best_checkpoint_rule(tmp_path, monkeypatch, rule, kept):
+    """Success first; ``success_then_time`` then keeps the shorter validation time among equal
+    successes (``success`` keeps the first of them). A run with no success yet has no time."""
+    from mibe_lab.train import trainer as trainer_module
+
+    trainer = _trainer("cadrl", tmp_path / "run", checkpoint_select=rule)
+    validations = iter(
+        [(0.9, 13.0), (0.8, 11.0), (0.9, 12.0), (0.9, 12.5), (1.0, 14.0)]  # success, nav time
+    )
+    monkeypatch.setattr(trainer_module, "run_episodes", lambda *a, **k: None)
+    monkeypatch.setattr(
+        trainer_module,
+        "compute_metrics",
+        lambda records: dict(zip(("success_rate", "nav_time"), next(validations), strict=True)),
+    )
+    monkeypatch.setattr(trainer, "_log", lambda *args: None)
+    saved = []
+    monkeypatch.setattr(trainer, "save", lambda name: saved.append(name))
+    for expect in kept:
+        before = len(saved)
+        trainer.validate()
+        assert (len(saved) > before) == expect
+    assert trainer.best_val == 1.0 and trainer.best_time == 14.0
+
+
+def test_configs_written_before_the_rule_read_as_first_best():
+    """A stored config without ``checkpoint_select`` was trained with the first-best rule."""
+    from mibe_lab.config import ExperimentConfig
+
+    stored = default_config("sarl", "general_dense", 0).to_dict()
+    del stored["train"]["checkpoint_select"]
+    assert ExperimentConfig.from_dict(stored).train.checkpoint_select == "success"
+    assert default_config("sarl", "general_dense", 0).train.checkpoint_select == "success_then_time"
+    with pytest.raises(ValueError, match="checkpoint_select='latest'"):
+        default_config("sarl", "general_dense", 0, checkpoint_select="latest")
