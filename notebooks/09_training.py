@@ -35,7 +35,8 @@
 #    from the same transitions.
 # 4. **Validate and checkpoint.** Every 500 episodes, 100 fixed validation crowds (never the test
 #    crowds), acting exactly as at test time (with its tree search); the best validation success is
-#    kept as `best.pt`, and `last.pt` every 200 episodes lets an
+#    kept as `best.pt`, ties going to the shorter validation navigation time
+#    (`TrainConfig.checkpoint_select`), and `last.pt` every 200 episodes lets an
 #    interrupted run resume where it stopped.
 #
 # **Double DQN** (van Hasselt, Guez and Silver, 2016). The plain DQN target
