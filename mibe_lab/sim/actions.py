@@ -166,10 +166,17 @@ def _world_holonomic(v_pref: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _goal_angle(robot: Any) -> Any:
-    """Angle of the robot-to-goal vector, ``(...,)`` in rad (the robot frame's x-axis)."""
+    """Angle of the robot-to-goal vector, ``(...,)`` in rad (the robot frame's x-axis).
+
+    The two array modules take their operands in different layouts on purpose: torch's vectorised
+    and scalar ``atan2`` differ in the last bit, and this is how the planner (torch, strided) and
+    the policies (NumPy, contiguous) computed the shipped results (``tests/test_reproduce.py``).
+    """
     xp = array_module(robot)
-    atan2 = np.arctan2 if xp is np else xp.atan2
-    return atan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
+    if xp is np:
+        return np.arctan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
+    to_goal = robot[..., 5:7] - robot[..., 0:2]
+    return xp.atan2(to_goal[..., 1], to_goal[..., 0])
 
 
 def robot_frame_velocities(actions: Any, robot: Any, v_pref: float | None = 1.0) -> Any:

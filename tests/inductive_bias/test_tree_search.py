@@ -12,7 +12,7 @@ from mibe_lab.config import EnvConfig, RewardConfig
 from mibe_lab.inductive_bias.tree_search import plan
 from mibe_lab.nets.base import featurize
 from mibe_lab.policies.adapters import environment_reward_fn, network_q_fn
-from mibe_lab.sim.actions import NUM_ACTIONS, next_robot
+from mibe_lab.sim.actions import NUM_ACTIONS, action_table, next_robot
 
 DT = 0.25
 GAMMA_BAR = 0.9
@@ -331,3 +331,31 @@ def test_invalid_arguments():
         kwargs = {"gamma_bar": GAMMA_BAR, **kwargs}
         with pytest.raises(ValueError):
             plan(hand_q_fn, constant_velocity, hand_reward_fn(), robot, humans, **kwargs)
+
+
+def test_the_planner_moves_the_robot_as_the_shipped_results_were_computed():
+    """Regression: computing the goal angle from contiguous differences instead of the strided
+    ``robot[:, 5:7] - robot[:, 0:2]`` moved the planned robot by an ulp (torch's vectorised and
+    scalar ``atan2`` differ in the last bit) and changed a shipped test episode."""
+    g = np.random.default_rng(0)
+    robot = torch.tensor(
+        np.c_[
+            g.uniform(-3, 3, (500, 2)),
+            g.uniform(-1, 1, (500, 2)),
+            np.full(500, 0.3),
+            g.uniform(-4, 4, (500, 2)),
+            np.ones(500),
+            g.uniform(-3, 3, 500),
+        ],
+        dtype=torch.float32,
+    )
+    actions = torch.tensor(g.integers(0, NUM_ACTIONS, 500))
+    moved = next_robot(robot, actions, DT, frame="robot")
+    table = torch.as_tensor(action_table(1.0), dtype=torch.float32)
+    to_goal = robot[:, 5:7] - robot[:, 0:2]
+    heading = table[actions, 1] + torch.atan2(to_goal[:, 1], to_goal[:, 0])
+    velocity = (table[actions, 0] * robot[:, 7])[:, None] * torch.stack(
+        [torch.cos(heading), torch.sin(heading)], -1
+    )
+    assert torch.equal(moved[:, 2:4], velocity)
+    assert torch.equal(moved[:, :2], robot[:, :2] + velocity * DT)
