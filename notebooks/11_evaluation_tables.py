@@ -135,8 +135,10 @@ for job in [j for j in plan_jobs("general_dense") if j.planning is None and "_se
 # %% [markdown]
 # ## Do the paper's claims hold?
 # `mibe_lab.comparison` checks each claim the paper makes in words against these tables, with
-# intervals (bootstrap over episodes for time differences and the std). `data/results/comparison.md`
-# discusses where and why we differ.
+# intervals. Comparisons between methods are *paired*: seed k of one method against seed k of the
+# other on the same test crowds (times only where both succeeded), with a bootstrap that resamples
+# the seeds, then the crowds within each; every claim says how many seeds and pairs it used.
+# `data/results/comparison.md` discusses where and why we differ.
 
 # %%
 # NBVAL_CHECK_OUTPUT

@@ -75,8 +75,8 @@ plot_metric_bars(table4, keys=("success_rate", "nav_time", "safe_rate"), title="
 # %% [markdown]
 # ## The paper's ablation claims, checked
 # The paper reports how much each cumulative step shortens the navigation time. Our gain is the
-# difference of mean navigation times of the two rows, with a bootstrap interval over their successful
-# test episodes.
+# mean paired difference of the two rows' navigation times on the test crowds both solved (seed k
+# against seed k), with a bootstrap interval that resamples seeds, then crowds.
 
 # %%
 # NBVAL_CHECK_OUTPUT
