@@ -337,18 +337,8 @@ def test_the_planner_moves_the_robot_as_the_shipped_results_were_computed():
     """Regression: computing the goal angle from contiguous differences instead of the strided
     ``robot[:, 5:7] - robot[:, 0:2]`` moved the planned robot by an ulp (torch's vectorised and
     scalar ``atan2`` differ in the last bit) and changed a shipped test episode."""
+    robot, _ = random_scene(500, 1, seed=3)
     g = np.random.default_rng(0)
-    robot = torch.tensor(
-        np.c_[
-            g.uniform(-3, 3, (500, 2)),
-            g.uniform(-1, 1, (500, 2)),
-            np.full(500, 0.3),
-            g.uniform(-4, 4, (500, 2)),
-            np.ones(500),
-            g.uniform(-3, 3, 500),
-        ],
-        dtype=torch.float32,
-    )
     actions = torch.tensor(g.integers(0, NUM_ACTIONS, 500))
     moved = next_robot(robot, actions, DT, frame="robot")
     table = torch.as_tensor(action_table(1.0), dtype=torch.float32)
