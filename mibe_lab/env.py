@@ -45,7 +45,7 @@ def _infos(events: StepEvents, sim: CrowdSim) -> dict[str, np.ndarray]:
         "timeout": events.timeout,
         "discomfort": events.discomfort,
         "min_separation": events.min_separation,
-        "time": sim.time.copy(),
+        "time": sim.time,  # a new array on every read
     }
 
 
@@ -58,7 +58,8 @@ class _BatchStepper:
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, StepEvents]:
         c = self.config
-        before_robot, before_humans = self.sim.robot.copy(), self.sim.humans.copy()
+        # CrowdSim.step puts its results in new arrays, so these stay the states before the step
+        before_robot, before_humans = self.sim.robot, self.sim.humans
         velocity, theta = action_velocities(np.asarray(actions), self.sim.robot[:, 8], c.v_pref, c.kinematics)
         events = self.sim.step(velocity, theta)
         rewards = reward_fn(
@@ -104,7 +105,7 @@ class CrowdNavEnv(gym.Env):
         """Apply one of the 81 actions for one time step."""
         if self.sim.done[0]:
             raise RuntimeError("step() called after the episode ended; call reset() first")
-        if not self.action_space.contains(action):
+        if not (type(action) is int and 0 <= action < NUM_ACTIONS) and not self.action_space.contains(action):
             raise ValueError(f"action={action!r}; allowed: integers in [0, {NUM_ACTIONS})")
         rewards, events = self._stepper.step(np.array([int(action)]))
         info = {k: v[0].item() for k, v in _infos(events, self.sim).items()}

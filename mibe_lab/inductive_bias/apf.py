@@ -52,6 +52,7 @@ import numpy as np
 
 from mibe_lab.config import APF_DISTANCES, RewardConfig
 from mibe_lab.frames import array_module, check_state
+from mibe_lab.inductive_bias import fused_reward
 
 CONTACT_EPS = 1e-2
 """Smallest surface distance (m) used inside the repulsive field; overlap is clamped to it."""
@@ -231,8 +232,17 @@ def direction_reward(
 def direction_term(config: RewardConfig, robot: Any, humans: Any, next_robot: Any, mask: Any = None) -> Any:
     """``direction_reward`` without its input checks, for states the caller has checked."""
     xp = array_module(robot)
-    repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask, config.apf_distance).sum(-2)
-    force = attractive_force(robot, delta=config.delta) + repulsion  # eq. 16
+    if compiled(robot, humans):  # the same numbers in one call (mibe_lab.inductive_bias.fused_reward)
+        present = np.ones(humans.shape[:2], dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        centre = config.apf_distance == "centre"
+        force = fused_reward.resultant_force(
+            robot, humans, present, config.phi, config.d_huma, config.delta, centre, _TINY, CONTACT_EPS
+        )
+    else:
+        repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask, config.apf_distance).sum(
+            -2
+        )
+        force = attractive_force(robot, delta=config.delta) + repulsion  # eq. 16
     theta_resu = xp.arctan2(force[:, 1], force[:, 0])
     gap = angle_difference(theta_resu, motion_direction(next_robot))
     # clip: a float32 atan2 can return float32(pi), a hair above math.pi
@@ -257,6 +267,14 @@ def goal_alignment(config: RewardConfig, robot: Any, humans: Any, *, mask: Any =
     defined = norms > FORCE_EPS
     cosine = (force * goal).sum(-1) / xp.where(defined, norms, 1.0)
     return xp.where(defined, cosine, 1.0)
+
+
+def compiled(*arrays: Any) -> bool:
+    """Whether ``fused_reward``'s kernels serve these arrays: float64 NumPy arrays, as the simulator's."""
+    for a in arrays:
+        if not isinstance(a, np.ndarray) or a.dtype != np.float64:
+            return False
+    return True
 
 
 def _smallest(values: Any) -> float:

@@ -50,7 +50,8 @@ import numpy as np
 
 from mibe_lab.config import REWARD_KINDS, RewardConfig
 from mibe_lab.frames import array_module
-from mibe_lab.inductive_bias.apf import direction_reward, direction_term, validate_state
+from mibe_lab.inductive_bias import fused_reward
+from mibe_lab.inductive_bias.apf import compiled, direction_reward, direction_term, validate_state
 from mibe_lab.sim.events import StepEvents, step_events
 
 TERMS = ("direction", "goal", "collision", "safety", "position", "total")
@@ -141,7 +142,9 @@ def reward_terms(
         _validate(config, robot, humans, next_robot, next_humans, events, dt, mask)
     xp = array_module(robot)
     zero = xp.zeros_like(events.goal_distance)
-    if config.kind in ("mibe", "mibe_position"):
+    if compiled(robot, events.separation, events.goal_distance):  # the same numbers in one call
+        goal, collision, safety = _compiled_position_terms(config, robot, events, dt)
+    elif config.kind in ("mibe", "mibe_position"):
         goal = goal_reward(config, robot, events)
         collision = collision_reward(config, events)
         safety = safety_reward(config, events)
@@ -248,6 +251,28 @@ def reward(
         config, robot, humans, next_robot, next_humans, events, dt, mask=mask, validate=validate
     )
     return terms["total"]
+
+
+def _compiled_position_terms(config: RewardConfig, robot: Any, events: StepEvents, dt: float) -> tuple:
+    """``(goal, collision, safety)`` from ``fused_reward.position_terms``, float64 NumPy states."""
+    c = config
+    if c.kind == "crowdnav":
+        constants = (c.crowdnav_success, c.crowdnav_collision, c.d_safe, c.crowdnav_discomfort_factor * dt)
+    elif c.kind == "sg_dqn":
+        constants = (c.sg_progress, c.sg_success, c.sg_collision, c.d_safe, c.sg_discomfort_factor)
+    else:
+        constants = (c.vartheta, c.varsigma, c.tau, c.d_safe, float(c.collision_terms == "literal"))
+    return fused_reward.position_terms(
+        fused_reward.KIND_CODES[c.kind],
+        robot,
+        events.separation,
+        np.asarray(events.min_separation, dtype=np.float64),
+        events.goal_distance,
+        np.asarray(events.collision, dtype=bool),
+        np.asarray(events.success, dtype=bool),
+        np.asarray(events.timeout, dtype=bool),
+        np.array(constants, dtype=np.float64),
+    )
 
 
 def _goal_distance(robot: Any) -> Any:

@@ -154,6 +154,9 @@ class CrowdSim:
         Returns:
             The step's ``StepEvents`` (as ``step_events`` defines them); rows of already finished
             episodes are all False.
+
+        The new states go into new ``robot`` and ``humans`` arrays: arrays read before the step
+        keep the states before it (the env and the rollout rely on this instead of copying).
         """
         velocity = np.asarray(robot_velocity, dtype=float)
         if velocity.shape != (self.batch_size, 2) or not np.isfinite(velocity).all():
@@ -166,6 +169,7 @@ class CrowdSim:
         next_robot, next_humans = np.empty_like(self.robot), np.empty_like(self.humans)
         separation, human_goal_dist = np.empty((b, n)), np.empty((b, n))
         min_sep, goal_dist = np.empty(b), np.empty(b)
+        flags, reached = np.empty((4, b), dtype=bool), np.empty((b, n), dtype=bool)
         advance(
             self.robot,
             self.humans,
@@ -176,12 +180,17 @@ class CrowdSim:
             c.v_pref,
             *self._orca_constants,
             c.time_step,
+            self.steps,
+            c.max_steps,
+            c.discomfort_dist,
             next_robot,
             next_humans,
             separation,
             min_sep,
             goal_dist,
             human_goal_dist,
+            flags,
+            reached,
         )
         if robot_theta is None:
             moving = (velocity**2).sum(-1) > 0
@@ -189,13 +198,9 @@ class CrowdSim:
             next_robot[:, 8] = np.where(moving & live, heading, self.robot[:, 8])
         else:
             next_robot[:, 8] = np.where(live, robot_theta, self.robot[:, 8])
-        collision = live & (min_sep < 0)
-        success = live & (goal_dist < self.robot[:, 4]) & ~collision
-        timeout = live & (self.steps + 1 >= c.max_steps) & ~collision & ~success
-        discomfort = live & (min_sep < c.discomfort_dist) & ~collision
+        collision, success, timeout, discomfort = flags
         self.robot, self.humans = next_robot, next_humans
         self.steps += live
-        reached = (human_goal_dist < self.humans[..., 4]) & live[:, None]
         if reached.any():
             self._update_goals(reached)
         events = StepEvents(collision, success, timeout, discomfort, separation, min_sep, goal_dist)

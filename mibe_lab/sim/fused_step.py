@@ -7,7 +7,9 @@ computation in one numba call. It mirrors, operation for operation:
 
 * ``mibe_lab.sim.crowd.preferred_velocity`` (float64), then the float32 ORCA kernel of
   ``mibe_lab.sim.orca`` exactly as ``orca_velocities`` calls it;
-* ``mibe_lab.sim.events.closest_approach`` for the robot-human separations.
+* ``mibe_lab.sim.events.closest_approach`` for the robot-human separations, and the events
+  (collision, success, timeout, discomfort) and the humans at their goals that ``CrowdSim.step``
+  derives from them.
 
 ``tests/sim/test_fused_step.py`` checks it against those reference functions on random states, so
 the readable NumPy versions stay the definition and this file is only the fast route.
@@ -74,12 +76,17 @@ def advance(
     inv_th,
     inv_dt,
     dt,
+    steps,
+    max_steps,
+    discomfort_dist,
     next_robot,
     next_humans,
     separation,
     min_separation,
     goal_distance,
     human_goal_distance,
+    flags,
+    reached,
 ):
     """Advance every live episode one step (robot heading is left to the caller).
 
@@ -96,12 +103,18 @@ def advance(
         inv_th: float32 ``1 / time_horizon``.
         inv_dt: float32 ``1 / dt``.
         dt: time step, s.
+        steps: ``(B,)`` steps taken before this one.
+        max_steps: the episode's step limit.
+        discomfort_dist: surface distance below which a step counts as discomfort, m.
         next_robot: output ``(B, 9)``.
         next_humans: output ``(B, N, 5)``.
         separation: output ``(B, N)`` closest surface distance during the step, m.
         min_separation: output ``(B,)`` minimum of ``separation``.
         goal_distance: output ``(B,)`` robot-goal distance after the step, m.
         human_goal_distance: output ``(B, N)`` human-goal distances after the step, m.
+        flags: output ``(4, B)`` bool: collision, success, timeout and discomfort, as
+            ``CrowdSim.step`` defines them (all False for finished episodes).
+        reached: output ``(B, N)`` bool, humans of live episodes within their radius of their goal.
     """
     n_b, n_h = humans.shape[0], humans.shape[1]
     f32 = np.float32
@@ -126,6 +139,8 @@ def advance(
     for b in range(n_b):
         next_robot[b, :] = robot[b, :]
         next_humans[b, :, :] = humans[b, :, :]
+        flags[:, b] = False
+        reached[b, :] = False
         if not live[b]:
             min_separation[b] = np.inf
             continue
@@ -153,4 +168,10 @@ def advance(
             smallest = min(smallest, sep)
             qx, qy = hx1 - goals[b, i, 0], hy1 - goals[b, i, 1]
             human_goal_distance[b, i] = math.sqrt(qx * qx + qy * qy)
+            reached[b, i] = human_goal_distance[b, i] < humans[b, i, 4]
         min_separation[b] = smallest
+        collision = smallest < 0
+        success = goal_distance[b] < robot[b, 4] and not collision
+        flags[0, b], flags[1, b] = collision, success
+        flags[2, b] = steps[b] + 1 >= max_steps and not collision and not success
+        flags[3, b] = smallest < discomfort_dist and not collision

@@ -111,3 +111,14 @@ def test_bad_velocity_and_seed_count():
         sim.step(np.zeros((3, 2)))
     with pytest.raises(ValueError, match="robot_velocity"):
         sim.step(np.array([[np.nan, 0.0], [0.0, 0.0]]))
+
+
+def test_step_leaves_the_arrays_read_before_it_unchanged():
+    sim = CrowdSim(GENERAL_DENSE, 3)
+    sim.reset([0, 1, 2])
+    robot, humans = sim.robot, sim.humans
+    kept = robot.copy(), humans.copy()
+    sim.step(np.full((3, 2), 0.5))
+    assert sim.robot is not robot and sim.humans is not humans
+    np.testing.assert_array_equal(robot, kept[0])
+    np.testing.assert_array_equal(humans, kept[1])

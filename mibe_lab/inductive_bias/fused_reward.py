@@ -1,0 +1,163 @@
+"""The reward's arithmetic in compiled calls, for the simulator's float64 NumPy states.
+
+``rewards.reward_terms`` chains about 30 small array operations per step. At batch 1 their call
+overhead is most of a gymnasium ``env.step``, while the arithmetic is a few dozen flops. These two
+numba kernels do the same arithmetic in one call each. They mirror, operation for operation and in
+NumPy's summation order (``sum`` over the humans of a ``(B, N)`` array is NumPy's pairwise sum,
+over the humans of a ``(B, N, 2)`` array a running sum), so the results are bit-identical:
+
+* ``resultant_force``: eq. 16, ``apf.attractive_force + sum_i apf._repulsive_force``;
+* ``position_terms``: the goal, collision and safety terms of every reward kind
+  (``rewards.goal_reward``, ``collision_reward``, ``safety_reward`` and the baselines' branches).
+
+The trigonometry of eq. 17 (``atan2``, ``sin``, ``cos``) stays in NumPy: NumPy may evaluate it with
+SIMD routines that differ from the C library's in the last bit. ``tests/inductive_bias/
+test_fused_reward.py`` checks both kernels against the readable functions on random states, so those
+stay the definition and this file is only the fast route.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+KIND_CODES = {"mibe": 0, "mibe_position": 0, "crowdnav": 1, "sg_dqn": 2}
+"""Reward kind -> the branch of ``position_terms`` (eq. 23, CrowdNav, SG-D3QN)."""
+
+
+@njit(cache=True, inline="always")
+def _pairwise_sum(values):
+    """NumPy's pairwise sum of a short contiguous 1-D float64 array (up to its 128-element block)."""
+    n = values.shape[0]
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += values[i]
+        return total
+    r0, r1, r2, r3 = values[0], values[1], values[2], values[3]
+    r4, r5, r6, r7 = values[4], values[5], values[6], values[7]
+    i = 8
+    while i < n - n % 8:
+        r0 += values[i]
+        r1 += values[i + 1]
+        r2 += values[i + 2]
+        r3 += values[i + 3]
+        r4 += values[i + 4]
+        r5 += values[i + 5]
+        r6 += values[i + 6]
+        r7 += values[i + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        total += values[i]
+        i += 1
+    return total
+
+
+@njit(cache=True)
+def resultant_force(robot, humans, mask, phi, d_huma, delta, centre, tiny, contact_eps):
+    """Eq. 16 at each robot, ``(B, 2)``: ``delta (g - p_0) + sum_i F_rep,i`` (``apf`` reading).
+
+    Args:
+        robot: ``(B, 9)`` float64 robot states.
+        humans: ``(B, N, 5)`` float64 human states.
+        mask: ``(B, N)`` bool, humans that may exert a force.
+        phi: repulsive constant of eq. 13.
+        d_huma: influence radius of a human, m.
+        delta: attractive constant of eq. 12.
+        centre: read ``d_i`` centre to centre (else surface to surface).
+        tiny: ``apf._TINY``, below which centres coincide.
+        contact_eps: ``apf.CONTACT_EPS``, the clamp of ``d_i``.
+    """
+    n_b, n_h = humans.shape[0], humans.shape[1]
+    force = np.empty((n_b, 2))
+    inv_range = 1.0 / d_huma
+    for b in range(n_b):
+        sx, sy = 0.0, 0.0
+        for i in range(n_h):
+            ox, oy = robot[b, 0] - humans[b, i, 0], robot[b, 1] - humans[b, i, 1]
+            dist = math.sqrt(ox * ox + oy * oy)
+            if dist > tiny:
+                ux, uy = ox / dist, oy / dist
+            else:
+                ux, uy = 0.0, 0.0
+            if not centre:
+                dist = dist - robot[b, 4] - humans[b, i, 4]
+            clamped = max(dist, contact_eps)
+            magnitude = phi * (1.0 / clamped - inv_range) / (clamped * clamped)
+            if not (dist <= d_huma and mask[b, i]):
+                magnitude = 0.0
+            if i == 0:
+                sx, sy = magnitude * ux, magnitude * uy
+            else:
+                sx += magnitude * ux
+                sy += magnitude * uy
+        force[b, 0] = delta * (robot[b, 5] - robot[b, 0]) + sx
+        force[b, 1] = delta * (robot[b, 6] - robot[b, 1]) + sy
+    return force
+
+
+@njit(cache=True)
+def position_terms(
+    kind, robot, separation, min_separation, goal_distance, collision, success, timeout, constants
+):
+    """Goal, collision and safety terms of one reward kind, three ``(B,)`` arrays.
+
+    Args:
+        kind: ``KIND_CODES[config.kind]``.
+        robot: ``(B, 9)`` robot states before the step.
+        separation: ``(B, N)`` the step's ``events.separation``, m.
+        min_separation: ``(B,)`` its minimum over the humans, m.
+        goal_distance: ``(B,)`` robot-goal distance after the step, m.
+        collision: ``(B,)`` bool event.
+        success: ``(B,)`` bool event.
+        timeout: ``(B,)`` bool event.
+        constants: float64: for eq. 23 ``(vartheta, varsigma, tau, d_safe, literal)``;
+            CrowdNav ``(success, collision, d_safe, discomfort factor * dt)``; SG-D3QN
+            ``(progress, success, collision, d_safe, discomfort factor)``.
+    """
+    n_b, n_h = separation.shape[0], separation.shape[1]
+    goal, hit, safety = np.empty(n_b), np.empty(n_b), np.empty(n_b)
+    close = np.empty(n_h)
+    for b in range(n_b):
+        gx, gy = robot[b, 5] - robot[b, 0], robot[b, 6] - robot[b, 1]
+        before = math.sqrt(gx * gx + gy * gy)
+        if kind == 0:
+            vartheta, varsigma, tau, d_safe, literal = (
+                constants[0],
+                constants[1],
+                constants[2],
+                constants[3],
+                constants[4] != 0.0,
+            )
+            value = varsigma if success[b] else vartheta * (before - goal_distance[b])
+            goal[b] = 0.0 if (collision[b] and not literal) else value
+            hit[b] = tau if collision[b] else 0.0
+            for i in range(n_h):
+                close[i] = separation[b, i] - d_safe if separation[b, i] <= d_safe else 0.0
+            total = _pairwise_sum(close)
+            safety[b] = 0.0 if (collision[b] and not literal) else total
+        elif kind == 1:
+            win, loss, d_safe, factor = constants[0], constants[1], constants[2], constants[3]
+            goal[b] = win if success[b] else 0.0
+            hit[b] = loss if collision[b] else 0.0
+            plain = not (collision[b] or success[b] or timeout[b])
+            close_step = plain and min_separation[b] < d_safe
+            safety[b] = (min_separation[b] - d_safe) * factor if close_step else 0.0
+        else:
+            progress_factor, win, loss, d_safe, factor = (
+                constants[0],
+                constants[1],
+                constants[2],
+                constants[3],
+                constants[4],
+            )
+            progress = progress_factor * (before - goal_distance[b])
+            goal[b] = (win if success[b] else 0.0) + progress
+            hit[b] = loss if collision[b] else 0.0
+            for i in range(n_h):
+                close[i] = separation[b, i] - d_safe if separation[b, i] < d_safe else 0.0
+            safety[b] = factor * _pairwise_sum(close)
+    return goal, hit, safety

@@ -1,0 +1,132 @@
+"""The compiled reward kernels must give exactly the numbers of the readable NumPy functions."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mibe_lab.config import DENSE, GENERAL_DENSE, RewardConfig
+from mibe_lab.inductive_bias import apf, fused_reward, rewards
+from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.sim.events import step_events
+
+KINDS = ("mibe", "mibe_position", "crowdnav", "sg_dqn")
+
+
+def reference(monkeypatch):
+    """Switch both modules to their NumPy reference path."""
+    monkeypatch.setattr(apf, "compiled", lambda *arrays: False)
+    monkeypatch.setattr(rewards, "compiled", lambda *arrays: False)
+
+
+def random_step(rng, batch, humans, spread):
+    """States before and after a step with close, overlapping and coincident agents."""
+    robot = np.zeros((batch, 9))
+    robot[:, 0:2] = rng.uniform(-spread, spread, (batch, 2))
+    robot[:, 4] = rng.uniform(0.1, 0.5, batch)
+    robot[:, 5:7] = rng.uniform(-spread, spread, (batch, 2))
+    robot[:, 7] = 1.0
+    robot[:, 8] = rng.uniform(-np.pi, np.pi, batch)
+    people = np.zeros((batch, humans, 5))
+    people[..., 0:2] = robot[:, None, 0:2] + rng.normal(0, spread / 2, (batch, humans, 2))
+    people[..., 2:4] = rng.uniform(-1, 1, (batch, humans, 2))
+    people[..., 4] = rng.uniform(0.1, 0.5, (batch, humans))
+    if humans:
+        people[0, 0, 0:2] = robot[0, 0:2]  # coincident centres: no direction, no force
+    velocity = rng.uniform(-1, 1, (batch, 2))
+    velocity[rng.random(batch) < 0.2] = 0.0  # standing still: theta_0 is the heading
+    next_robot = robot.copy()
+    next_robot[:, 2:4] = velocity
+    next_robot[:, 0:2] += 0.25 * velocity
+    if batch > 1:
+        next_robot[1, 0:2] = robot[1, 5:7]  # an arrival
+    next_humans = people.copy()
+    next_humans[..., 0:2] += 0.25 * people[..., 2:4]
+    mask = rng.random((batch, humans)) < 0.8
+    timed_out = rng.random(batch) < 0.3
+    events = step_events(robot, people, next_robot, next_humans, mask=mask, timed_out=timed_out)
+    return robot, people, next_robot, next_humans, events
+
+
+def both(monkeypatch, config, *step, mask=None):
+    fast = rewards.reward_terms(config, *step, 0.25, mask=mask, validate=False)
+    with monkeypatch.context() as patch:
+        reference(patch)
+        slow = rewards.reward_terms(config, *step, 0.25, mask=mask, validate=False)
+    return fast, slow
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("apf_distance", ["surface", "centre"])
+@pytest.mark.parametrize("collision_terms", ["tau_only", "literal"])
+@pytest.mark.parametrize("humans", [0, 1, 5, 8, 10, 13, 20])
+def test_terms_are_bit_identical_to_the_reference(monkeypatch, kind, apf_distance, collision_terms, humans):
+    config = RewardConfig(kind=kind, apf_distance=apf_distance, collision_terms=collision_terms)
+    rng = np.random.default_rng(humans)
+    for trial in range(20):
+        step = random_step(rng, batch=7, humans=humans, spread=[0.5, 2.0, 6.0][trial % 3])
+        fast, slow = both(monkeypatch, config, *step)
+        for term in rewards.TERMS:
+            np.testing.assert_array_equal(fast[term], slow[term], err_msg=term)
+            assert fast[term].dtype == np.float64
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    batch=st.integers(1, 4),
+    humans=st.integers(0, 30),
+    spread=st.floats(0.05, 20.0),
+    kind=st.sampled_from(KINDS),
+)
+def test_any_scene_is_bit_identical(seed, batch, humans, spread, kind):
+    rng = np.random.default_rng(seed)
+    step = random_step(rng, batch, humans, spread)
+    config = RewardConfig(kind=kind)
+    fast = rewards.reward_terms(config, *step, 0.25, validate=False)
+    slow = {}
+    original = (apf.compiled, rewards.compiled)
+    try:
+        apf.compiled = rewards.compiled = lambda *arrays: False
+        slow = rewards.reward_terms(config, *step, 0.25, validate=False)
+    finally:
+        apf.compiled, rewards.compiled = original
+    for term in rewards.TERMS:
+        np.testing.assert_array_equal(fast[term], slow[term], err_msg=term)
+
+
+def test_explicit_mask_and_resultant_force_match(monkeypatch):
+    rng = np.random.default_rng(3)
+    robot, people, next_robot, next_humans, events = random_step(rng, 9, 10, 2.0)
+    mask = rng.random((9, 10)) < 0.5
+    fast, slow = both(monkeypatch, RewardConfig(), robot, people, next_robot, next_humans, events, mask=mask)
+    np.testing.assert_array_equal(fast["direction"], slow["direction"])
+    config = RewardConfig()
+    force = fused_reward.resultant_force(
+        robot, people, mask, config.phi, config.d_huma, config.delta, False, apf._TINY, apf.CONTACT_EPS
+    )
+    expected = apf.resultant_force(robot, people, phi=config.phi, d_huma=config.d_huma, mask=mask)
+    np.testing.assert_array_equal(force, expected)
+
+
+@pytest.mark.parametrize("env_config", [GENERAL_DENSE, DENSE])
+def test_simulated_episodes_are_bit_identical(monkeypatch, env_config):
+    """The simulator's own events (finished rows included) give the same rewards on both paths."""
+    rng = np.random.default_rng(1)
+    sim = CrowdSim(env_config, 16)
+    sim.reset(np.arange(16))
+    for _ in range(60):
+        robot, people = sim.robot, sim.humans
+        events = sim.step(rng.uniform(-1, 1, (16, 2)))
+        step = (robot, people, sim.robot, sim.humans, events)
+        live = ~sim.done | events.done
+        for kind in KINDS:
+            fast, slow = both(monkeypatch, RewardConfig(kind=kind), *step)
+            np.testing.assert_array_equal(fast["total"][live], slow["total"][live])
+
+
+def test_torch_and_float32_keep_the_reference_path():
+    assert apf.compiled(np.zeros((1, 9)), np.zeros((1, 2, 5)))
+    assert not apf.compiled(np.zeros((1, 9), np.float32))
+    torch = pytest.importorskip("torch")
+    assert not apf.compiled(torch.zeros(1, 9, dtype=torch.float64))
