@@ -84,8 +84,10 @@ class EnvConfig:
     """ORCA time horizon in s (CrowdNav)."""
     orca_radius_padding: float = 0.01
     """Radius padding ORCA agents use, in m (CrowdNav pads by 0.01)."""
-    discomfort_dist: float = 0.2
-    """d_safe in m: closer than this (surface to surface) is a discomfort event (paper, CrowdNav)."""
+    d_safe: float = 0.2
+    """Social safety distance d_safe in m: closer than this (surface to surface) is a discomfort
+    event (paper, CrowdNav). The same constant as ``RewardConfig.d_safe`` (eq. 22); an
+    ``ExperimentConfig`` keeps the two equal (``LINKED``)."""
     robot_start: tuple[float, float] = (0.0, -4.0)
     """Robot start position in m (8 m from the goal, paper)."""
     robot_goal: tuple[float, float] = (0.0, 4.0)
@@ -115,7 +117,7 @@ class EnvConfig:
             "placement_gap",
             "orca_neighbor_dist",
             "orca_radius_padding",
-            "discomfort_dist",
+            "d_safe",
         ):
             value = getattr(self, name)
             _check(value >= 0, f"{name}={value!r}; must be >= 0")
@@ -170,7 +172,8 @@ class RewardConfig:
     phi: float = 1.0
     """Repulsive potential constant phi (eq. 13, paper)."""
     d_huma: float = 3.0
-    """Influence radius of a human d_huma in m (eq. 13, paper)."""
+    """Influence radius of a human d_huma in m (eq. 13, paper); ``NetConfig.d_huma`` is the same
+    constant."""
     zeta: float = 0.1
     """Direction reward weight zeta (eq. 17, paper)."""
     varsigma: float = 1.0
@@ -180,7 +183,7 @@ class RewardConfig:
     tau: float = -0.25
     """Collision penalty (eq. 20, paper)."""
     d_safe: float = 0.2
-    """Social safety distance in m (eq. 22, paper)."""
+    """Social safety distance in m (eq. 22, paper); ``EnvConfig.d_safe`` is the same constant."""
     apf_distance: str = "surface"
     """How eq. 13/15 read ``d_i`` and ``d_huma`` (``APF_DISTANCES``): ``surface`` (surface to surface,
     as eq. 20/22 use ``d_i``; ``d_huma`` = 3 m is then 3.6 m between centres) or ``centre`` (centre to
@@ -226,8 +229,10 @@ class NetConfig:
 
     apg_sectors: int = 12
     """U, sectors of the angular pedestrian grid (eq. 5-6, paper)."""
-    apg_radius: float = 3.0
-    """Radius of the angular pedestrian grid in m (d_huma, paper)."""
+    d_huma: float = 3.0
+    """Influence radius of a human d_huma in m: the angular pedestrian grid's radius (eq. 5-6,
+    paper). The same constant as ``RewardConfig.d_huma`` (eq. 13); an ``ExperimentConfig`` keeps the
+    two equal (``LINKED``)."""
     embed_dim: int = 64
     """Width of the embedding F (eq. 7-8)."""
     hidden_dim: int = 64
@@ -240,7 +245,7 @@ class NetConfig:
     def __post_init__(self) -> None:
         for name in ("apg_sectors", "embed_dim", "hidden_dim", "gat_layers"):
             _check(getattr(self, name) >= 1, f"{name}={getattr(self, name)!r}; must be >= 1")
-        _check(self.apg_radius > 0, f"apg_radius={self.apg_radius!r}; must be > 0")
+        _check(self.d_huma > 0, f"d_huma={self.d_huma!r}; must be > 0")
 
 
 @dataclass(frozen=True)
@@ -379,6 +384,13 @@ class ExperimentConfig:
     train: TrainConfig = field(default_factory=TrainConfig)
 
     def __post_init__(self) -> None:
+        for fields in LINKED:
+            values = {f"{section}.{name}": getattr(getattr(self, section), name) for section, name in fields}
+            _check(
+                len(set(values.values())) == 1,
+                f"{values} differ; they are one paper constant: set them together "
+                "(apply_overrides or --set changes every one of them)",
+            )
         _check(
             isinstance(self.seed, int) and 0 <= self.seed < NUM_ROOT_SEEDS,
             f"seed={self.seed!r}; allowed: an int in 0..{NUM_ROOT_SEEDS - 1} (root seed S trains on "
@@ -412,7 +424,8 @@ class ExperimentConfig:
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
             if key in parts:
-                kwargs[key] = _build(parts[key], {**LEGACY.get(key, {}), **value})
+                renamed = {RENAMED.get(key, {}).get(k, k): v for k, v in value.items()}
+                kwargs[key] = _build(parts[key], {**LEGACY.get(key, {}), **renamed})
             elif key in ("method", "seed"):
                 kwargs[key] = value
             else:
@@ -437,6 +450,28 @@ LEGACY: dict[str, dict[str, Any]] = {
 """What a stored config that predates a field meant by it: configs written before these switches
 existed are read with the behaviour they were trained and tested with (memory: their tests used the
 window), whatever the defaults are now."""
+RENAMED: dict[str, dict[str, str]] = {
+    "env": {"discomfort_dist": "d_safe"},
+    "net": {"apg_radius": "d_huma"},
+}
+"""Old field name -> its name now, per section: stored configs are read under the new names."""
+LINKED: tuple[tuple[tuple[str, str], ...], ...] = (
+    (("env", "d_safe"), ("reward", "d_safe")),
+    (("reward", "d_huma"), ("net", "d_huma")),
+)
+"""Fields of an ``ExperimentConfig`` that hold one paper constant: d_safe (the simulator's
+discomfort event, eq. 22) and d_huma (eq. 13's influence radius, eq. 5-6's grid radius). Each
+component config keeps its own copy, so that the simulator, the reward and the networks each need
+only their own config (the layers of ``design.md``); the experiment requires the copies to agree,
+and ``apply_overrides`` sets them together."""
+
+
+def _linked(field_key: tuple[str, str]) -> tuple[tuple[str, str], ...]:
+    """``field_key`` and the fields ``LINKED`` ties it to."""
+    for fields in LINKED:
+        if field_key in fields:
+            return fields
+    return (field_key,)
 
 
 def _build(kind: type, values: dict[str, Any]) -> Any:
@@ -473,7 +508,8 @@ def apply_overrides(config: ExperimentConfig, items: list[str] | tuple[str, ...]
             value = json.loads(text)
         except json.JSONDecodeError:
             value = text.strip()
-        changes.setdefault(section, {})[name] = value
+        for linked_section, linked_name in _linked((section, name)):
+            changes.setdefault(linked_section, {})[linked_name] = value
     return dataclasses.replace(
         config,
         **{
@@ -498,7 +534,7 @@ class ShieldConfig:
     candidate velocity while the predicted humans walk on."""
     margin: float = 0.0
     """Extra clearance in m on both tests: a sweep is rejected if it comes closer than
-    ``discomfort_dist + margin`` (first test) or ``margin`` (second, contact) to a predicted human."""
+    ``d_safe + margin`` (first test) or ``margin`` (second, contact) to a predicted human."""
     prediction: str = "constant_velocity"
     """How humans are predicted over the horizon: ``constant_velocity`` or ``learned`` (the wrapped
     Q policy's state predictor, or one passed to the shield; one network call per step)."""

@@ -131,7 +131,7 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
     robots, humans = [sim.robot.copy()], [sim.humans.copy()]
     for step in rollout(sim, policy):
         live, events = step.live, step.events
-        unsafe += (live & (events.min_separation < config.discomfort_dist)).astype(np.int64)
+        unsafe += (live & (events.min_separation < config.d_safe)).astype(np.int64)
         min_sep = np.where(live, np.minimum(min_sep, events.min_separation), min_sep)
         for name in ("collision", "success", "timeout"):
             outcome[getattr(events, name)] = name

@@ -166,7 +166,7 @@ def passes_first_test(robot, humans, velocity, steps):
     knots = predict_humans(humans[None], steps, DENSE.time_step)
     c = sweep_clearance(robot[None], velocity[None, None], knots, humans[None, :, 4], steps * DENSE.time_step)
     now = np.sqrt(((humans[:, :2] - robot[:2]) ** 2).sum(-1)) - humans[:, 4] - robot[4]
-    return bool((c[0, 0] >= np.minimum(DENSE.discomfort_dist, now) - 1e-9).all())
+    return bool((c[0, 0] >= np.minimum(DENSE.d_safe, now) - 1e-9).all())
 
 
 # the last decision before the collision that a one-step check accepts and a four-step one does not

@@ -61,7 +61,7 @@ def angular_grid(
     mask: Any = None,
     *,
     sectors: int = _DEFAULT.apg_sectors,
-    radius: float = _DEFAULT.apg_radius,
+    radius: float = _DEFAULT.d_huma,
 ) -> Any:
     """Eq. 5-6: the APG of every human.
 
@@ -104,7 +104,7 @@ def append_angular_grid(
     mask: Any = None,
     *,
     sectors: int = _DEFAULT.apg_sectors,
-    radius: float = _DEFAULT.apg_radius,
+    radius: float = _DEFAULT.d_huma,
 ) -> Any:
     """The extended human state ``s~_i = [s_i, I_i]`` of the paper.
 

@@ -73,7 +73,7 @@ class MIBE(QNetwork):
             humans.reshape(batch * steps, n, width),
             flat_mask,
             sectors=self.config.apg_sectors,
-            radius=self.config.apg_radius,
+            radius=self.config.d_huma,
         )
         return extended.reshape(batch, steps, n, width + self.config.apg_sectors)
 

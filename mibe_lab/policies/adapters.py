@@ -44,9 +44,7 @@ def environment_reward_fn(reward_config: RewardConfig, env_config: EnvConfig) ->
     def reward_fn(
         robot: Tensor, humans: Tensor, next_robot: Tensor, next_humans: Tensor, mask: Tensor | None
     ):
-        events = step_events(
-            robot, humans, next_robot, next_humans, d_safe=env_config.discomfort_dist, mask=mask
-        )
+        events = step_events(robot, humans, next_robot, next_humans, d_safe=env_config.d_safe, mask=mask)
         r = reward(
             reward_config,
             robot,

@@ -144,7 +144,7 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
             v_pref=c.v_pref,
             wrap_theta=False,
         ).reshape(rows, -1)
-        events = step_events(rep_r, rep_h, next_r, rep_next_h, d_safe=self.env_config.discomfort_dist)
+        events = step_events(rep_r, rep_h, next_r, rep_next_h, d_safe=self.env_config.d_safe)
         rew = reward(
             self.reward_config,
             rep_r,

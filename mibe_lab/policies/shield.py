@@ -240,7 +240,7 @@ class Shielded:
             - humans[..., 4]
             - robot[:, None, 4]
         )
-        distances = (e.discomfort_dist + c.margin, c.margin)
+        distances = (e.d_safe + c.margin, c.margin)
         ranking = np.full(candidates.shape[:2], -np.inf)
         ranking[:, 0] = np.inf
         first = (clearance[:, 0] >= np.minimum(distances[0], current) - TOLERANCE).all(-1)

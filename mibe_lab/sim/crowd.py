@@ -182,7 +182,7 @@ class CrowdSim:
             c.time_step,
             self.steps,
             c.max_steps,
-            c.discomfort_dist,
+            c.d_safe,
             next_robot,
             next_humans,
             separation,

@@ -78,7 +78,7 @@ def advance(
     dt,
     steps,
     max_steps,
-    discomfort_dist,
+    d_safe,
     next_robot,
     next_humans,
     separation,
@@ -105,7 +105,7 @@ def advance(
         dt: time step, s.
         steps: ``(B,)`` steps taken before this one.
         max_steps: the episode's step limit.
-        discomfort_dist: surface distance below which a step counts as discomfort, m.
+        d_safe: surface distance below which a step counts as discomfort, m.
         next_robot: output ``(B, 9)``.
         next_humans: output ``(B, N, 5)``.
         separation: output ``(B, N)`` closest surface distance during the step, m.
@@ -174,4 +174,4 @@ def advance(
         success = goal_distance[b] < robot[b, 4] and not collision
         flags[0, b], flags[1, b] = collision, success
         flags[2, b] = steps[b] + 1 >= max_steps and not collision and not success
-        flags[3, b] = smallest < discomfort_dist and not collision
+        flags[3, b] = smallest < d_safe and not collision

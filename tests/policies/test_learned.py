@@ -93,7 +93,7 @@ def oracle_lookahead(robot, humans, reward_config, env=ENV):
         nxt[:, :2] += ENV.time_step * velocity
         nh = humans.copy()
         nh[..., :2] += ENV.time_step * humans[..., 2:4]
-        events = step_events(robot, humans, nxt, nh, d_safe=ENV.discomfort_dist)
+        events = step_events(robot, humans, nxt, nh, d_safe=ENV.d_safe)
         r = reward(reward_config, robot, humans, nxt, nh, events, ENV.time_step)[0]
         done = events.collision[0] or events.success[0]
         dg = np.hypot(*(nxt[0, 5:7] - nxt[0, :2]))

@@ -252,7 +252,7 @@ def test_q_shield_takes_the_best_q_among_accepted():
         humans[..., 4],
         steps * ENV.time_step,
     )[0]
-    accepted = (clearance >= np.minimum(ENV.discomfort_dist, current_gap(robot, humans)) - 1e-9).all(-1)
+    accepted = (clearance >= np.minimum(ENV.d_safe, current_gap(robot, humans)) - 1e-9).all(-1)
     assert accepted.any() and not accepted[policy.last_decision.action[0]]
     best = int(np.where(accepted, q, -np.inf).argmax())
     np.testing.assert_allclose(velocity[0], candidates[best], atol=1e-12)
@@ -275,7 +275,7 @@ def test_value_shield_ranks_with_the_world_frame_lookahead(kinematics):
     clearance = sweep_clearance(
         robot, candidates[None], predict_humans(humans, 4, ENV.time_step), humans[..., 4], 1.0
     )[0]
-    accepted = (clearance >= np.minimum(ENV.discomfort_dist, current_gap(robot, humans)) - 1e-9).all(-1)
+    accepted = (clearance >= np.minimum(ENV.d_safe, current_gap(robot, humans)) - 1e-9).all(-1)
     assert not accepted[policy.last_decision.action[0]] and accepted.any()
     best = int(np.where(accepted, values, -np.inf).argmax())
     np.testing.assert_allclose(velocity[0], candidates[best], atol=1e-12)
@@ -357,7 +357,7 @@ def test_random_scenes_finite_below_v_pref_and_never_rejected(humans, start, ste
     )[0]
     current = current_gap(robot, h)
     chosen = clearance[shield.last_choice[0]]
-    for tier, distance in enumerate((ENV.discomfort_dist + margin, margin), 1):
+    for tier, distance in enumerate((ENV.d_safe + margin, margin), 1):
         passes = (clearance >= np.minimum(distance, current) - 1e-9).all(-1)
         if passes.any():
             assert shield.last_tier[0] == tier

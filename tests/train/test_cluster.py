@@ -14,7 +14,7 @@ import pytest
 import ray
 import torch
 
-from mibe_lab import cluster
+from mibe_lab import cluster, settings
 from mibe_lab.reproduce import run_jobs
 from mibe_lab.results import Job
 from mibe_lab.retrain import DONE, RunSpec, retrain
@@ -31,6 +31,7 @@ PLAN = (
 def fast_mode():
     patch = pytest.MonkeyPatch()
     patch.setenv("MIBE_LAB_FAST", "1")  # the training subprocesses run the smoke budget
+    patch.setattr(settings, "FAST", True)  # and the plan here expects it (read at import)
     patch.setenv("MIBE_LAB_THREADS", "1")
     yield
     patch.undo()

@@ -1,5 +1,6 @@
 """The equal-experience protocol: seed guard, config overrides, legacy configs, train/act consistency."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -73,6 +74,26 @@ def test_configs_that_predate_the_switches_keep_their_behaviour():
     # a config that states the switches keeps what it states
     stored["reward"]["apf_distance"] = "centre"
     assert ExperimentConfig.from_dict(stored).reward.apf_distance == "centre"
+
+
+def test_one_paper_constant_is_set_and_checked_together():
+    config = apply_overrides(default_config("mibe"), ["reward.d_safe=0.3", "net.d_huma=2.5"])
+    assert config.env.d_safe == config.reward.d_safe == 0.3
+    assert config.reward.d_huma == config.net.d_huma == 2.5
+    with pytest.raises(ValueError, match=r"'env.d_safe': 0.2, 'reward.d_safe': 0.3\} differ"):
+        dataclasses.replace(config, env=dataclasses.replace(config.env, d_safe=0.2))
+    with pytest.raises(ValueError, match="reward.d_huma.*net.d_huma.*one paper constant"):
+        dataclasses.replace(config, reward=dataclasses.replace(config.reward, d_huma=3.0))
+
+
+def test_configs_with_the_old_field_names_load():
+    """Shipped configs name the two copies ``env.discomfort_dist`` and ``net.apg_radius``."""
+    stored = json.loads((DATA_DIR / "checkpoints/general_dense/mibe.json").read_text())
+    assert stored["env"]["discomfort_dist"] == 0.2 and stored["net"]["apg_radius"] == 3.0
+    sections = {k: stored[k] for k in ("method", "seed", "env", "reward", "net", "plan", "train")}
+    config = ExperimentConfig.from_dict(sections)
+    assert config.env.d_safe == 0.2 and config.net.d_huma == 3.0
+    assert ExperimentConfig.from_dict(config.to_dict()) == config
 
 
 def test_published_planning_of_the_baselines():
