@@ -302,6 +302,54 @@ def select(plan: tuple[RunSpec, ...], runs: Path, only: list[str] | None) -> lis
     return [by_name[name] for name in only]
 
 
+def status(
+    plan: tuple[RunSpec, ...] = PLAN,
+    runs: Path = Path("runs/retrain"),
+    data_dir: Path | None = None,
+    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint,
+) -> list[dict[str, object]]:
+    """Where each run of ``plan`` stands, one dict per run, in plan order.
+
+    ``state`` is ``shipped`` (done for today's recipe), ``partial`` (a run folder with episodes
+    logged: the next ``retrain`` resumes it), ``other recipe`` (a folder trained with another
+    config, which ``retrain`` refuses to touch) or ``pending``; ``episodes`` is how many it has
+    logged (the whole budget once shipped) and ``wall_min`` its logged wall time.
+    """
+    rows: list[dict[str, object]] = []
+    for spec in plan:
+        folder = spec.folder(runs)
+        row: dict[str, object] = {"run": folder.name, "episodes": 0, "of": spec.episodes, "wall_min": None}
+        try:
+            shipped = already_shipped(spec, runs, data_dir, find_shipped)
+        except ValueError:
+            shipped, row["state"] = None, "other recipe"
+        if shipped is not None:
+            row.update(state="shipped", episodes=spec.episodes, checkpoint=str(shipped))
+        log = folder / "train_log.csv"
+        if log.exists():
+            lines = log.read_text().strip().splitlines()
+            if len(lines) > 1:
+                last = dict(zip(lines[0].split(","), lines[-1].split(","), strict=False))
+                if shipped is None:
+                    row["episodes"] = int(float(last.get("episode", 0)))
+                if "wall_s" in last:
+                    row["wall_min"] = float(last["wall_s"]) / 60
+        row.setdefault("state", "partial" if row["episodes"] else "pending")
+        rows.append(row)
+    return rows
+
+
+def print_status(rows: list[dict[str, object]]) -> None:
+    """``status`` as a table, with a count per state."""
+    for row in rows:
+        wall = "" if row["wall_min"] is None else f"{row['wall_min']:6.1f} min"
+        print(f"{row['run']:45} {row['state']:12} {row['episodes']:>6}/{row['of']:<6} {wall}")
+    counts = {
+        state: sum(r["state"] == state for r in rows) for state in dict.fromkeys(r["state"] for r in rows)
+    }
+    print(", ".join(f"{n} {state}" for state, n in counts.items()) + f" of {len(rows)} runs")
+
+
 def retrain(
     runs: Path = Path("runs/retrain"),
     jobs: int = 2,
@@ -389,9 +437,15 @@ def main(argv: list[str] | None = None) -> int:
         help="with --backend ray: the cluster (auto, HOST:PORT or ray://HOST:PORT); "
         "default: start a local Ray",
     )
+    parser.add_argument(
+        "--status", action="store_true", help="print where each run of the plan stands and exit"
+    )
     args = parser.parse_args(argv)
     if args.address is not None and args.backend != "ray":
         parser.error(f"--address {args.address} needs --backend ray")
+    if args.status:
+        print_status(status(tuple(select(PLAN, args.runs, args.only)), args.runs))
+        return 0
     try:
         retrain(args.runs, args.jobs, only=args.only, backend=args.backend, address=args.address)
     except ConnectionError as error:

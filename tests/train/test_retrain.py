@@ -174,3 +174,42 @@ def test_data_root_from_the_environment(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.returncode != 0 and "has no checkpoints/ folder" in out.stderr
     assert "missing" in out.stderr
+
+
+def test_status_says_where_each_run_stands(tmp_path, capsys):
+    from mibe_lab.retrain import print_status, status
+
+    runs = tmp_path / "runs"
+    plan = (
+        RunSpec("general_dense", "cadrl", 40),
+        RunSpec("general_dense", "sarl", 40),
+        RunSpec("dense", "cadrl", 40),
+        RunSpec("dense", "sarl", 40),
+    )
+    shipped_path = tmp_path / "data/checkpoints/general_dense/cadrl.pt"
+    partial = plan[1].folder(runs)
+    partial.mkdir(parents=True)
+    (partial / "train_log.csv").write_text(
+        "episode,env_steps,updates,outcome,time,return,loss,epsilon,wall_s\n"
+        "1,40,0,timeout,25.0,-0.1,0.0,0.5,3.0\n"
+        "17,700,90,success,11.0,0.4,0.01,0.5,120.0\n"
+    )
+    other = plan[3].folder(runs)
+    other.mkdir(parents=True)
+    (other / DONE).write_text("somewhere.pt")
+    stored = plan[3].config().to_dict()
+    stored["train"]["lr"] = 5e-4
+    (other / "config.json").write_text(json.dumps(stored))
+
+    def find(spec, data_dir):
+        return shipped_path if spec == plan[0] else None
+
+    rows = status(plan, runs, find_shipped=find)
+    assert [r["state"] for r in rows] == ["shipped", "partial", "pending", "other recipe"]
+    assert rows[0]["episodes"] == 40 and rows[0]["checkpoint"] == str(shipped_path)
+    assert rows[1]["episodes"] == 17 and rows[1]["of"] == 40 and rows[1]["wall_min"] == 2.0
+    assert rows[2]["episodes"] == 0 and rows[2]["wall_min"] is None
+    print_status(rows)
+    out = capsys.readouterr().out
+    assert "general_dense_sarl_s0" in out and "17/40" in out
+    assert out.strip().endswith("1 shipped, 1 partial, 1 pending, 1 other recipe of 4 runs")
