@@ -360,6 +360,17 @@ class TrainConfig:
         _check(self.max_minutes >= 0, f"max_minutes={self.max_minutes!r}; must be >= 0")
 
 
+def improves(success: float, nav_time: float, best_success: float, best_time: float, rule: str) -> bool:
+    """Whether a validation beats the best one so far under ``TrainConfig.checkpoint_select``.
+
+    ``nav_time`` is the mean navigation time of its successes (``inf`` when there are none).
+    """
+    _check(rule in CHECKPOINT_SELECT, f"checkpoint_select={rule!r}; allowed: {CHECKPOINT_SELECT}")
+    if success != best_success:
+        return success > best_success
+    return rule == "success_then_time" and nav_time < best_time
+
+
 def discount_per_step(gamma: float, env: EnvConfig) -> float:
     """Eq. 4's per-step discount, ``gamma_bar = gamma ** (dt * v_pref)``.
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from mibe_lab import settings
 from mibe_lab.retrain import RunSpec, retrain
+from mibe_lab.train.ship import copy_log
 
 BASE: dict[str, Any] = {
     "reward.apf_distance": "surface",
@@ -141,16 +142,6 @@ def score_run(folder: Path, scene: str, episodes: int = HELD_OUT) -> dict[str, A
     return metrics
 
 
-def _thin(src: Path, dst: Path, every: int) -> None:
-    """Copy a CSV log keeping every ``every``-th data row (and the last)."""
-    with src.open(newline="") as handle:
-        rows = list(csv.reader(handle))
-    head, body = rows[0], rows[1:]
-    kept = [r for i, r in enumerate(body) if i % every == every - 1 or i == len(body) - 1]
-    with dst.open("w", newline="") as handle:
-        csv.writer(handle).writerows([head, *kept])
-
-
 def finish_run(spec: RunSpec, folder: Path, data_dir: Path | None = None) -> Path:
     """Score a trained study run and ship its config, logs and score into ``data/recipe_study``."""
     data = Path(data_dir or settings.DATA_DIR)
@@ -173,7 +164,7 @@ def finish_run(spec: RunSpec, folder: Path, data_dir: Path | None = None) -> Pat
     tmp.replace(target / "score.json")
     (target / "config.json").write_text((folder / "config.json").read_text())
     (target / "val_log.csv").write_text((folder / "val_log.csv").read_text())
-    _thin(folder / "train_log.csv", target / "train_log.csv", every=10)
+    copy_log(folder / "train_log.csv", target / "train_log.csv", every=10)
     write_report(data)
     return target
 

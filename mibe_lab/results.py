@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from mibe_lab import settings
-from mibe_lab.config import METHODS, SCENARIOS
+from mibe_lab.config import LEGACY, METHODS, SCENARIOS, improves
 from mibe_lab.train.methods import ABLATIONS, method_of
 
 SCENES = SCENARIOS
@@ -261,8 +262,13 @@ def training_summary(scene: str, name: str) -> dict[str, Any]:
     train, val = training_log(scene, name, "train"), training_log(scene, name, "val")
     if not train or not val:
         raise FileNotFoundError(f"no shipped training logs for {scene}/{name}")
-    best = max(val, key=lambda r: float(r["success_rate"]))  # first of the ties, as best.pt
     config = json.loads((settings.DATA_DIR / "checkpoints" / scene / f"{name}.json").read_text())
+    rule = config["train"].get("checkpoint_select", LEGACY["train"]["checkpoint_select"])
+    best, best_success, best_time = val[0], -math.inf, math.inf
+    for row in val:  # the validation best.pt holds, by the run's own rule
+        time_s = float(row["nav_time"]) if math.isfinite(float(row["nav_time"])) else math.inf
+        if improves(float(row["success_rate"]), time_s, best_success, best_time, rule):
+            best, best_success, best_time = row, float(row["success_rate"]), time_s
     last = train[-1]
     return {
         "name": name,

@@ -38,6 +38,10 @@ reader (evaluation, tables, notebooks) at the campaign instead."""
 DATA_DIR: Path = _data_dir()
 """The shipped artefacts every reader uses (checkpoints, tables, figures): ``data/``, or the data
 root named by ``MIBE_LAB_DATA``."""
+SHIPPED_LOG_EVERY: int = 10
+"""A shipped ``train_log.csv`` keeps every 10th episode row and the last one (the run folder keeps
+all of them), so that 54 campaign runs fit the repository's size budget; validation logs are
+shipped whole."""
 
 
 FAST_TRAIN: dict[str, int] = {

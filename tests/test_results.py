@@ -81,6 +81,36 @@ def test_training_summary_of_the_shipped_mibe():
     assert summary["method"] == "mibe" and summary["episodes"] >= summary["best_episode"]
 
 
+@pytest.mark.parametrize(("rule", "best"), [("success_then_time", 1500), ("success", 1000), (None, 1000)])
+def test_training_summary_names_the_validation_best_pt_holds(tmp_path, monkeypatch, rule, best):
+    """Ties on success go to the shorter time under today's rule; configs without it: the first."""
+    import json
+
+    from mibe_lab import settings
+
+    folder = tmp_path / "checkpoints/general_dense"
+    folder.mkdir(parents=True)
+    head = "episode,env_steps,updates,success_rate,collision_rate,timeout_rate,nav_time,safe_rate,wall_s\n"
+    (folder / "m_val_log.csv").write_text(
+        head
+        + "500,100,10,0.00,0.0,1.0,nan,0.9,60\n"
+        + "1000,200,20,1.00,0.0,0.0,12.5,0.9,120\n"
+        + "1500,300,30,1.00,0.0,0.0,11.0,0.9,180\n"
+        + "2000,400,40,0.99,0.01,0.0,10.0,0.9,240\n"
+    )
+    (folder / "m_train_log.csv").write_text(
+        "episode,env_steps,updates,outcome,time,return,loss,epsilon,wall_s\n2000,400,40,success,10,0.5,0.1,0.1,250\n"
+    )
+    train = {} if rule is None else {"checkpoint_select": rule}
+    config = {"method": "mibe", "seed": 0, "train": train, "net": {"multi_interaction": True}}
+    config["reward"] = {"kind": "mibe"}
+    (folder / "m.json").write_text(json.dumps(config))
+    monkeypatch.setattr(settings, "DATA_DIR", tmp_path)
+    summary = training_summary("general_dense", "m")
+    assert summary["best_episode"] == best and summary["best_val_success"] == 1.0
+    assert summary["episodes"] == 2000 and summary["best_wall_min"] == best / 500.0
+
+
 # ----------------------------------------------------------------------------- seed tables
 def _run(success, collision, nav_time, safe=0.99, std=1.5, budget=(10000, 500000, 30000, "12.0")):
     timeout = round(1.0 - success - collision, 10)

@@ -2,7 +2,8 @@
 
 ``data/checkpoints/<scene>/<method>.pt`` (acting weights only, see ``export_checkpoint``),
 ``<method>.json`` (the run's config.json: full config, seed, version, commit),
-``<method>_train_log.csv`` / ``<method>_val_log.csv`` and ``data/figures/learning_curves/
+``<method>_train_log.csv`` (every ``settings.SHIPPED_LOG_EVERY``-th episode and the last) /
+``<method>_val_log.csv`` and ``data/figures/learning_curves/
 <scene>_<method>.png``.
 """
 
@@ -15,17 +16,23 @@ from mibe_lab import settings
 from mibe_lab.checkpoint import export_checkpoint
 
 
-def _copy_log(src: Path, dst: Path) -> None:
-    """Copy a CSV log, dropping rows that repeat the row before them exactly.
+def copy_log(src: Path, dst: Path, every: int = 1) -> None:
+    """Copy a CSV log without repeated rows, keeping every ``every``-th data row and the last.
 
-    Such rows are re-validations of the same weights when a finished run was resumed.
+    Repeated rows (equal to the row before them) are re-validations of the same weights when a
+    finished run was resumed. The last row carries the run's totals (episodes, updates, wall
+    time), which the tables read.
     """
+    if not isinstance(every, int) or every < 1:
+        raise ValueError(f"every={every!r}; must be an int >= 1")
     kept: list[str] = []
     with src.open(newline="") as handle:  # newline="": csv's \r\n kept as written
         lines = handle.read().splitlines(keepends=True)
     for line in lines:
         if not kept or line != kept[-1]:
             kept.append(line)
+    head, body = kept[:1], kept[1:]
+    kept = head + [r for i, r in enumerate(body) if i % every == every - 1 or i == len(body) - 1]
     tmp = dst.with_suffix(".csv.tmp")
     with tmp.open("w", newline="") as handle:
         handle.write("".join(kept))
@@ -42,13 +49,11 @@ def ship_run(
     folder = data / "checkpoints" / scene
     folder.mkdir(parents=True, exist_ok=True)
     target = export_checkpoint(run / checkpoint, folder / f"{method}.pt")
-    for src, dst in (
-        ("config.json", f"{method}.json"),
-        ("train_log.csv", f"{method}_train_log.csv"),
-        ("val_log.csv", f"{method}_val_log.csv"),
-    ):
+    if (run / "config.json").exists():
+        _copy(run / "config.json", folder / f"{method}.json")
+    for src, every in (("train_log.csv", settings.SHIPPED_LOG_EVERY), ("val_log.csv", 1)):
         if (run / src).exists():
-            (_copy_log if src.endswith(".csv") else _copy)(run / src, folder / dst)
+            copy_log(run / src, folder / f"{method}_{src}", every)
     if (run / "learning_curve.png").exists():
         curves = data / "figures" / "learning_curves"
         curves.mkdir(parents=True, exist_ok=True)

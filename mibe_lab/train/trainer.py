@@ -41,7 +41,7 @@ from mibe_lab.checkpoint import (
     load_state,
     save_checkpoint,
 )
-from mibe_lab.config import ExperimentConfig, PlanConfig
+from mibe_lab.config import ExperimentConfig, PlanConfig, improves
 from mibe_lab.evaluate import PHASE_SEEDS, SEED_STRIDE, compute_metrics, run_episodes
 from mibe_lab.nets import make_network
 from mibe_lab.nets.state_predictor import StatePredictor
@@ -380,12 +380,7 @@ class Trainer:
         self._log("val_log.csv", VAL_FIELDS, row)
         self._last_val = ((self.counters["episodes"], self.counters["updates"]), m)
         nav_time = float(m["nav_time"]) if np.isfinite(m["nav_time"]) else float("inf")
-        better = m["success_rate"] > self.best_val or (
-            c.train.checkpoint_select == "success_then_time"
-            and m["success_rate"] == self.best_val
-            and nav_time < self.best_time
-        )
-        if better:
+        if improves(m["success_rate"], nav_time, self.best_val, self.best_time, c.train.checkpoint_select):
             self.best_val, self.best_time = m["success_rate"], nav_time
             self.save("best.pt")
         return m

@@ -174,12 +174,25 @@ def test_resuming_a_finished_run_does_not_validate_again(tmp_path):
 
 
 def test_ship_drops_repeated_log_rows(tmp_path):
-    from mibe_lab.train.ship import _copy_log
+    from mibe_lab.train.ship import copy_log
 
     src = tmp_path / "val_log.csv"
     src.write_bytes(b"episode,success_rate\r\n10,0.5\r\n20,0.7\r\n20,0.7\r\n20,0.7\r\n")
-    _copy_log(src, tmp_path / "out.csv")
+    copy_log(src, tmp_path / "out.csv")
     assert (tmp_path / "out.csv").read_bytes() == b"episode,success_rate\r\n10,0.5\r\n20,0.7\r\n"
+
+
+def test_shipped_train_logs_keep_every_kth_row_and_the_last(tmp_path):
+    from mibe_lab.train.ship import copy_log
+
+    src = tmp_path / "train_log.csv"
+    src.write_text("episode,wall_s\n" + "".join(f"{k},{k / 10}\n" for k in range(1, 26)))
+    copy_log(src, tmp_path / "out.csv", every=10)
+    assert (tmp_path / "out.csv").read_text() == "episode,wall_s\n10,1.0\n20,2.0\n25,2.5\n"
+    copy_log(src, tmp_path / "same.csv", every=1)
+    assert (tmp_path / "same.csv").read_text() == src.read_text()
+    with pytest.raises(ValueError, match="every=0; must be an int >= 1"):
+        copy_log(src, tmp_path / "bad.csv", every=0)
 
 
 @pytest.mark.parametrize(
