@@ -435,7 +435,7 @@ class ExperimentConfig:
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
             if key in parts:
-                renamed = {RENAMED.get(key, {}).get(k, k): v for k, v in value.items()}
+                renamed = _renamed(key, value)
                 kwargs[key] = _build(parts[key], {**LEGACY.get(key, {}), **renamed})
             elif key in ("method", "seed"):
                 kwargs[key] = value
@@ -475,6 +475,15 @@ discomfort event, eq. 22) and d_huma (eq. 13's influence radius, eq. 5-6's grid 
 component config keeps its own copy, so that the simulator, the reward and the networks each need
 only their own config (the layers of ``design.md``); the experiment requires the copies to agree,
 and ``apply_overrides`` sets them together."""
+
+
+def _renamed(section: str, values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` of a stored ``section`` under today's field names (``RENAMED``)."""
+    names = RENAMED.get(section, {})
+    both = [f"{old} and {new}" for old, new in names.items() if old in values and new in values]
+    if both:
+        raise ValueError(f"{section} config has both {', '.join(both)}: one field under its old and new name")
+    return {names.get(k, k): v for k, v in values.items()}
 
 
 def _linked(field_key: tuple[str, str]) -> tuple[tuple[str, str], ...]:
@@ -520,6 +529,12 @@ def apply_overrides(config: ExperimentConfig, items: list[str] | tuple[str, ...]
         except json.JSONDecodeError:
             value = text.strip()
         for linked_section, linked_name in _linked((section, name)):
+            earlier = changes.get(linked_section, {}).get(linked_name, value)
+            if earlier != value and (linked_section, linked_name) != (section, name):
+                raise ValueError(
+                    f"override {item!r} contradicts {linked_section}.{linked_name}={earlier!r}: "
+                    "they are one paper constant"
+                )
             changes.setdefault(linked_section, {})[linked_name] = value
     return dataclasses.replace(
         config,

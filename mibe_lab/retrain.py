@@ -325,18 +325,35 @@ def status(
             shipped, row["state"] = None, "other recipe"
         if shipped is not None:
             row.update(state="shipped", episodes=spec.episodes, checkpoint=str(shipped))
-        log = folder / "train_log.csv"
-        if log.exists():
-            lines = log.read_text().strip().splitlines()
-            if len(lines) > 1:
-                last = dict(zip(lines[0].split(","), lines[-1].split(","), strict=False))
-                if shipped is None:
-                    row["episodes"] = int(float(last.get("episode", 0)))
-                if "wall_s" in last:
-                    row["wall_min"] = float(last["wall_s"]) / 60
+        episodes, wall_s = _logged(folder / "train_log.csv")
+        if shipped is None:
+            row["episodes"] = episodes
+        row["wall_min"] = None if wall_s is None else wall_s / 60
         row.setdefault("state", "partial" if row["episodes"] else "pending")
         rows.append(row)
     return rows
+
+
+def _logged(log: Path) -> tuple[int, float | None]:
+    """Episodes and wall seconds of the last complete row of a training log (``(0, None)`` if none).
+
+    A run that is training appends to its log, so the last line may be half written.
+    """
+    import csv
+
+    if not log.exists():
+        return 0, None
+    with log.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    for row in reversed(rows):
+        if None in row or any(v in (None, "") for v in row.values()):
+            continue  # a half-written row: the one before it is complete
+        try:
+            wall = row.get("wall_s")
+            return int(float(row["episode"])), (None if wall is None else float(wall))
+        except (KeyError, ValueError):
+            continue
+    return 0, None
 
 
 def print_status(rows: list[dict[str, object]]) -> None:

@@ -27,15 +27,24 @@ KIND_CODES = {"mibe": 0, "mibe_position": 0, "crowdnav": 1, "sg_dqn": 2}
 """Reward kind -> the branch of ``position_terms`` (eq. 23, CrowdNav, SG-D3QN)."""
 
 
+PAIRWISE_BLOCK = 128
+"""NumPy sums a contiguous run of at most this many values in one block (8 accumulators) and splits
+longer runs in halves; ``position_terms`` mirrors the one-block case, so ``rewards`` uses it for at
+most this many humans and the NumPy functions beyond."""
+
+
 @njit(cache=True, inline="always")
 def _pairwise_sum(values):
-    """NumPy's pairwise sum of a short contiguous 1-D float64 array (up to its 128-element block)."""
+    """``values.sum()`` of a contiguous 1-D float64 array of at most ``PAIRWISE_BLOCK`` values.
+
+    Bit for bit: NumPy adds its pairwise sum (8 accumulators from 8 values on) to a starting 0.0.
+    """
     n = values.shape[0]
     if n < 8:
-        total = 0.0
+        total = -0.0
         for i in range(n):
             total += values[i]
-        return total
+        return 0.0 + total
     r0, r1, r2, r3 = values[0], values[1], values[2], values[3]
     r4, r5, r6, r7 = values[4], values[5], values[6], values[7]
     i = 8
@@ -53,7 +62,7 @@ def _pairwise_sum(values):
     while i < n:
         total += values[i]
         i += 1
-    return total
+    return 0.0 + total
 
 
 @njit(cache=True)
@@ -89,11 +98,8 @@ def resultant_force(robot, humans, mask, phi, d_huma, delta, centre, tiny, conta
             magnitude = phi * (1.0 / clamped - inv_range) / (clamped * clamped)
             if not (dist <= d_huma and mask[b, i]):
                 magnitude = 0.0
-            if i == 0:
-                sx, sy = magnitude * ux, magnitude * uy
-            else:
-                sx += magnitude * ux
-                sy += magnitude * uy
+            sx += magnitude * ux  # a running sum from 0.0, as NumPy's sum over axis -2
+            sy += magnitude * uy
         force[b, 0] = delta * (robot[b, 5] - robot[b, 0]) + sx
         force[b, 1] = delta * (robot[b, 6] - robot[b, 1]) + sy
     return force

@@ -142,7 +142,10 @@ def reward_terms(
         _validate(config, robot, humans, next_robot, next_humans, events, dt, mask)
     xp = array_module(robot)
     zero = xp.zeros_like(events.goal_distance)
-    if compiled(robot, events.separation, events.goal_distance):  # the same numbers in one call
+    if (
+        compiled(robot, events.separation, events.goal_distance)
+        and events.separation.shape[-1] <= fused_reward.PAIRWISE_BLOCK
+    ):  # the same numbers in one call
         goal, collision, safety = _compiled_position_terms(config, robot, events, dt)
     elif config.kind in ("mibe", "mibe_position"):
         goal = goal_reward(config, robot, events)

@@ -130,3 +130,40 @@ def test_torch_and_float32_keep_the_reference_path():
     assert not apf.compiled(np.zeros((1, 9), np.float32))
     torch = pytest.importorskip("torch")
     assert not apf.compiled(torch.zeros(1, 9, dtype=torch.float64))
+
+
+def assert_same_bits(a, b, name=""):
+    """Equal as float64 bit patterns: -0.0 differs from 0.0 (``assert_array_equal`` says equal)."""
+    a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
+    np.testing.assert_array_equal(a.view(np.int64), b.view(np.int64), err_msg=name)
+
+
+def test_a_force_of_negative_zeros_sums_to_positive_zero(monkeypatch):
+    """Regression: the running sum started from the first human's term, so a sum of -0.0 terms
+    stayed -0.0 where NumPy's gives 0.0, and atan2 turned the force's direction from pi to -pi."""
+    robot = np.array([[0.0, 0.0, 0.0, 0.0, 0.3, -3.0, -0.0, 1.0, 0.0]])
+    people = np.array([[[5.0, 9.0, 0.0, 0.0, 0.3]]])  # out of range: a zero force, -0.0 in y
+    mask = np.ones((1, 1), dtype=bool)
+    config = RewardConfig()
+    force = fused_reward.resultant_force(
+        robot, people, mask, config.phi, config.d_huma, config.delta, False, apf._TINY, apf.CONTACT_EPS
+    )
+    assert_same_bits(force, apf.resultant_force(robot, people, mask=mask))
+    for theta in np.linspace(-np.pi, np.pi, 61):
+        moved = robot.copy()
+        moved[0, 8] = theta  # standing still: theta_0 is the heading
+        fast, slow = both(
+            monkeypatch, config, robot, people, moved, people, step_events(robot, people, moved, people)
+        )
+        assert_same_bits(fast["direction"], slow["direction"], f"theta={theta}")
+
+
+@pytest.mark.parametrize("humans", [7, 8, 127, 128, 129, 200, 256, 300])
+def test_safety_sums_of_any_crowd_size_are_bit_identical(monkeypatch, humans):
+    """NumPy sums more than 128 humans in halves; the kernel does the same."""
+    rng = np.random.default_rng(humans)
+    step = random_step(rng, batch=20, humans=humans, spread=1.0)
+    for kind in ("mibe", "sg_dqn"):
+        fast, slow = both(monkeypatch, RewardConfig(kind=kind), *step)
+        for term in rewards.TERMS:
+            assert_same_bits(fast[term], slow[term], f"{kind} {term}")

@@ -84,6 +84,9 @@ def test_one_paper_constant_is_set_and_checked_together():
         dataclasses.replace(config, env=dataclasses.replace(config.env, d_safe=0.2))
     with pytest.raises(ValueError, match="reward.d_huma.*net.d_huma.*one paper constant"):
         dataclasses.replace(config, reward=dataclasses.replace(config.reward, d_huma=3.0))
+    with pytest.raises(ValueError, match=r"'reward.d_safe=0.4' contradicts env.d_safe=0.3"):
+        apply_overrides(config, ["env.d_safe=0.3", "reward.d_safe=0.4"])
+    assert apply_overrides(config, ["env.d_safe=0.3", "reward.d_safe=0.3"]).env.d_safe == 0.3
 
 
 def test_configs_with_the_old_field_names_load():
@@ -94,6 +97,9 @@ def test_configs_with_the_old_field_names_load():
     config = ExperimentConfig.from_dict(sections)
     assert config.env.d_safe == 0.2 and config.net.d_huma == 3.0
     assert ExperimentConfig.from_dict(config.to_dict()) == config
+    sections["net"] = {**sections["net"], "d_huma": 2.0}  # both names: which one counts?
+    with pytest.raises(ValueError, match="net config has both apg_radius and d_huma"):
+        ExperimentConfig.from_dict(sections)
 
 
 def test_published_planning_of_the_baselines():

@@ -204,6 +204,10 @@ def test_status_says_where_each_run_stands(tmp_path, capsys):
     def find(spec, data_dir):
         return shipped_path if spec == plan[0] else None
 
+    half_written = plan[2].folder(runs)
+    half_written.mkdir(parents=True)
+    (half_written / "train_log.csv").write_text("episode,wall_s\n")  # header only: nothing yet
+    (partial / "train_log.csv").write_text((partial / "train_log.csv").read_text() + "18,")
     rows = status(plan, runs, find_shipped=find)
     assert [r["state"] for r in rows] == ["shipped", "partial", "pending", "other recipe"]
     assert rows[0]["episodes"] == 40 and rows[0]["checkpoint"] == str(shipped_path)
