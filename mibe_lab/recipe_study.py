@@ -26,6 +26,7 @@ import numpy as np
 
 from mibe_lab import settings
 from mibe_lab.retrain import RunSpec, retrain
+from mibe_lab.train.run_folder import last_complete_row
 from mibe_lab.train.ship import copy_log
 
 BASE: dict[str, Any] = {
@@ -148,7 +149,9 @@ def finish_run(spec: RunSpec, folder: Path, data_dir: Path | None = None) -> Pat
     target = data / "recipe_study" / folder.name
     target.mkdir(parents=True, exist_ok=True)
     score = score_run(folder, spec.scene)
-    last = _last_row(folder / "train_log.csv")
+    last = last_complete_row(folder / "train_log.csv")
+    if last is None:
+        raise ValueError(f"{folder / 'train_log.csv'} has no complete row: the run has not trained")
     score.update(
         scene=spec.scene,
         variant=variant_of(spec.name),
@@ -173,11 +176,6 @@ def shipped_score(spec: RunSpec, data_dir: Path | None = None) -> Path | None:
     """The shipped score folder of a study run (so a new checkout does not train it again)."""
     target = Path(data_dir or settings.DATA_DIR) / "recipe_study" / spec.folder(RUNS).name
     return target if (target / "score.json").exists() else None
-
-
-def _last_row(path: Path) -> dict[str, str]:
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))[-1]
 
 
 def _best_val(path: Path) -> float:

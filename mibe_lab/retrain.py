@@ -29,7 +29,7 @@ from pathlib import Path
 
 from mibe_lab.config import ExperimentConfig
 from mibe_lab.train.methods import ABLATIONS, LEARNED_METHODS, method_of, run_config, shipped_base
-from mibe_lab.train.run_folder import resumed_config
+from mibe_lab.train.run_folder import last_complete_row, resumed_config
 
 DONE = "shipped.txt"
 """Marker written into a run folder once its checkpoint is shipped."""
@@ -335,25 +335,15 @@ def status(
 
 
 def _logged(log: Path) -> tuple[int, float | None]:
-    """Episodes and wall seconds of the last complete row of a training log (``(0, None)`` if none).
-
-    A run that is training appends to its log, so the last line may be half written.
-    """
-    import csv
-
-    if not log.exists():
+    """Episodes and wall seconds of the last complete row of a training log (``(0, None)`` if none)."""
+    row = last_complete_row(log)
+    if row is None:
         return 0, None
-    with log.open(newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    for row in reversed(rows):
-        if None in row or any(v in (None, "") for v in row.values()):
-            continue  # a half-written row: the one before it is complete
-        try:
-            wall = row.get("wall_s")
-            return int(float(row["episode"])), (None if wall is None else float(wall))
-        except (KeyError, ValueError):
-            continue
-    return 0, None
+    try:
+        wall = row.get("wall_s")
+        return int(float(row["episode"])), (None if wall is None else float(wall))
+    except (KeyError, ValueError):
+        return 0, None
 
 
 def print_status(rows: list[dict[str, object]]) -> None:

@@ -68,6 +68,18 @@ def read_rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
+def last_complete_row(path: Path) -> dict[str, str] | None:
+    """The last row of a CSV log with every field filled in (None when there is none).
+
+    A run that is training appends to its log, so the last line may be half written; the row
+    before it is then the last complete one.
+    """
+    for row in reversed(read_rows(path)):
+        if None not in row and all(v not in (None, "") for v in row.values()):
+            return row
+    return None
+
+
 def truncate_log(path: Path, episodes: int) -> None:
     """Drop rows logged after the checkpoint being resumed (they will be produced again)."""
     if not path.exists():
