@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from mibe_lab import settings
-from mibe_lab.config import PRESETS, scenario_config
+from mibe_lab.config import PRESETS, SCENARIOS, scenario_config
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -120,7 +120,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     if args.tables_only:
         from mibe_lab.tables import rewrite_tables
 
-        rewrite_tables(Path(args.out))
+        rewrite_tables(Path(args.out), None if args.scenes == list(SCENARIOS) else tuple(args.scenes))
         return 0
     if args.address is not None and args.backend != "ray":
         raise ValueError(f"--address {args.address} needs --backend ray")
@@ -141,6 +141,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             address=args.address,
             shield=args.shield,
             all_seeds=args.all_seeds,
+            scenes=tuple(args.scenes),
         )
     except ConnectionError as error:  # an unreachable --address
         print(f"mibe-lab: error: {error}", file=sys.stderr)
@@ -253,6 +254,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--episodes", type=int, default=None, help="test episodes per scene (default 500; 50 in fast mode)"
     )
     rp.add_argument("--jobs", type=int, default=2, help="processes side by side (default 2)")
+    rp.add_argument(
+        "--scenes",
+        nargs="+",
+        choices=SCENARIOS,
+        default=list(SCENARIOS),
+        help="the scenes to evaluate (default: all; crowdnav_classic acts with the general_dense "
+        "checkpoints); with --tables-only, the scenes to rebuild (default: those --out holds)",
+    )
     rp.add_argument(
         "--retrain",
         action="store_true",

@@ -16,6 +16,9 @@ gain claims are *paired*: method A's training seed k meets method B's seed k on 
 ``paired_bootstrap`` resamples the seeds, then the crowds within each drawn seed (hierarchical).
 Navigation times pair only the crowds where both runs succeeded; each claim says how many seeds
 and pairs it used. ORCA, not trained, meets every seed of the other method with its one run.
+A paired verdict that rests on one training seed is marked ``(1 seed)``: with one run per method
+the bootstrap can resample only the test crowds, so the interval says how those trained networks
+compare and leaves out the spread between training runs, which the verdict may not survive.
 Rates of single rows use the tables' Wilson intervals; the time std a bootstrap over the successful
 test episodes. Every bootstrap has a fixed seed, so the text is reproducible.
 """
@@ -90,6 +93,11 @@ def _contains(interval: tuple[float, float], value: float) -> str:
     if interval[0] <= value <= interval[1]:
         return "consistent"
     return f"differs (ours {'higher' if interval[0] > value else 'lower'})"
+
+
+def _provisional(verdict: str, seeds: int) -> str:
+    """``verdict``, marked ``(1 seed)`` when it is decided (not ``not resolved``) on one seed."""
+    return f"{verdict} (1 seed)" if seeds < 2 and verdict != "not resolved" else verdict
 
 
 def _fmt(value: float, interval: tuple[float, float], digits: int = 3) -> str:
@@ -228,6 +236,7 @@ def _ranking(table: dict, episodes: dict, scene: str) -> list[Claim]:
     verdict = _against_all(versus)
     if partial and verdict == "holds":  # first among some methods is not first among all
         verdict = "not resolved"
+    seeds = min(p.seeds for p in versus.values())
     success, _ = _pooled(episodes, mine)
     out.append(
         Claim(
@@ -236,7 +245,7 @@ def _ranking(table: dict, episodes: dict, scene: str) -> list[Claim]:
             f"MIBE {success:.3f} over {_seeds(len(mine))}; MIBE minus "
             + "; ".join(f"{m} {p.text(signed=True)}" for m, p in versus.items())
             + partial,
-            verdict,
+            _provisional(verdict, seeds),
         )
     )
     pooled = {m: _pooled(episodes, seed_runs(episodes, scene, m)) for m in table}
@@ -252,7 +261,7 @@ def _ranking(table: dict, episodes: dict, scene: str) -> list[Claim]:
             " > ".join(f"{m} ({len(set(seed_runs(episodes, scene, m).values()))})" for m in order)
             + " (seeds per method; verdict from the paired test)"
             + partial,
-            first,
+            _provisional(first, seeds),
         )
     )
     return out
@@ -335,7 +344,7 @@ def _faster(table: dict, episodes: dict, scene: str) -> list[Claim]:
             "other minus MIBE (s): "
             + "; ".join(f"{m} {p.text(2, signed=True)}" for m, p in versus.items())
             + partial,
-            verdict,
+            _provisional(verdict, min(p.seeds for p in versus.values())),
         )
     ]
 
@@ -364,7 +373,7 @@ def _ablation_claims(folder: Path) -> list[Claim]:
                     f"the crowds where both succeeded ({_seeds(gain.seeds)}, {gain.pairs} pairs)",
                     f"{gains[after]}",
                     _fmt(gain.estimate, gain.interval, 2),
-                    sign,
+                    _provisional(sign, gain.seeds),
                 )
             )
     return out

@@ -299,14 +299,25 @@ def write_scene_tables(
     return tables
 
 
-def rewrite_tables(folder: Path, scenes: tuple[str, ...] = SCENES) -> None:
+def rewrite_tables(folder: Path, scenes: tuple[str, ...] | None = None) -> None:
     """Rebuild every table and ``claims.md`` in ``folder`` from its ``metrics_<scene>.json``.
 
     No evaluation runs: the stored metrics (full precision) get the current table layout and the
-    training budgets of the shipped logs (``BUDGET_FIELDS``).
+    training budgets of the shipped logs (``BUDGET_FIELDS``). ``scenes`` defaults to every scene
+    ``folder`` holds metrics of (a campaign's results may not have every scene yet).
+
+    Raises:
+        FileNotFoundError: a scene asked for has no metrics in ``folder``, or (by default) none has.
     """
     import json
 
+    if scenes is None:
+        scenes = tuple(s for s in SCENES if (folder / f"metrics_{s}.json").exists())
+        if not scenes:
+            raise FileNotFoundError(
+                f"no metrics_<scene>.json in {folder} (scenes {SCENES}); "
+                f"`mibe-lab reproduce --out {folder}` writes them"
+            )
     for scene in scenes:
         path = folder / f"metrics_{scene}.json"
         if not path.exists():

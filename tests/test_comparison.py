@@ -143,13 +143,31 @@ def test_a_ranking_over_part_of_the_methods_is_not_resolved():
     # beaten by a method that is there: that does not depend on the missing ones
     beaten = _method_episodes({"orca": 0.4, "sarl": 1.0, "mibe": 0.8})
     verdicts = [c.verdict for c in _ranking(dict.fromkeys(beaten), beaten, "dense")]
-    assert verdicts == ["does not hold", "does not hold"]
+    assert verdicts == ["does not hold (1 seed)", "does not hold (1 seed)"]
     full = _method_episodes({m: 0.5 for m in ("orca", "cadrl", "lstm_rl", "sarl", "rgl", "sg_dqn")})
     full.update(_method_episodes({"mibe": 0.99}))
     first, order = _ranking(dict.fromkeys(full), full, "dense")
-    assert [first.verdict, order.verdict] == ["holds", "holds"]
+    assert [first.verdict, order.verdict] == ["holds (1 seed)", "holds (1 seed)"]
     assert "sarl +0.490" in first.ours and "(1 seed, 400 pairs)" in first.ours
     assert order.ours.startswith("mibe (1) > ")
+
+
+def test_a_verdict_on_one_training_seed_is_marked_and_three_seeds_are_not():
+    from mibe_lab.comparison import _provisional, _ranking
+
+    assert _provisional("holds", 1) == "holds (1 seed)"
+    assert _provisional("does not hold", 1) == "does not hold (1 seed)"
+    assert _provisional("not resolved", 1) == "not resolved"  # nothing decided, nothing to mark
+    assert _provisional("holds", 3) == "holds"
+    learned = ("cadrl", "lstm_rl", "sarl", "rgl", "sg_dqn")
+    three = _method_episodes({"orca": 0.4, **{m: 0.5 for m in learned}}, seeds=(0, 1, 2))
+    three.update(_method_episodes({"mibe": 0.99}, seeds=(0, 1, 2)))
+    first, order = _ranking(dict.fromkeys(["orca", *learned, "mibe"]), three, "dense")
+    assert [first.verdict, order.verdict] == ["holds", "holds"]
+    # one comparison on one seed: the verdict rests on it, so it is marked
+    one = {k: v for k, v in three.items() if not k.startswith("sarl_seed")}
+    first, _ = _ranking(dict.fromkeys(["orca", *learned, "mibe"]), one, "dense")
+    assert first.verdict == "holds (1 seed)" and "sarl +0.490 [" in first.ours
 
 
 def test_ranking_pairs_seed_k_with_seed_k_and_orca_with_every_seed():
@@ -192,5 +210,6 @@ def test_ablation_gain_is_paired_and_says_how(tmp_path):
     network, action = gains["+Network"], gains["+Action"]
     assert "(1 seed, 190 pairs)" in network.claim and "both succeeded" in network.claim
     assert "(3 seeds, 510 pairs)" in action.claim  # 170 crowds both succeeded, seeds 0-2
-    assert network.verdict == "holds in sign, size differs (ours lower)"  # 0.80 against 0.875
+    # 0.80 against 0.875, on one seed; +Action has three, so its verdict is not marked
+    assert network.verdict == "holds in sign, size differs (ours lower) (1 seed)"
     assert action.verdict == "holds" and action.ours.startswith("0.80 [")

@@ -38,7 +38,22 @@ def test_reproduce_writes_tables_and_figures(tmp_path):
         assert math.isnan(row["success_rate_sd"]) == (row["seeds"] == 1), name
     ablation = read_table("table3_ablation_general_dense", tmp_path)
     assert list(read_table("table3_seeds_ablation_general_dense", tmp_path)) == list(ablation)
+    _tables_only_rebuilds_the_scenes_a_folder_holds(tmp_path)
     _a_second_run_takes_the_extra_seeds_from_the_first(tmp_path)
+
+
+def _tables_only_rebuilds_the_scenes_a_folder_holds(folder):
+    """A results folder of one scene (a campaign part-way) rebuilds as written; none is an error."""
+    from mibe_lab.tables import rewrite_tables
+
+    written = {p.name: p.read_text() for p in folder.glob("*") if p.suffix in (".md", ".csv")}
+    rewrite_tables(folder)
+    assert {p.name: p.read_text() for p in folder.glob("*") if p.suffix in (".md", ".csv")} == written
+    with pytest.raises(FileNotFoundError, match="metrics_dense.json; `mibe-lab reproduce"):
+        rewrite_tables(folder, ("dense",))
+    (folder / "empty").mkdir()
+    with pytest.raises(FileNotFoundError, match="no metrics_<scene>.json"):
+        rewrite_tables(folder / "empty")
 
 
 def _a_second_run_takes_the_extra_seeds_from_the_first(first):
@@ -172,3 +187,58 @@ def test_shielded_rows_are_opt_in_and_report_the_shield(tmp_path):
     job, records, metrics = evaluate_job(Job("general_dense", "orca", shield=True), 3)
     assert job.label == "orca (shield)" and len(records.outcome) == 3
     assert 0.0 <= float(metrics["override_fraction"]) <= 1.0 and float(metrics["shield_ms_per_call"]) > 0
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_campaign_results_come_from_campaign_checkpoints(scene, monkeypatch):
+    """The campaign's tables so far (``data/campaign/results``) match its checkpoints.
+
+    The campaign ships runs one by one, so its results may lack rows; every row they hold must be
+    of the checkpoint shipped now (same weights), and its first batch must re-evaluate exactly.
+    """
+    import json
+
+    from mibe_lab import settings
+    from mibe_lab.reproduce import checkpoint_sha
+
+    folder = settings.CAMPAIGN_DIR / "results"
+    path, metrics_path = folder / f"episodes_{scene}.csv", folder / f"metrics_{scene}.json"
+    if not path.exists():
+        pytest.skip(f"the campaign has no {scene} results yet")
+    monkeypatch.setattr(settings, "DATA_DIR", settings.CAMPAIGN_DIR)
+    metrics = json.loads(metrics_path.read_text())
+    stored: dict[str, list] = {}
+    for r in csv.DictReader(path.open()):
+        stored.setdefault(r["method"], []).append((int(r["seed"]), r["outcome"], r["time"]))
+    jobs = {j.label: j for j in plan_jobs(scene)}
+    assert set(stored) <= set(jobs), f"rows without a campaign checkpoint: {set(stored) - set(jobs)}"
+    for label in stored:
+        job = jobs[label]
+        if job.checkpoint is not None:
+            assert metrics[label]["checkpoint_sha"] == checkpoint_sha(job.checkpoint), (
+                f"{label}: the campaign's {scene} results are of older weights; "
+                "regenerate them (MIBE_LAB_DATA=data/campaign mibe-lab reproduce)"
+            )
+        _, rec, _ = evaluate_job(job, BATCH)
+        mine = [(int(s), o, f"{t:.2f}") for s, o, t in zip(rec.seeds, rec.outcome, rec.time, strict=True)]
+        assert mine == stored[label][:BATCH], label
+
+
+def test_cli_reproduce_scenes(monkeypatch, tmp_path, capsys):
+    """``--scenes`` picks what is evaluated; with ``--tables-only`` what is rebuilt; others are refused."""
+    from mibe_lab import reproduce as rp
+    from mibe_lab import tables
+    from mibe_lab.cli import main
+
+    seen = {}
+    monkeypatch.setattr(rp, "reproduce", lambda out, **kw: seen.update(kw, out=out))
+    assert main(["reproduce", "--out", str(tmp_path), "--scenes", "general_dense", "crowdnav_classic"]) == 0
+    assert seen["scenes"] == ("general_dense", "crowdnav_classic") and seen["out"] == tmp_path
+    rebuilt = []
+    monkeypatch.setattr(tables, "rewrite_tables", lambda folder, scenes=None: rebuilt.append(scenes))
+    main(["reproduce", "--tables-only", "--out", str(tmp_path)])
+    main(["reproduce", "--tables-only", "--out", str(tmp_path), "--scenes", "dense"])
+    assert rebuilt == [None, ("dense",)]  # default: every scene the folder holds
+    with pytest.raises(SystemExit):
+        main(["reproduce", "--scenes", "street"])
+    assert "invalid choice: 'street'" in capsys.readouterr().err
