@@ -16,6 +16,11 @@ gain claims are *paired*: method A's training seed k meets method B's seed k on 
 ``paired_bootstrap`` resamples the seeds, then the crowds within each drawn seed (hierarchical).
 Navigation times pair only the crowds where both runs succeeded; each claim says how many seeds
 and pairs it used. ORCA, not trained, meets every seed of the other method with its one run.
+With two or more seeds the interval is widened, where needed, to cover the t interval over the
+seeds' mean differences (``paired_interval``, ``seed_interval``): a percentile bootstrap over
+three seeds covers a true difference far less often than 95% of the time (about three times in
+four when the seeds' true differences spread like the crowds'), since three seeds resample into
+only 10 distinct sets.
 A paired verdict that rests on one training seed is marked ``(1 seed)``: with one run per method
 the bootstrap can resample only the test crowds, so the interval says how those trained networks
 compare and leaves out the spread between training runs, which the verdict may not survive.
@@ -169,6 +174,42 @@ def paired_differences(
     return out
 
 
+T_975 = (
+    *(12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228),
+    *(2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086),
+    *(2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042),
+)
+"""Student's t 97.5% quantiles for 1-30 degrees of freedom (three decimals)."""
+
+
+def t_975(df: int) -> float:
+    """Student's t 97.5% quantile for ``df`` >= 1 degrees of freedom.
+
+    The table ``T_975`` up to 30; beyond it the Cornish-Fisher expansion around the normal quantile
+    (within 0.001 of the exact value from 30 degrees of freedom on).
+    """
+    if df < 1:
+        raise ValueError(f"df={df}; allowed: an integer >= 1")
+    if df <= len(T_975):
+        return T_975[df - 1]
+    z = 1.959964
+    return z + (z**3 + z) / (4 * df) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * df**2)
+
+
+def seed_interval(diffs: Sequence[np.ndarray]) -> tuple[float, float]:
+    """95% t interval of the mean over training seeds of each seed's mean paired difference.
+
+    The training seeds are the independent units of a comparison between methods: each seed's mean
+    over its crowds is one observation, and the interval has k - 1 degrees of freedom for k seeds
+    with pairs. nan with fewer than two.
+    """
+    means = np.array([np.mean(d) for d in diffs if len(d)])
+    if len(means) < 2:
+        return float("nan"), float("nan")
+    half = t_975(len(means) - 1) * means.std(ddof=1) / np.sqrt(len(means))
+    return float(means.mean() - half), float(means.mean() + half)
+
+
 @dataclass(frozen=True)
 class Paired:
     """A paired comparison: estimate, 95% interval, seeds and pairs it used."""
@@ -189,11 +230,24 @@ def _seeds(k: int) -> str:
     return f"{k} seed" if k == 1 else f"{k} seeds"
 
 
+def paired_interval(diffs: Sequence[np.ndarray], draws: int = BOOTSTRAP) -> tuple[float, tuple[float, float]]:
+    """``paired_bootstrap``'s estimate and interval, widened to cover ``seed_interval`` as well.
+
+    With one seed that is the bootstrap over crowds; with two or more the t interval over the
+    seeds' means keeps a comparison of few seeds from claiming more than they show.
+    """
+    estimate, (lo, hi) = paired_bootstrap(diffs, draws=draws)
+    t_lo, t_hi = seed_interval(diffs)
+    if not np.isnan(t_lo):
+        lo, hi = min(lo, t_lo), max(hi, t_hi)
+    return estimate, (lo, hi)
+
+
 def paired(episodes: dict, runs_a: dict[int, str], runs_b: dict[int, str], metric: str) -> Paired:
-    """``paired_differences`` of A - B, bootstrapped with ``paired_bootstrap``."""
-    diffs = paired_differences(episodes, runs_a, runs_b, metric)
-    estimate, interval = paired_bootstrap(list(diffs.values()))
-    used = [d for d in diffs.values() if len(d)]
+    """``paired_differences`` of A - B with ``paired_interval``'s estimate and interval."""
+    diffs = list(paired_differences(episodes, runs_a, runs_b, metric).values())
+    estimate, interval = paired_interval(diffs)
+    used = [d for d in diffs if len(d)]
     return Paired(estimate, interval, len(used), sum(len(d) for d in used))
 
 

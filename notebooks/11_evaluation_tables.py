@@ -137,9 +137,11 @@ for job in [j for j in plan_jobs("general_dense") if j.planning is None and "_se
 # `mibe_lab.comparison` checks each claim the paper makes in words against these tables, with
 # intervals. Comparisons between methods are *paired*: seed k of one method against seed k of the
 # other on the same test crowds (times only where both succeeded), with a bootstrap that resamples
-# the seeds, then the crowds within each; every claim says how many seeds and pairs it used. A
-# decided verdict that rests on one training seed is marked *(1 seed)*: the bootstrap can then
-# resample only the crowds, so it compares those two trained networks, not the two methods.
+# the seeds, then the crowds within each, widened with two or more seeds to the t interval over the
+# seeds' means (three seeds are too few for a bootstrap alone); every claim says how many seeds and
+# pairs it used. A decided verdict that rests on one training seed is marked *(1 seed)*: the
+# bootstrap can then resample only the crowds, so it compares those two trained networks, not the
+# two methods.
 # `data/results/comparison.md` discusses where and why we differ.
 
 # %%

@@ -76,7 +76,8 @@ plot_metric_bars(table4, keys=("success_rate", "nav_time", "safe_rate"), title="
 # ## The paper's ablation claims, checked
 # The paper reports how much each cumulative step shortens the navigation time. Our gain is the
 # mean paired difference of the two rows' navigation times on the test crowds both solved (seed k
-# against seed k), with a bootstrap interval that resamples seeds, then crowds. A verdict on one
+# against seed k), with a bootstrap interval that resamples seeds, then crowds (with two or more
+# seeds widened to the t interval over the seeds' means). A verdict on one
 # training seed is marked *(1 seed)*: it compares two trained networks, and another seed may undo it.
 
 # %%

@@ -63,6 +63,66 @@ def test_paired_bootstrap_resamples_the_seeds():
     assert 0 < one_seed[1][0] < 1 / 3 < one_seed[1][1] < 0.6
 
 
+def test_t_975_table_and_expansion():
+    from mibe_lab.comparison import T_975, t_975
+
+    assert t_975(1) == 12.706 and t_975(2) == 4.303 and t_975(30) == 2.042
+    # the expansion joins the table, and tends to the normal 1.960
+    assert abs(t_975(31) - 2.040) < 0.001 and abs(t_975(60) - 2.000) < 0.001
+    assert abs(t_975(120) - 1.980) < 0.001 and 1.96 < t_975(10_000) < 1.9603
+    assert list(T_975) == sorted(T_975, reverse=True)
+    with pytest.raises(ValueError, match="df=0"):
+        t_975(0)
+
+
+def test_seed_interval_by_hand():
+    """Seed means 1, 2, 3: mean 2, sd 1, half-width 4.303 / sqrt(3) = 2.4843."""
+    from mibe_lab.comparison import seed_interval
+
+    seeds = [np.array([0.5, 1.5]), np.array([2.0, 2.0, 2.0]), np.array([3.0])]
+    lo, hi = seed_interval(seeds)
+    assert lo == pytest.approx(2 - 4.303 / np.sqrt(3)) and hi == pytest.approx(2 + 4.303 / np.sqrt(3))
+    assert np.isnan(seed_interval([np.ones(5)])[0])  # one seed: no spread between seeds to measure
+    assert seed_interval([np.ones(5), np.zeros(0), np.ones(3)]) == (1.0, 1.0)  # empty seeds left out
+
+
+def test_paired_intervals_cover_a_true_zero_95_percent_of_the_time_over_three_seeds():
+    """The oracle: each seed's true difference drawn around 0 (sd 1.0 s between seeds), 200 crowds
+    each with noise sd 1.0 s. The bootstrap alone covers 0 in about 72% of 300 trials; widened to
+    the seeds' t interval (exact 95% coverage) it covers it at 95% within the trials' binomial
+    noise (sd 1.3%)."""
+    from mibe_lab.comparison import paired_bootstrap, paired_interval
+
+    rng = np.random.default_rng(7)
+    boot = widened = 0
+    trials = 300
+    for _ in range(trials):
+        diffs = [rng.normal(rng.normal(0.0, 1.0), 1.0, 200) for _ in range(3)]
+        _, (lo, hi) = paired_bootstrap(diffs, draws=200)
+        boot += lo <= 0 <= hi
+        _, (lo, hi) = paired_interval(diffs, draws=200)
+        widened += lo <= 0 <= hi
+    assert boot / trials < 0.85
+    assert widened / trials >= 0.925
+
+
+def test_paired_widens_the_bootstrap_to_the_seeds_t_interval():
+    from mibe_lab.comparison import paired
+
+    # seeds' mean differences 1, 2, 3 s on every crowd: the bootstrap gives [1, 3], the t interval
+    # 2 -+ 4.303 / sqrt(3)
+    episodes, runs_a, runs_b = {}, {}, {}
+    for k, shift in enumerate((1.0, 2.0, 3.0)):
+        runs_a[k], runs_b[k] = f"a{k}", f"b{k}"
+        episodes[f"a{k}"] = _episodes(["success"] * 20, [10.0 + shift] * 20)
+        episodes[f"b{k}"] = _episodes(["success"] * 20, [10.0] * 20)
+    result = paired(episodes, runs_a, runs_b, "time")
+    assert result.estimate == pytest.approx(2.0) and (result.seeds, result.pairs) == (3, 60)
+    assert result.interval == pytest.approx((2 - 4.303 / np.sqrt(3), 2 + 4.303 / np.sqrt(3)))
+    one = paired(episodes, {0: "a0"}, {0: "b0"}, "time")
+    assert one.interval == (1.0, 1.0)  # one seed: the bootstrap over crowds, nothing to widen
+
+
 def _episodes(outcomes, times, first_crowd=2_000_000):
     return [
         {"seed": first_crowd + i, "outcome": o, "time": float(t), "min_separation": 0.1}
