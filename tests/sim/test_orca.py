@@ -181,12 +181,27 @@ def f32s(lo, hi):
     return st.floats(float(F32(lo)), float(F32(hi)), width=32)
 
 
+SIDES = (0.7, 1.5, 3.0, 8.0)
+RADII = tuple(float(F32(r)) for r in (0.25, 0.3, 0.45))
+
+
+def grid_points(side):
+    """The coarse grid of a box, rounded to float32 as the arrays store it (0.7 * 0.5 is not one)."""
+    return [float(F32(x * side)) for x in (-0.5, -0.25, 0.0, 0.25, 0.5)]
+
+
+def test_sampled_constants_are_float32_values():
+    """Hypothesis refuses an array element that float32 would change (-0.35, 0.3) since 6.175."""
+    for value in [v for side in SIDES for v in grid_points(side)] + list(RADII):
+        assert float(F32(value)) == value
+
+
 @st.composite
 def oracle_scenes(draw):
     """1-30 agents, coordinates on a coarse grid (ties, coincident agents) or free in a box."""
     n = draw(st.integers(1, 30))
-    side = draw(st.sampled_from([0.7, 1.5, 3.0, 8.0]))
-    grid = st.sampled_from([-0.5, -0.25, 0.0, 0.25, 0.5]).map(lambda x: x * side)
+    side = draw(st.sampled_from(SIDES))
+    grid = st.sampled_from(grid_points(side))
     coord = st.one_of(grid, f32s(-side / 2, side / 2))
     vmax = draw(hnp.arrays(F32, n, elements=f32s(0.6, 1.4)))
     speed = f32s(-2.8, 2.8)  # up to twice the largest max speed
@@ -194,7 +209,7 @@ def oracle_scenes(draw):
         pos=draw(hnp.arrays(F32, (n, 2), elements=coord)),
         vel=draw(hnp.arrays(F32, (n, 2), elements=st.one_of(st.just(0.0), speed))),
         pref=draw(hnp.arrays(F32, (n, 2), elements=f32s(-1.5, 1.5))),
-        radii=draw(hnp.arrays(F32, n, elements=st.sampled_from([0.25, 0.3, 0.45]) | f32s(0.25, 0.45))),
+        radii=draw(hnp.arrays(F32, n, elements=st.sampled_from(RADII) | f32s(0.25, 0.45))),
         vmax=vmax,
         params=dict(
             dt=draw(st.sampled_from([0.1, 0.25, 0.5])),
