@@ -14,7 +14,7 @@ import jupytext
 import nbformat
 import pytest
 
-from mibe_lab.viz.notebook import RUN_METADATA, strip_run_metadata
+from mibe_lab.viz.notebook import RUN_METADATA, RUN_NOTEBOOK_METADATA, strip_run_metadata
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 IPYNB = sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))
@@ -58,7 +58,7 @@ def test_no_stray_py_files():
 def test_no_run_metadata(path):
     notebook = json.loads(path.read_text(encoding="utf-8"))
     assert not strip_run_metadata(notebook), (
-        f"{path.name} stores cell run metadata ({', '.join(RUN_METADATA)}): {FIX}"
+        f"{path.name} stores run metadata ({', '.join(RUN_METADATA + RUN_NOTEBOOK_METADATA)}): {FIX}"
     )
 
 
@@ -77,4 +77,12 @@ def test_strip_run_metadata():
     notebook = {"cells": [{"metadata": {"execution": {"a": 1}, "tags": ["x"]}}, {"metadata": {}}]}
     assert strip_run_metadata(notebook)
     assert notebook["cells"][0]["metadata"] == {"tags": ["x"]}
+    assert not strip_run_metadata(notebook)
+
+
+def test_strip_run_metadata_drops_stored_widget_state():
+    state = {"application/vnd.jupyter.widget-state+json": {"state": {}, "version_major": 2}}
+    notebook = {"metadata": {"kernelspec": {"name": "python3"}, "widgets": state}, "cells": []}
+    assert strip_run_metadata(notebook)
+    assert notebook["metadata"] == {"kernelspec": {"name": "python3"}}
     assert not strip_run_metadata(notebook)

@@ -6,7 +6,8 @@ a notebook's stored outputs shrink several times (the 13 notebooks stay under 2 
 ``tests/test_notebook_sources.py``).
 
 ``python -m mibe_lab.viz.notebook strip notebooks/*.ipynb`` removes what changes on every run
-without meaning anything (cell execution timings); ``make notebooks-sync`` runs it after
+without meaning anything (cell execution timings, and the widget state an executed notebook
+stores); ``make notebooks-sync`` runs it after
 ``jupytext --sync``. A file is rewritten only when something was removed.
 """
 
@@ -22,6 +23,9 @@ from typing import Any
 
 RUN_METADATA = ("execution", "ExecuteTime", "collapsed_timing")
 """Cell metadata keys that only record when and how long a cell ran."""
+RUN_NOTEBOOK_METADATA = ("widgets",)
+"""Notebook metadata keys written by a run: ``nbconvert --execute`` stores every widget's state
+under fresh ids each run (tens of kB per notebook); a live kernel rebuilds the widgets anyway."""
 COMPACT_DPI = 80
 """Inline figures' resolution: 80 px per inch keeps 8-pt labels legible."""
 
@@ -54,8 +58,15 @@ def compact_figures(dpi: float = COMPACT_DPI, colors: int = 256) -> None:
 
 
 def strip_run_metadata(notebook: dict[str, Any]) -> bool:
-    """Remove ``RUN_METADATA`` from every cell of a notebook (its JSON dict); True if any was there."""
+    """Remove run metadata from a notebook (its JSON dict); True if any was there.
+
+    ``RUN_METADATA`` goes from every cell, ``RUN_NOTEBOOK_METADATA`` from the notebook's own.
+    """
     changed = False
+    for key in RUN_NOTEBOOK_METADATA:
+        if key in notebook.get("metadata", {}):
+            del notebook["metadata"][key]
+            changed = True
     for cell in notebook.get("cells", []):
         for key in RUN_METADATA:
             if key in cell.get("metadata", {}):
