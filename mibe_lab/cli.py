@@ -142,6 +142,8 @@ def _reproduce(args: argparse.Namespace) -> int:
             shield=args.shield,
             all_seeds=args.all_seeds,
             scenes=tuple(args.scenes),
+            stored=Path(args.out) if args.only_new else None,
+            only_new=args.only_new,
         )
     except ConnectionError as error:  # an unreachable --address
         print(f"mibe-lab: error: {error}", file=sys.stderr)
@@ -279,6 +281,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="evaluate the extra training seeds' checkpoints too (default: take their "
         "rows from data/results where the weights are unchanged)",
+    )
+    rp.add_argument(
+        "--only-new",
+        action="store_true",
+        help="evaluate only the checkpoints whose rows --out does not hold for the same weights "
+        "(a campaign's results as its runs ship); the reused rows the figures show re-run "
+        "their first batch, which must repeat the stored outcomes",
     )
     rp.add_argument(
         "--tables-only",

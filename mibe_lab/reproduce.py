@@ -243,6 +243,53 @@ def run_jobs(
     return results
 
 
+def _figure_jobs(scenes: tuple[str, ...]) -> list[Job]:
+    """The rows whose ``FIGURE_CASE`` episode the figures draw (Figs. 7-9)."""
+    jobs = [Job(scene, n) for scene in scenes for n in available_methods(scene)]
+    jobs += [
+        Job(s, n, planning)
+        for s in scenes
+        for n, planning in (("mibe_plain_position", False), ("mibe", True))
+    ]
+    return list(dict.fromkeys(jobs))
+
+
+def _with_drawn_paths(
+    reused: dict[Job, tuple[EpisodeRecords, dict[str, Any]]],
+    first_batches: dict[Job, tuple[EpisodeRecords, dict[str, Any]]],
+) -> dict[Job, tuple[EpisodeRecords, dict[str, Any]]]:
+    """Stored rows given the drawn episode's path from a re-run first batch that repeats them.
+
+    Raises:
+        RuntimeError: a first batch's outcomes or times differ from the stored ones.
+    """
+    out = {}
+    for job, (fresh, _) in first_batches.items():
+        records, metrics = reused[job]
+        n = len(fresh.seeds)
+        same = (
+            list(fresh.seeds) == list(records.seeds[:n])
+            and list(fresh.outcome) == list(records.outcome[:n])
+            and [f"{t:.2f}" for t in fresh.time] == [f"{t:.2f}" for t in records.time[:n]]
+        )
+        if not same:
+            raise RuntimeError(
+                f"{job.scene} {job.label}: its first {n} episodes no longer repeat the stored ones; "
+                "the simulator or the policy changed since they were written: evaluate every row "
+                "(reproduce without --only-new)"
+            )
+        out[job] = (
+            replace(
+                records,
+                robot_path=fresh.robot_path,
+                human_path=fresh.human_path,
+                turning_points=fresh.turning_points,
+            ),
+            metrics,
+        )
+    return out
+
+
 def reproduce(
     out: Path,
     episodes: int = 500,
@@ -253,14 +300,24 @@ def reproduce(
     shield: bool = False,
     all_seeds: bool = False,
     stored: Path | None = None,
+    only_new: bool = False,
 ) -> dict:
     """Evaluate every shipped checkpoint on ``scenes``; print and write the tables and figures.
 
     The extra training seeds' rows (``is_seed_copy``) are taken from ``stored`` (default
     ``data/results``) where it holds them for the same weights and episodes (``stored_evaluations``),
     so that the main job stays quick as seeds accumulate; ``all_seeds=True`` evaluates every one.
-    Every seed-0 row is always evaluated (``tests/test_reproduce.py`` checks them against the
-    shipped outcomes).
+    Every seed-0 row is evaluated (``tests/test_reproduce.py`` checks them against the shipped
+    outcomes), unless ``only_new=True``: then every checkpoint row ``stored`` holds for the same
+    weights is taken from it, and only new or changed checkpoints (and ORCA) run in full. A
+    campaign's results folder grows this way as its runs ship. The figures still need the drawn
+    episode's path, so each reused row they show re-runs its first batch (``BATCH`` episodes),
+    which must repeat the stored outcomes.
+
+    Raises:
+        ValueError: ``all_seeds`` and ``only_new`` together, or an unknown scene.
+        RuntimeError: ``only_new`` and a reused row's first batch differs from its stored outcomes
+            (the simulator or a policy changed since ``stored`` was written: evaluate everything).
 
     Returns ``{scene: {row: metrics}}`` for the main tables and ``{"<scene>/ablation": ...}``
     for the ablation tables.
@@ -274,24 +331,28 @@ def reproduce(
     unknown = [s for s in scenes if s not in SCENES]
     if unknown:
         raise ValueError(f"unknown scenes {unknown}; allowed: {SCENES}")
+    if all_seeds and only_new:
+        raise ValueError("all_seeds=True evaluates every row and only_new=True reuses them: pick one")
     out.mkdir(parents=True, exist_ok=True)
     all_jobs = [job for scene in scenes for job in plan_jobs(scene, shield)]
     start = time.perf_counter()
-    reused = (
-        {}
-        if all_seeds
-        else stored_evaluations(
-            [j for j in all_jobs if is_seed_copy(j)], episodes, Path(stored or results_dir())
-        )
-    )
+    candidates = all_jobs if only_new else [j for j in all_jobs if is_seed_copy(j)]
+    reused = {} if all_seeds else stored_evaluations(candidates, episodes, Path(stored or results_dir()))
     if reused:
+        kind = "checkpoint" if only_new else "extra-seed"
+        again = "without --only-new" if only_new else "--all-seeds"
         print(
-            f"{len(reused)} extra-seed rows taken from {stored or results_dir()} (same weights and "
-            "episodes; --all-seeds evaluates them again)"
+            f"{len(reused)} {kind} rows taken from {stored or results_dir()} (same weights and "
+            f"episodes; {again} evaluates them again)"
         )
     results = run_jobs(
         [j for j in all_jobs if j not in reused], episodes, jobs, backend=backend, address=address
     )
+    drawn = [j for j in _figure_jobs(scenes) if j in reused]
+    if drawn:
+        print(f"the first batch of {len(drawn)} reused rows, for the figures:")
+        first = run_jobs(drawn, min(BATCH, episodes), jobs, backend=backend, address=address)
+        reused.update(_with_drawn_paths(reused, first))
     results.update(reused)
     for job, (_, metrics) in results.items():
         metrics.update(run_budget(job.scene, job.label))

@@ -40,6 +40,7 @@ def test_reproduce_writes_tables_and_figures(tmp_path):
     assert list(read_table("table3_seeds_ablation_general_dense", tmp_path)) == list(ablation)
     _tables_only_rebuilds_the_scenes_a_folder_holds(tmp_path)
     _a_second_run_takes_the_extra_seeds_from_the_first(tmp_path)
+    _only_new_evaluates_only_what_the_folder_lacks(tmp_path)
 
 
 def _tables_only_rebuilds_the_scenes_a_folder_holds(folder):
@@ -89,6 +90,50 @@ def _a_second_run_takes_the_extra_seeds_from_the_first(first):
         assert rp.stored_evaluations(seeds, 4, first) == {}
     finally:
         rp.checkpoint_sha = real_sha
+
+
+def _only_new_evaluates_only_what_the_folder_lacks(first):
+    """``only_new``: unchanged checkpoints are read back (the drawn ones re-run a first batch that
+    must repeat the stored outcomes), ORCA runs in full, and the tables come out the same."""
+    import shutil
+
+    from mibe_lab import reproduce as rp
+
+    folder = first / "only_new"
+    shutil.copytree(first, folder, ignore=shutil.ignore_patterns("second", "only_new", "empty", "*.png"))
+    evaluated = []
+    real = rp.evaluate_job
+    try:
+        rp.evaluate_job = lambda job, episodes: evaluated.append((job, episodes)) or real(job, episodes)
+        reproduce(folder, episodes=4, scenes=("general_dense",), stored=folder, only_new=True)
+    finally:
+        rp.evaluate_job = real
+    full = [job.label for job, _ in evaluated if job.checkpoint is None]
+    assert full == ["orca"]
+    drawn = {job for job, _ in evaluated if job.checkpoint is not None}
+    assert drawn == {j for j in rp._figure_jobs(("general_dense",)) if j.checkpoint is not None} - {
+        Job("general_dense", "mibe", True)  # the same evaluation as Job("general_dense", "mibe")
+    }
+    assert (folder / "fig7_general_dense.png").stat().st_size > 0
+    for name in (
+        "table1_general_dense.csv",
+        "table3_ablation_general_dense.csv",
+        "episodes_general_dense.csv",
+    ):
+        assert (folder / name).read_text() == (first / name).read_text(), name
+    with pytest.raises(ValueError, match="pick one"):
+        reproduce(folder, episodes=4, scenes=("general_dense",), all_seeds=True, only_new=True)
+    # a stored outcome that its checkpoint no longer repeats: refused, naming the row
+    path = folder / "episodes_general_dense.csv"
+    rows = list(csv.DictReader(path.open()))
+    sarl = next(r for r in rows if r["method"] == "sarl")
+    sarl["outcome"] = "timeout" if sarl["outcome"] != "timeout" else "success"
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    with pytest.raises(RuntimeError, match="general_dense sarl: its first 4 episodes no longer repeat"):
+        reproduce(folder, episodes=4, scenes=("general_dense",), stored=folder, only_new=True)
 
 
 def test_shipped_tables_rebuild_from_the_stored_outputs(tmp_path):
@@ -225,7 +270,9 @@ def test_campaign_results_come_from_campaign_checkpoints(scene, monkeypatch):
 
 
 def test_cli_reproduce_scenes(monkeypatch, tmp_path, capsys):
-    """``--scenes`` picks what is evaluated; with ``--tables-only`` what is rebuilt; others are refused."""
+    """``--scenes`` picks what is evaluated; with ``--tables-only`` what is rebuilt; others are refused.
+
+    ``--only-new`` reuses the rows of the folder it writes."""
     from mibe_lab import reproduce as rp
     from mibe_lab import tables
     from mibe_lab.cli import main
@@ -234,6 +281,9 @@ def test_cli_reproduce_scenes(monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(rp, "reproduce", lambda out, **kw: seen.update(kw, out=out))
     assert main(["reproduce", "--out", str(tmp_path), "--scenes", "general_dense", "crowdnav_classic"]) == 0
     assert seen["scenes"] == ("general_dense", "crowdnav_classic") and seen["out"] == tmp_path
+    assert seen["only_new"] is False and seen["stored"] is None  # the main job: seed-0 rows live
+    assert main(["reproduce", "--out", str(tmp_path), "--only-new"]) == 0
+    assert seen["only_new"] is True and seen["stored"] == tmp_path  # reused from the folder it rewrites
     rebuilt = []
     monkeypatch.setattr(tables, "rewrite_tables", lambda folder, scenes=None: rebuilt.append(scenes))
     main(["reproduce", "--tables-only", "--out", str(tmp_path)])
