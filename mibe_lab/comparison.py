@@ -210,6 +210,28 @@ def seed_interval(diffs: Sequence[np.ndarray]) -> tuple[float, float]:
     return float(means.mean() - half), float(means.mean() + half)
 
 
+def seeds_to_resolve(gap: float, sd: float, limit: int = 1000) -> int | None:
+    """Training seeds that resolve a true difference ``gap`` when seeds' mean differences spread by ``sd``.
+
+    The smallest k >= 2 whose ``seed_interval`` half-width, t(k - 1) * sd / sqrt(k), is below
+    ``|gap|``: with that many seeds an interval centred on the true gap excludes 0 (a planning
+    figure, not a power calculation). None when no k up to ``limit`` does (``gap`` 0 among them).
+
+    Raises:
+        ValueError: ``gap`` not finite, ``sd`` negative or not finite, or ``limit`` < 2.
+    """
+    if not np.isfinite(gap):
+        raise ValueError(f"gap={gap!r}; must be a finite number")
+    if not (np.isfinite(sd) and sd >= 0):
+        raise ValueError(f"sd={sd!r}; must be a finite number >= 0")
+    if limit < 2:
+        raise ValueError(f"limit={limit!r}; must be >= 2")
+    for k in range(2, limit + 1):
+        if t_975(k - 1) * sd / np.sqrt(k) < abs(gap):
+            return k
+    return None
+
+
 @dataclass(frozen=True)
 class Paired:
     """A paired comparison: estimate, 95% interval, seeds and pairs it used."""

@@ -149,6 +149,31 @@ for job in [j for j in plan_jobs("general_dense") if j.planning is None and "_se
 display(Markdown(claims_markdown()))
 
 # %% [markdown]
+# ## How many seeds would settle a claim?
+# With k training seeds the interval of a paired comparison is at least the t interval over the k
+# seeds' mean differences: half-width $t_{0.975}(k-1)\,s/\sqrt{k}$, where $s$ is the standard
+# deviation of those means across seeds. A true gap $g$ is resolved once the half-width is below
+# $|g|$ (`comparison.seeds_to_resolve`). Below, $s$ is measured on the two methods with three seeds
+# (MIBE-DRL minus SG-DQN, navigation time on the crowds both solved), then applied to the paper's
+# gains.
+
+# %%
+import numpy as np
+
+from mibe_lab.comparison import paired_differences, seed_runs, seeds_to_resolve
+
+episodes = read_episodes("general_dense")
+diffs = paired_differences(episodes, seed_runs(episodes, "general_dense", "mibe"),
+                           seed_runs(episodes, "general_dense", "sg_dqn"), "time")
+means = np.array([d.mean() for d in diffs.values()])
+s = means.std(ddof=1) if len(means) > 1 else float("nan")
+print("per-seed mean difference (s):", np.round(means, 2), f"-> spread s = {s:.2f} s")
+for claim, gap in (("+Network, general_dense", 0.693), ("+Network, dense", 0.875),
+                   ("+Reward, dense", 0.194), ("+Action, dense", 0.788), ("a 2.5 s gap", 2.5)):
+    k = seeds_to_resolve(gap, s) if np.isfinite(s) else None
+    print(f"{claim:26s} {gap:5.3f} s: {'more than 1000' if k is None else k} seeds")
+
+# %% [markdown]
 # ## Summary
 # * Tables 1-2 score every method on the same 500 test crowds per scene: rates with 95% Wilson
 #   intervals, navigation time with the interval of its mean, the safety rate over steps and the
@@ -159,6 +184,8 @@ display(Markdown(claims_markdown()))
 #   than that spread is not a finding.
 # * `mibe_lab.comparison` checks the paper's claims with intervals; `data/results/comparison.md`
 #   discusses where we differ.
+# * At the spread between seeds measured here, sub-second gains need many more seeds than three:
+#   more seeds are the first thing that would separate the methods.
 #
 # ## Exercises
 # 1. **A per-episode safety rate.** The safety rate's interval is narrow because it counts steps, and

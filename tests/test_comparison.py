@@ -273,3 +273,21 @@ def test_ablation_gain_is_paired_and_says_how(tmp_path):
     # 0.80 against 0.875, on one seed; +Action has three, so its verdict is not marked
     assert network.verdict == "holds in sign, size differs (ours lower) (1 seed)"
     assert action.verdict == "holds" and action.ours.startswith("0.80 [")
+
+
+def test_seeds_to_resolve_by_hand():
+    from mibe_lab.comparison import seeds_to_resolve
+
+    # sd 1 s: 3 seeds give a half-width of 4.303 / sqrt(3) = 2.484 s, 2 seeds 12.706 / sqrt(2) = 8.98 s
+    assert seeds_to_resolve(2.5, 1.0) == 3
+    assert seeds_to_resolve(2.4, 1.0) == 4  # 3.182 / 2 = 1.591
+    assert seeds_to_resolve(-2.5, 1.0) == 3  # the sign does not matter
+    # the published +Network gain: 10 seeds give 2.262 / sqrt(10) = 0.715, 11 give 2.228 / sqrt(11) = 0.672
+    assert seeds_to_resolve(0.693, 1.0) == 11
+    assert seeds_to_resolve(0.5, 0.0) == 2  # seeds that agree exactly: two suffice
+    assert seeds_to_resolve(0.0, 1.0) is None and seeds_to_resolve(0.01, 1.0, limit=50) is None
+    for bad in ({"gap": float("nan"), "sd": 1.0}, {"gap": 1.0, "sd": -1.0}, {"gap": 1.0, "sd": float("inf")}):
+        with pytest.raises(ValueError, match="must be"):
+            seeds_to_resolve(**bad)
+    with pytest.raises(ValueError, match="limit=1"):
+        seeds_to_resolve(1.0, 1.0, limit=1)
