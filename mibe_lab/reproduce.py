@@ -23,7 +23,9 @@ figures ``fig7_general_dense.png``, ``fig8_dense.png`` (one test case, every met
 
 from __future__ import annotations
 
+import shutil
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
 from multiprocessing import get_context
@@ -51,6 +53,10 @@ from mibe_lab.train.methods import shipped_base
 
 __all__ = ["BATCH", "Job", "evaluate_job", "plan_jobs", "reproduce", "rewrite_tables", "run_jobs"]
 
+JOURNAL = "unfinished"
+"""Sub-folder of a results folder that keeps each finished evaluation of a run in progress (in the
+results' own layout), so that an interrupted ``reproduce`` resumes instead of starting over; removed
+once the run has written its tables."""
 BATCH = 25
 """Episodes simulated together. Fixed, so that re-evaluating the first batch reproduces the stored
 per-episode outcomes exactly (batched matrix products may round differently at other sizes)."""
@@ -185,10 +191,12 @@ def run_jobs(
     progress: bool = True,
     backend: str = "local",
     address: str | None = None,
+    on_done: Callable[[Job, EpisodeRecords, dict[str, Any]], None] | None = None,
 ) -> dict[Job, tuple[EpisodeRecords, dict]]:
     """Evaluate ``jobs`` (``n_procs`` processes; 1 runs here), reusing equivalent evaluations.
 
-    A progress bar counts the evaluations (with its ETA) and prints one line per finished one.
+    A progress bar counts the evaluations (with its ETA) and prints one line per finished one;
+    ``on_done(job, records, metrics)`` is called as each one finishes (``reproduce`` journals it).
     ``backend="ray"`` makes each evaluation a Ray task (``mibe_lab.cluster``) on the cluster at
     ``address``, or on a local Ray with ``n_procs`` CPUs when ``address`` is None.
     """
@@ -202,6 +210,8 @@ def run_jobs(
     bar = tqdm(total=len(unique), desc="evaluations", unit="eval", disable=not progress, dynamic_ncols=True)
 
     def report(job: Job, metrics: dict[str, Any]) -> None:
+        if on_done is not None:
+            on_done(*done[-1])
         nan = float("nan")
         bar.write(
             f"{job.scene:15} {job.label:32} success {metrics.get('success_rate', nan):.3f}  "
@@ -241,6 +251,28 @@ def run_jobs(
         if job not in results and twin is not None:
             results[job] = results[twin]
     return results
+
+
+def _journal(
+    folder: Path, kept: dict[Job, tuple[EpisodeRecords, dict[str, Any]]]
+) -> Callable[[Job, EpisodeRecords, dict[str, Any]], None]:
+    """``run_jobs``'s ``on_done``: keep ``kept`` and each finished evaluation in ``folder``.
+
+    ``folder`` takes a results folder's layout (``episodes_<scene>.csv``, ``metrics_<scene>.json``,
+    rewritten atomically after every evaluation), so ``stored_evaluations`` reads it back.
+    """
+    per_scene: dict[str, dict[Job, tuple[EpisodeRecords, dict[str, Any]]]] = {}
+    for job, value in kept.items():
+        per_scene.setdefault(job.scene, {})[job] = value
+
+    def keep(job: Job, records: EpisodeRecords, metrics: dict[str, Any]) -> None:
+        rows = per_scene.setdefault(job.scene, {})
+        rows[job] = (records, dict(metrics))
+        folder.mkdir(parents=True, exist_ok=True)
+        write_episodes({j.label: r for j, (r, _) in rows.items()}, folder / f"episodes_{job.scene}.csv")
+        save_metrics({j.label: m for j, (_, m) in rows.items()}, folder / f"metrics_{job.scene}.json")
+
+    return keep
 
 
 def _figure_jobs(scenes: tuple[str, ...]) -> list[Job]:
@@ -312,7 +344,9 @@ def reproduce(
     weights is taken from it, and only new or changed checkpoints (and ORCA) run in full. A
     campaign's results folder grows this way as its runs ship. The figures still need the drawn
     episode's path, so each reused row they show re-runs its first batch (``BATCH`` episodes),
-    which must repeat the stored outcomes.
+    which must repeat the stored outcomes. Each finished evaluation is kept in ``out/unfinished``
+    (``JOURNAL``) until the tables are written, so a rerun after an interruption evaluates only
+    what had not finished.
 
     Raises:
         ValueError: ``all_seeds`` and ``only_new`` together, or an unknown scene.
@@ -345,8 +379,26 @@ def reproduce(
             f"{len(reused)} {kind} rows taken from {stored or results_dir()} (same weights and "
             f"episodes; {again} evaluates them again)"
         )
+    journal = out / JOURNAL
+    resumed = (
+        stored_evaluations([j for j in all_jobs if j not in reused], episodes, journal)
+        if journal.exists()
+        else {}
+    )
+    if resumed:
+        print(
+            f"{len(resumed)} evaluations resumed from {journal} "
+            "(an interrupted run's, same weights and episodes)"
+        )
+    reused.update(resumed)
+    print(f"finished evaluations are kept in {journal} until the tables are written: rerun to resume")
     results = run_jobs(
-        [j for j in all_jobs if j not in reused], episodes, jobs, backend=backend, address=address
+        [j for j in all_jobs if j not in reused],
+        episodes,
+        jobs,
+        backend=backend,
+        address=address,
+        on_done=_journal(journal, resumed),
     )
     drawn = [j for j in _figure_jobs(scenes) if j in reused]
     if drawn:
@@ -360,7 +412,10 @@ def reproduce(
     fig9: dict[str, tuple] = {}
     for scene in scenes:
         dt = scenario_config(scene).time_step
-        main = {n: results[Job(scene, n)] for n in available_methods(scene)}
+        late = [j.label for j in plan_jobs(scene, shield) if j not in results]
+        if late:
+            print(f"{scene}: shipped while this ran, so not in these tables: {late} (--only-new adds them)")
+        main = {n: results[Job(scene, n)] for n in available_methods(scene) if Job(scene, n) in results}
         scene_tables = write_scene_tables(
             out, scene, {j.label: results[j][1] for j in all_jobs if j.scene == scene}, episodes
         )
@@ -391,6 +446,7 @@ def reproduce(
         text = claims_markdown(out)
         (out / "claims.md").write_text(text + "\n")
         print(f"\nthe paper's claims against these tables (mibe_lab.comparison)\n{text}")
+    shutil.rmtree(journal, ignore_errors=True)
     print(
         f"\n{len(results) - len(reused)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
         f"wrote tables and figures to {out}"

@@ -208,10 +208,21 @@ def ablation_row_name(scene: str, name: str, planning: bool) -> str:
     return label + (f" = {CUMULATIVE[(name, planning)]}" if (name, planning) in CUMULATIVE else "")
 
 
+def _evaluated(labels: list[str], results: dict[str, Any]) -> list[str]:
+    """The ``labels`` that ``results`` holds, or none if it lacks the first (seed 0's row).
+
+    A checkpoint shipped after an evaluation began, or since a results folder was written, has no
+    row yet: the tables show what was evaluated (``mibe-lab reproduce --only-new`` adds the rest).
+    """
+    return [x for x in labels if x in results] if labels and labels[0] in results else []
+
+
 def _ablation_rows(results: dict[str, dict[str, Any]], scene: str) -> dict[str, dict[str, Any]]:
     rows = {}
     for name in ablation_names(scene):
         for planning in (False, True):
+            if Job(scene, name, planning).label not in results:
+                continue
             metrics = dict(results[Job(scene, name, planning).label])
             metrics.update(_switches(name, planning))
             rows[ablation_row_name(scene, name, planning)] = metrics
@@ -222,7 +233,9 @@ def _ablation_seed_rows(results: dict[str, dict[str, Any]], scene: str) -> dict[
     rows = {}
     for name, runs in ablation_seed_names(scene).items():
         for planning in (False, True):
-            labels = [Job(scene, run, planning).label for run in runs]
+            labels = _evaluated([Job(scene, run, planning).label for run in runs], results)
+            if not labels:
+                continue
             rows[ablation_row_name(scene, name, planning)] = {
                 **seed_summary(results, labels),
                 **_switches(name, planning),
@@ -249,7 +262,9 @@ def write_scene_tables(
     ``"<scene>/ablation"`` and ``"<scene>/ablation seeds"`` where the scene has them.
     """
     out.mkdir(parents=True, exist_ok=True)
-    rows = {n: metrics[Job(scene, n).label] for n in available_methods(scene)}
+    rows = {
+        n: metrics[Job(scene, n).label] for n in available_methods(scene) if Job(scene, n).label in metrics
+    }
     note = (
         ""
         if scene not in TRANSFER_FROM
@@ -259,11 +274,12 @@ def write_scene_tables(
     print(f"\n{scene}: {episodes} test episodes ({note or 'Tables 1-2'})")
     print(format_table(rows))
     tables = {scene: rows}
-    seeds = seed_names(scene)
+    seeds = {
+        m: _evaluated([Job(scene, n).label for n in names], metrics) for m, names in seed_names(scene).items()
+    }
+    seeds = {m: labels for m, labels in seeds.items() if labels}
     if seeds:
-        summaries = {
-            m: seed_summary(metrics, [Job(scene, n).label for n in names]) for m, names in seeds.items()
-        }
+        summaries = {m: seed_summary(metrics, labels) for m, labels in seeds.items()}
         write_seed_table(summaries, out / SEED_TABLES[scene], runs=metrics)
         save_metrics(summaries, out / f"seeds_{scene}.json")
         print(f"\n{scene}: over the training seeds\n{seed_markdown(summaries)}")

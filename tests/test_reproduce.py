@@ -8,7 +8,7 @@ from mibe_lab.results import SCENES, Job, read_table
 from mibe_lab.settings import DATA_DIR
 
 
-def test_reproduce_writes_tables_and_figures(tmp_path):
+def test_reproduce_writes_tables_and_figures(tmp_path, capsys):
     results = reproduce(tmp_path, episodes=4, scenes=("general_dense",))
     assert "orca" in results["general_dense"]
     for name in (
@@ -41,6 +41,8 @@ def test_reproduce_writes_tables_and_figures(tmp_path):
     _tables_only_rebuilds_the_scenes_a_folder_holds(tmp_path)
     _a_second_run_takes_the_extra_seeds_from_the_first(tmp_path)
     _only_new_evaluates_only_what_the_folder_lacks(tmp_path)
+    _an_interrupted_run_resumes_where_it_stopped(tmp_path, capsys)
+    _rows_shipped_since_are_left_out(tmp_path)
 
 
 def _tables_only_rebuilds_the_scenes_a_folder_holds(folder):
@@ -134,6 +136,70 @@ def _only_new_evaluates_only_what_the_folder_lacks(first):
         writer.writerows(rows)
     with pytest.raises(RuntimeError, match="general_dense sarl: its first 4 episodes no longer repeat"):
         reproduce(folder, episodes=4, scenes=("general_dense",), stored=folder, only_new=True)
+
+
+def _an_interrupted_run_resumes_where_it_stopped(first, capsys):
+    """Finished evaluations survive an interruption (``JOURNAL``); the rerun does only the rest."""
+    from mibe_lab import reproduce as rp
+
+    folder, nowhere = first / "interrupted", first / "nothing_stored"
+    real = rp.evaluate_job
+    calls = []
+
+    def interrupted_after_three(job, episodes):
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        calls.append(job)
+        return real(job, episodes)
+
+    try:
+        rp.evaluate_job = interrupted_after_three
+        with pytest.raises(KeyboardInterrupt):
+            reproduce(folder, episodes=4, scenes=("general_dense",), stored=nowhere)
+    finally:
+        rp.evaluate_job = real
+    journal = folder / rp.JOURNAL
+    kept = {r["method"] for r in csv.DictReader((journal / "episodes_general_dense.csv").open())}
+    assert kept == {job.label for job in calls}
+    capsys.readouterr()
+    reproduce(folder, episodes=4, scenes=("general_dense",), stored=nowhere)
+    resumed = sum(job.checkpoint is not None for job in calls)  # ORCA has no weights to match: rerun
+    assert f"{resumed} evaluations resumed from {journal}" in capsys.readouterr().out
+    assert not journal.exists()
+    for name in (
+        "table1_general_dense.csv",
+        "table3_ablation_general_dense.csv",
+        "episodes_general_dense.csv",
+    ):
+        assert (folder / name).read_text() == (first / name).read_text(), name
+
+
+def _rows_shipped_since_are_left_out(first):
+    """A checkpoint shipped after its folder was evaluated has no row yet: the tables leave it out."""
+    import json
+    import shutil
+
+    from mibe_lab.tables import rewrite_tables
+
+    folder = first / "shipped_since"
+    shutil.copytree(first / "interrupted", folder)
+    path = folder / "metrics_general_dense.json"
+    metrics = json.loads(path.read_text())
+    seeds = read_table("table1_seeds_general_dense", folder)
+    copy = next((n for n in metrics if n.startswith("mibe_seed")), None)
+    dropped = ["sarl", "mibe_plain (tree search)"] + ([copy] if copy else [])
+    path.write_text(json.dumps({k: v for k, v in metrics.items() if k not in dropped}))
+    rewrite_tables(folder)
+    assert "sarl" not in read_table("table1_general_dense", folder)
+    assert "sarl" not in read_table("table1_seeds_general_dense", folder)
+    assert not any(
+        r.startswith("mibe_plain (tree search)") for r in read_table("table3_ablation_general_dense", folder)
+    )
+    if copy:
+        assert (
+            int(read_table("table1_seeds_general_dense", folder)["mibe"]["seeds"])
+            == int(seeds["mibe"]["seeds"]) - 1
+        )
 
 
 def test_shipped_tables_rebuild_from_the_stored_outputs(tmp_path):
