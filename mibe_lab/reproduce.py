@@ -48,7 +48,13 @@ from mibe_lab.results import (
     run_budget,
     seed_names,
 )
-from mibe_lab.tables import rewrite_tables, save_figure, write_episodes, write_scene_tables
+from mibe_lab.tables import (
+    rewrite_tables,
+    save_figure,
+    stored_outcomes,
+    write_episodes,
+    write_scene_tables,
+)
 from mibe_lab.train.methods import shipped_base
 
 __all__ = ["BATCH", "Job", "evaluate_job", "plan_jobs", "reproduce", "rewrite_tables", "run_jobs"]
@@ -299,12 +305,7 @@ def _with_drawn_paths(
     for job, (fresh, _) in first_batches.items():
         records, metrics = reused[job]
         n = len(fresh.seeds)
-        same = (
-            list(fresh.seeds) == list(records.seeds[:n])
-            and list(fresh.outcome) == list(records.outcome[:n])
-            and [f"{t:.2f}" for t in fresh.time] == [f"{t:.2f}" for t in records.time[:n]]
-        )
-        if not same:
+        if stored_outcomes(fresh) != stored_outcomes(records)[:n]:
             raise RuntimeError(
                 f"{job.scene} {job.label}: its first {n} episodes no longer repeat the stored ones; "
                 "the simulator or the policy changed since they were written: evaluate every row "

@@ -72,6 +72,14 @@ def write_table(
     md.replace(stem.with_suffix(".md"))
 
 
+def stored_outcomes(rec: EpisodeRecords) -> list[tuple[int, str, str]]:
+    """Each episode's (seed, outcome, time) as ``write_episodes`` stores it (time to 0.01 s).
+
+    What a re-evaluation of stored episodes must repeat.
+    """
+    return [(int(s), str(o), f"{t:.2f}") for s, o, t in zip(rec.seeds, rec.outcome, rec.time, strict=True)]
+
+
 def write_episodes(per_episode: dict[str, EpisodeRecords], path: Path) -> None:
     """Per-episode outcomes (method, seed, outcome, time, min separation) as CSV, atomically."""
     tmp = path.with_suffix(".csv.tmp")
@@ -79,10 +87,8 @@ def write_episodes(per_episode: dict[str, EpisodeRecords], path: Path) -> None:
         writer = csv.writer(handle)
         writer.writerow(["method", "seed", "outcome", "time", "min_separation"])
         for method, rec in per_episode.items():
-            for seed, outcome, t, sep in zip(
-                rec.seeds, rec.outcome, rec.time, rec.min_separation, strict=True
-            ):
-                writer.writerow([method, int(seed), outcome, f"{t:.2f}", f"{sep:.6f}"])
+            for key, sep in zip(stored_outcomes(rec), rec.min_separation, strict=True):
+                writer.writerow([method, *key, f"{sep:.6f}"])
     tmp.replace(path)
 
 

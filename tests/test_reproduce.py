@@ -259,21 +259,59 @@ def test_forced_tree_search_on_mibe_reuses_its_evaluation(monkeypatch):
     assert results[forced] is results[plain]
 
 
+def check_first_batches(scene: str, folder, complete: bool) -> list[str]:
+    """Check the stored rows of ``folder`` against the checkpoints shipped now; the rows re-run.
+
+    Every row with a checkpoint must carry that checkpoint's ``checkpoint_sha`` (the same weights).
+    The first batch of test episodes is re-evaluated, exactly as ``reproduce`` simulated it, for
+    every seed-0 row and for the first seed copy of the plan; its outcomes must repeat the stored
+    ones. The other seed copies are the same evaluation of other weights, so the sha covers them.
+    A row equivalent to another (``mibe (tree search)`` is ``mibe``) must store the same episodes.
+    With ``complete``, every planned row must be stored (the shipped set); else a subset may be.
+    """
+    import json
+
+    from mibe_lab.reproduce import _same_as, checkpoint_sha, is_seed_copy
+    from mibe_lab.tables import stored_outcomes
+
+    stored: dict[str, list] = {}
+    for r in csv.DictReader((folder / f"episodes_{scene}.csv").open()):
+        stored.setdefault(r["method"], []).append((int(r["seed"]), r["outcome"], r["time"]))
+    metrics = json.loads((folder / f"metrics_{scene}.json").read_text())
+    jobs = {j.label: j for j in plan_jobs(scene, shield=any(label.endswith("(shield)") for label in stored))}
+    if complete:
+        assert set(jobs) == set(stored), "shipped checkpoints and shipped results differ"
+    assert set(stored) <= set(jobs), f"rows without a shipped checkpoint: {set(stored) - set(jobs)}"
+    rerun, copy_seen = [], False
+    for label, job in jobs.items():
+        if label not in stored:
+            continue
+        if job.checkpoint is not None:
+            assert metrics[label]["checkpoint_sha"] == checkpoint_sha(job.checkpoint), (
+                f"{scene} {label}: the stored results are of other weights than the shipped "
+                "checkpoint; regenerate them (mibe-lab reproduce)"
+            )
+        twin = _same_as(job)
+        if twin is not None and twin.label in stored:
+            assert stored[label] == stored[twin.label], label
+            continue
+        if is_seed_copy(job):
+            if copy_seen:
+                continue
+            copy_seen = True
+        _, rec, _ = evaluate_job(job, BATCH)
+        assert stored_outcomes(rec) == stored[label][:BATCH], label
+        rerun.append(label)
+    return rerun
+
+
 @pytest.mark.parametrize("scene", SCENES)
 def test_shipped_results_come_from_shipped_checkpoints(scene):
-    """Re-evaluate the first batch of test episodes of every stored row; outcomes must match."""
-    path = DATA_DIR / "results" / f"episodes_{scene}.csv"
-    if not path.exists():
+    """The shipped results are of the shipped checkpoints and their first batches re-evaluate exactly."""
+    if not (DATA_DIR / "results" / f"episodes_{scene}.csv").exists():
         pytest.skip("no shipped results")
-    stored: dict[str, list] = {}
-    for r in csv.DictReader(path.open()):
-        stored.setdefault(r["method"], []).append((int(r["seed"]), r["outcome"], r["time"]))
-    jobs = plan_jobs(scene, shield=any(label.endswith("(shield)") for label in stored))
-    assert {j.label for j in jobs} == set(stored), "shipped checkpoints and shipped results differ"
-    for job in jobs:
-        _, rec, _ = evaluate_job(job, BATCH)  # the first batch exactly as reproduce simulated it
-        mine = [(int(s), o, f"{t:.2f}") for s, o, t in zip(rec.seeds, rec.outcome, rec.time, strict=True)]
-        assert mine == stored[job.label][:BATCH], job.label
+    rerun = check_first_batches(scene, DATA_DIR / "results", complete=True)
+    assert "orca" in rerun
 
 
 def test_shipped_tables_agree_with_shipped_episodes():
@@ -305,34 +343,44 @@ def test_campaign_results_come_from_campaign_checkpoints(scene, monkeypatch):
     """The campaign's tables so far (``data/campaign/results``) match its checkpoints.
 
     The campaign ships runs one by one, so its results may lack rows; every row they hold must be
-    of the checkpoint shipped now (same weights), and its first batch must re-evaluate exactly.
+    of the checkpoint shipped now (same weights), and the rows re-run must repeat exactly.
     """
-    import json
-
     from mibe_lab import settings
-    from mibe_lab.reproduce import checkpoint_sha
 
     folder = settings.CAMPAIGN_DIR / "results"
-    path, metrics_path = folder / f"episodes_{scene}.csv", folder / f"metrics_{scene}.json"
-    if not path.exists():
+    if not (folder / f"episodes_{scene}.csv").exists():
         pytest.skip(f"the campaign has no {scene} results yet")
     monkeypatch.setattr(settings, "DATA_DIR", settings.CAMPAIGN_DIR)
+    check_first_batches(scene, folder, complete=False)
+
+
+def test_first_batch_check_refuses_other_weights_and_other_outcomes(tmp_path):
+    """The check is not vacuous: a row of other weights, or a changed outcome, fails it."""
+    import json
+    import shutil
+
+    folder = tmp_path / "results"
+    folder.mkdir()
+    src = DATA_DIR / "results"
+    if not (src / "episodes_crowdnav_classic.csv").exists():
+        pytest.skip("no shipped results")
+    for name in ("episodes_crowdnav_classic.csv", "metrics_crowdnav_classic.json"):
+        shutil.copy(src / name, folder / name)
+    metrics_path = folder / "metrics_crowdnav_classic.json"
     metrics = json.loads(metrics_path.read_text())
-    stored: dict[str, list] = {}
-    for r in csv.DictReader(path.open()):
-        stored.setdefault(r["method"], []).append((int(r["seed"]), r["outcome"], r["time"]))
-    jobs = {j.label: j for j in plan_jobs(scene)}
-    assert set(stored) <= set(jobs), f"rows without a campaign checkpoint: {set(stored) - set(jobs)}"
-    for label in stored:
-        job = jobs[label]
-        if job.checkpoint is not None:
-            assert metrics[label]["checkpoint_sha"] == checkpoint_sha(job.checkpoint), (
-                f"{label}: the campaign's {scene} results are of older weights; "
-                "regenerate them (MIBE_LAB_DATA=data/campaign mibe-lab reproduce)"
-            )
-        _, rec, _ = evaluate_job(job, BATCH)
-        mine = [(int(s), o, f"{t:.2f}") for s, o, t in zip(rec.seeds, rec.outcome, rec.time, strict=True)]
-        assert mine == stored[label][:BATCH], label
+    label = next(k for k, v in metrics.items() if "checkpoint_sha" in v)
+    metrics[label]["checkpoint_sha"] = "0" * 16
+    metrics_path.write_text(json.dumps(metrics))
+    with pytest.raises(AssertionError, match="other weights"):
+        check_first_batches("crowdnav_classic", folder, complete=True)
+    shutil.copy(src / "metrics_crowdnav_classic.json", metrics_path)
+    rows = (folder / "episodes_crowdnav_classic.csv").read_text().splitlines()
+    i = next(i for i, r in enumerate(rows) if r.startswith("orca,"))
+    method, seed, outcome, *rest = rows[i].split(",")
+    rows[i] = ",".join([method, seed, "timeout" if outcome != "timeout" else "success", *rest])
+    (folder / "episodes_crowdnav_classic.csv").write_text("\n".join(rows) + "\n")
+    with pytest.raises(AssertionError, match="orca"):
+        check_first_batches("crowdnav_classic", folder, complete=True)
 
 
 def test_cli_reproduce_scenes(monkeypatch, tmp_path, capsys):
