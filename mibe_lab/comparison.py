@@ -203,11 +203,21 @@ def seed_interval(diffs: Sequence[np.ndarray]) -> tuple[float, float]:
     over its crowds is one observation, and the interval has k - 1 degrees of freedom for k seeds
     with pairs. nan with fewer than two.
     """
-    means = np.array([np.mean(d) for d in diffs if len(d)])
-    if len(means) < 2:
-        return float("nan"), float("nan")
-    half = t_975(len(means) - 1) * means.std(ddof=1) / np.sqrt(len(means))
-    return float(means.mean() - half), float(means.mean() + half)
+    return mean_interval([float(np.mean(d)) for d in diffs if len(d)])[1]
+
+
+def mean_interval(values: Sequence[float]) -> tuple[float, tuple[float, float]]:
+    """Mean of independent ``values`` and its 95% t interval (k - 1 degrees of freedom).
+
+    The interval is nan with fewer than two values; nan values are refused.
+    """
+    x = np.asarray(values, dtype=float)
+    if np.isnan(x).any():
+        raise ValueError(f"values {list(values)} hold nan; allowed: finite numbers")
+    if len(x) < 2:
+        return (float(x.mean()) if len(x) else float("nan")), (float("nan"), float("nan"))
+    half = t_975(len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
+    return float(x.mean()), (float(x.mean() - half), float(x.mean() + half))
 
 
 def seeds_to_resolve(gap: float, sd: float, limit: int = 1000) -> int | None:

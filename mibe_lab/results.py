@@ -287,6 +287,42 @@ def training_summary(scene: str, name: str) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------- shipped rows
+def late_trend(scene: str, name: str, k: int = 5) -> dict[str, Any]:
+    """How much checkpoint ``name``'s validation still moved at the end of its run.
+
+    From its shipped validation log (the validation crowds only): the mean success rate and
+    navigation time of the last ``k`` validations minus those of the ``k`` before. With 10,000
+    episodes validated every 500 that compares episodes 7,500-10,000 with 5,000-7,000; a run
+    still improving shows a positive success change or a negative time change. Times are means over
+    each validation's successes (validations without one are left out of the time means).
+
+    Raises:
+        ValueError: ``k`` < 1, or fewer than ``2 * k`` validations shipped.
+        FileNotFoundError: no shipped validation log.
+    """
+    if k < 1:
+        raise ValueError(f"k={k}; allowed: an integer >= 1")
+    val = training_log(scene, name, "val")
+    if not val:
+        raise FileNotFoundError(f"no shipped validation log for {scene}/{name}")
+    if len(val) < 2 * k:
+        raise ValueError(f"{scene}/{name} has {len(val)} validations; k={k} needs at least {2 * k}")
+
+    def means(rows: list[dict[str, str]]) -> tuple[float, float]:
+        times = [float(r["nav_time"]) for r in rows if math.isfinite(float(r["nav_time"]))]
+        success = sum(float(r["success_rate"]) for r in rows) / len(rows)
+        return success, (sum(times) / len(times) if times else math.nan)
+
+    (s_before, t_before), (s_last, t_last) = means(val[-2 * k : -k]), means(val[-k:])
+    return {
+        "name": name,
+        "success_change": s_last - s_before,
+        "time_change": t_last - t_before,
+        "before": (int(val[-2 * k]["episode"]), int(val[-k - 1]["episode"])),
+        "last": (int(val[-k]["episode"]), int(val[-1]["episode"])),
+    }
+
+
 def available_methods(scene: str) -> list[str]:
     """ORCA plus every learned method with a shipped checkpoint for ``scene``, in table order."""
     source = TRANSFER_FROM.get(scene, scene)

@@ -56,6 +56,7 @@
 
 # %%
 # %matplotlib inline
+import math
 import tempfile
 from pathlib import Path
 
@@ -63,7 +64,8 @@ import matplotlib.pyplot as plt
 import torch
 
 from mibe_lab import settings
-from mibe_lab.results import shipped_names, training_log, training_summary
+from mibe_lab.comparison import mean_interval
+from mibe_lab.results import late_trend, shipped_names, training_log, training_summary
 from mibe_lab.train import methods
 from mibe_lab.train.methods import LEARNED_METHODS, default_config
 from mibe_lab.train.trainer import Trainer
@@ -222,6 +224,39 @@ Markdown(report())
 #   checkpoint, as the CrowdNav family does, and never look at the test crowds while training.
 # * **Imitation helps the value methods start.** CADRL, LSTM-RL, SARL and RGL begin after imitating
 #   2000 ORCA episodes, so their first validation is already far from zero.
+
+# %% [markdown]
+# ## Did 10,000 episodes suffice?
+# A method that is still improving when its budget ends would gain from longer training, and an
+# equal budget would then favour whichever method learns fastest. `results.late_trend` asks each
+# shipped run, on its validation crowds only: how did the mean of its last 5 validations
+# (episodes 7,500-10,000) differ from the 5 before (5,000-7,000)? A run still learning shows a
+# positive success change and a negative time change. The runs are the independent units, so the
+# mean change over a scene's runs gets a t interval (`comparison.mean_interval`). Runs with fewer
+# than 10 validations (stopped by a wall-time budget) are left out.
+
+# %%
+for scene in scenes:
+    names = shipped_names(scene)
+    trends = [late_trend(scene, n, k=5) for n in names if len(training_log(scene, n)) >= 10]
+    print(f"{scene}: {len(trends)} of {len(names)} runs have 10 validations")
+    for key, unit in (("success_change", ""), ("time_change", " s")):
+        values = [t[key] for t in trends if math.isfinite(t[key])]
+        if len(values) > 1:
+            mean, (low, high) = mean_interval(values)
+            print(f"  {key:15s} {mean:+.3f} [{low:+.3f}, {high:+.3f}]{unit}"
+                  f"   runs from {min(values):+.3f} to {max(values):+.3f}")
+
+# %% [markdown]
+# **What it says.** Run on the first 31 equal-experience runs (`MIBE_LAB_DATA=data/campaign`:
+# 18 general_dense and 13 dense runs), validation is flat at the end on general_dense: success
+# +0.002 [-0.012, +0.017], time -0.12 [-0.35, +0.11] s. On dense it drifts slightly the wrong way:
+# success -0.016 [-0.030, -0.002], time +0.41 [+0.06, +0.76] s, and dense CADRL's best validation
+# (both seeds) is its first, right after imitating ORCA. So 10,000 episodes reach the plateau of
+# this recipe, and training longer would not by itself separate the methods; what the shipped
+# weights are is decided by the best-validation rule. The wall-budget runs above are the opposite
+# case: many stopped before their tenth validation, and the four dense runs that reached it gained
+# +0.22 success on average (an interval over four runs that still reaches below 0).
 
 # %% [markdown]
 # ## Summary

@@ -86,6 +86,22 @@ def test_seed_interval_by_hand():
     assert seed_interval([np.ones(5), np.zeros(0), np.ones(3)]) == (1.0, 1.0)  # empty seeds left out
 
 
+def test_mean_interval_by_hand():
+    """Values 1, 2, 3: mean 2, sd 1, half-width 4.303 / sqrt(3); one value has no interval."""
+    from mibe_lab.comparison import mean_interval
+
+    mean, (lo, hi) = mean_interval([3.0, 1.0, 2.0])
+    assert (
+        mean == 2.0
+        and lo == pytest.approx(2 - 2.4843, abs=1e-4)
+        and hi == pytest.approx(2 + 2.4843, abs=1e-4)
+    )
+    mean, (lo, hi) = mean_interval([0.25])
+    assert mean == 0.25 and np.isnan(lo) and np.isnan(hi)
+    with pytest.raises(ValueError, match="hold nan"):
+        mean_interval([1.0, float("nan")])
+
+
 def test_paired_intervals_cover_a_true_zero_95_percent_of_the_time_over_three_seeds():
     """The oracle: each seed's true difference drawn around 0 (sd 1.0 s between seeds), 200 crowds
     each with noise sd 1.0 s. The bootstrap alone covers 0 in about 72% of 300 trials; widened to

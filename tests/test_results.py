@@ -111,6 +111,33 @@ def test_training_summary_names_the_validation_best_pt_holds(tmp_path, monkeypat
     assert summary["episodes"] == 2000 and summary["best_wall_min"] == best / 500.0
 
 
+def test_late_trend_compares_the_last_validations_with_those_before(tmp_path, monkeypatch):
+    """Hand-computed: k = 2 over six validations; a validation without successes has no time."""
+    from mibe_lab import settings
+    from mibe_lab.results import late_trend
+
+    folder = tmp_path / "checkpoints/dense"
+    folder.mkdir(parents=True)
+    head = "episode,env_steps,updates,success_rate,collision_rate,timeout_rate,nav_time,safe_rate,wall_s\n"
+    rows = [(500, 0.2, 14.0), (1000, 0.4, 13.0), (1500, 0.6, 12.0), (2000, 0.0, "nan"), (2500, 0.9, 11.0)]
+    rows.append((3000, 0.7, 10.0))
+    (folder / "m_val_log.csv").write_text(head + "".join(f"{e},1,1,{s},0,0,{t},0.9,1\n" for e, s, t in rows))
+    monkeypatch.setattr(settings, "DATA_DIR", tmp_path)
+    trend = late_trend("dense", "m", k=2)
+    # last two: success (0.9 + 0.7) / 2 = 0.8, time (11 + 10) / 2 = 10.5
+    # two before: success (0.6 + 0.0) / 2 = 0.3, time 12.0 (the nan validation has no time)
+    assert trend["success_change"] == pytest.approx(0.5) and trend["time_change"] == pytest.approx(-1.5)
+    assert trend["before"] == (1500, 2000) and trend["last"] == (2500, 3000)
+    # k = 3: (0.0 + 0.9 + 0.7) / 3 against (0.2 + 0.4 + 0.6) / 3
+    assert late_trend("dense", "m", k=3)["success_change"] == pytest.approx((1.6 - 1.2) / 3)
+    with pytest.raises(ValueError, match="has 6 validations; k=4 needs at least 8"):
+        late_trend("dense", "m", k=4)
+    with pytest.raises(ValueError, match="k=0"):
+        late_trend("dense", "m", k=0)
+    with pytest.raises(FileNotFoundError, match="dense/other"):
+        late_trend("dense", "other")
+
+
 # ----------------------------------------------------------------------------- seed tables
 def _run(success, collision, nav_time, safe=0.99, std=1.5, budget=(10000, 500000, 30000, "12.0")):
     timeout = round(1.0 - success - collision, 10)
