@@ -48,13 +48,8 @@ from mibe_lab.results import (
     run_budget,
     seed_names,
 )
-from mibe_lab.tables import (
-    rewrite_tables,
-    save_figure,
-    stored_outcomes,
-    write_episodes,
-    write_scene_tables,
-)
+from mibe_lab.stored import checkpoint_sha, journal, stored_evaluations, with_drawn_paths
+from mibe_lab.tables import rewrite_tables, save_figure, write_episodes, write_scene_tables
 from mibe_lab.train.methods import shipped_base
 
 __all__ = ["BATCH", "Job", "evaluate_job", "plan_jobs", "reproduce", "rewrite_tables", "run_jobs"]
@@ -79,67 +74,9 @@ def plan_jobs(scene: str, shield: bool = False) -> list[Job]:
     return list(dict.fromkeys(jobs))
 
 
-def checkpoint_sha(path: Path) -> str:
-    """First 16 hex digits of the SHA-256 of a checkpoint file: which weights an evaluation used."""
-    import hashlib
-
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
-
-
 def is_seed_copy(job: Job) -> bool:
     """An extra training seed's row (``<name>_seed<k>``): the seed tables' evaluations."""
     return "_seed" in job.name
-
-
-def stored_evaluations(
-    jobs: list[Job], episodes: int, folder: Path
-) -> dict[Job, tuple[EpisodeRecords, dict[str, Any]]]:
-    """The evaluations of ``jobs`` that ``folder`` already holds, for the same weights.
-
-    A job counts when ``metrics_<scene>.json`` has its row with the same number of episodes and the
-    ``checkpoint_sha`` of the checkpoint shipped now, and ``episodes_<scene>.csv`` has its episodes.
-    Its records carry what that CSV stores (seed, outcome, time, minimum separation); the metrics
-    are the stored ones. Evaluations are deterministic, so re-running these would rewrite the same
-    numbers.
-    """
-    import csv
-    import json
-
-    import numpy as np
-
-    found: dict[Job, tuple[EpisodeRecords, dict[str, Any]]] = {}
-    for scene in sorted({j.scene for j in jobs}):
-        metrics_path, episodes_path = folder / f"metrics_{scene}.json", folder / f"episodes_{scene}.csv"
-        if not (metrics_path.exists() and episodes_path.exists()):
-            continue
-        stored = json.loads(metrics_path.read_text())
-        rows: dict[str, list[dict[str, str]]] = {}
-        with episodes_path.open(newline="") as handle:
-            for row in csv.DictReader(handle):
-                rows.setdefault(row["method"], []).append(row)
-        dt = scenario_config(scene).time_step
-        for job in (j for j in jobs if j.scene == scene and j.checkpoint is not None):
-            m, eps = stored.get(job.label), rows.get(job.label, [])
-            if (
-                m is None
-                or int(m.get("episodes", -1)) != episodes
-                or len(eps) != episodes
-                or not job.checkpoint.exists()
-                or m.get("checkpoint_sha") != checkpoint_sha(job.checkpoint)
-            ):
-                continue
-            time_s = np.array([float(r["time"]) for r in eps])
-            records = EpisodeRecords(
-                seeds=np.array([int(r["seed"]) for r in eps]),
-                outcome=np.array([r["outcome"] for r in eps]),
-                time=time_s,
-                steps=np.round(time_s / dt).astype(np.int64),
-                unsafe_steps=np.full(len(eps), -1, np.int64),  # not stored: the metrics are
-                min_separation=np.array([float(r["min_separation"]) for r in eps]),
-            )
-            metrics = {k: tuple(v) if k.endswith("_ci") else v for k, v in m.items()}
-            found[job] = (records, metrics)
-    return found
 
 
 def evaluate_job(job: Job, episodes: int) -> tuple[Job, EpisodeRecords, dict[str, Any]]:
@@ -259,28 +196,6 @@ def run_jobs(
     return results
 
 
-def _journal(
-    folder: Path, kept: dict[Job, tuple[EpisodeRecords, dict[str, Any]]]
-) -> Callable[[Job, EpisodeRecords, dict[str, Any]], None]:
-    """``run_jobs``'s ``on_done``: keep ``kept`` and each finished evaluation in ``folder``.
-
-    ``folder`` takes a results folder's layout (``episodes_<scene>.csv``, ``metrics_<scene>.json``,
-    rewritten atomically after every evaluation), so ``stored_evaluations`` reads it back.
-    """
-    per_scene: dict[str, dict[Job, tuple[EpisodeRecords, dict[str, Any]]]] = {}
-    for job, value in kept.items():
-        per_scene.setdefault(job.scene, {})[job] = value
-
-    def keep(job: Job, records: EpisodeRecords, metrics: dict[str, Any]) -> None:
-        rows = per_scene.setdefault(job.scene, {})
-        rows[job] = (records, dict(metrics))
-        folder.mkdir(parents=True, exist_ok=True)
-        write_episodes({j.label: r for j, (r, _) in rows.items()}, folder / f"episodes_{job.scene}.csv")
-        save_metrics({j.label: m for j, (_, m) in rows.items()}, folder / f"metrics_{job.scene}.json")
-
-    return keep
-
-
 def _figure_jobs(scenes: tuple[str, ...]) -> list[Job]:
     """The rows whose ``FIGURE_CASE`` episode the figures draw (Figs. 7-9)."""
     jobs = [Job(scene, n) for scene in scenes for n in available_methods(scene)]
@@ -290,37 +205,6 @@ def _figure_jobs(scenes: tuple[str, ...]) -> list[Job]:
         for n, planning in (("mibe_plain_position", False), ("mibe", True))
     ]
     return list(dict.fromkeys(jobs))
-
-
-def _with_drawn_paths(
-    reused: dict[Job, tuple[EpisodeRecords, dict[str, Any]]],
-    first_batches: dict[Job, tuple[EpisodeRecords, dict[str, Any]]],
-) -> dict[Job, tuple[EpisodeRecords, dict[str, Any]]]:
-    """Stored rows given the drawn episode's path from a re-run first batch that repeats them.
-
-    Raises:
-        RuntimeError: a first batch's outcomes or times differ from the stored ones.
-    """
-    out = {}
-    for job, (fresh, _) in first_batches.items():
-        records, metrics = reused[job]
-        n = len(fresh.seeds)
-        if stored_outcomes(fresh) != stored_outcomes(records)[:n]:
-            raise RuntimeError(
-                f"{job.scene} {job.label}: its first {n} episodes no longer repeat the stored ones; "
-                "the simulator or the policy changed since they were written: evaluate every row "
-                "(reproduce without --only-new)"
-            )
-        out[job] = (
-            replace(
-                records,
-                robot_path=fresh.robot_path,
-                human_path=fresh.human_path,
-                turning_points=fresh.turning_points,
-            ),
-            metrics,
-        )
-    return out
 
 
 def reproduce(
@@ -380,32 +264,32 @@ def reproduce(
             f"{len(reused)} {kind} rows taken from {stored or results_dir()} (same weights and "
             f"episodes; {again} evaluates them again)"
         )
-    journal = out / JOURNAL
+    journal_dir = out / JOURNAL
     resumed = (
-        stored_evaluations([j for j in all_jobs if j not in reused], episodes, journal)
-        if journal.exists()
+        stored_evaluations([j for j in all_jobs if j not in reused], episodes, journal_dir)
+        if journal_dir.exists()
         else {}
     )
     if resumed:
         print(
-            f"{len(resumed)} evaluations resumed from {journal} "
+            f"{len(resumed)} evaluations resumed from {journal_dir} "
             "(an interrupted run's, same weights and episodes)"
         )
     reused.update(resumed)
-    print(f"finished evaluations are kept in {journal} until the tables are written: rerun to resume")
+    print(f"finished evaluations are kept in {journal_dir} until the tables are written: rerun to resume")
     results = run_jobs(
         [j for j in all_jobs if j not in reused],
         episodes,
         jobs,
         backend=backend,
         address=address,
-        on_done=_journal(journal, resumed),
+        on_done=journal(journal_dir, resumed),
     )
     drawn = [j for j in _figure_jobs(scenes) if j in reused]
     if drawn:
         print(f"the first batch of {len(drawn)} reused rows, for the figures:")
         first = run_jobs(drawn, min(BATCH, episodes), jobs, backend=backend, address=address)
-        reused.update(_with_drawn_paths(reused, first))
+        reused.update(with_drawn_paths(reused, first))
     results.update(reused)
     for job, (_, metrics) in results.items():
         metrics.update(run_budget(job.scene, job.label))
@@ -447,7 +331,7 @@ def reproduce(
         text = claims_markdown(out)
         (out / "claims.md").write_text(text + "\n")
         print(f"\nthe paper's claims against these tables (mibe_lab.comparison)\n{text}")
-    shutil.rmtree(journal, ignore_errors=True)
+    shutil.rmtree(journal_dir, ignore_errors=True)
     print(
         f"\n{len(results) - len(reused)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
         f"wrote tables and figures to {out}"

@@ -14,7 +14,7 @@ LAYERS = (
     ("nets",),
     ("policies",),
     ("train", "evaluate", "rollout"),
-    ("results", "tables", "reproduce", "comparison", "viz", "retrain", "recipe_study", "cluster"),
+    ("results", "tables", "stored", "reproduce", "comparison", "viz", "retrain", "recipe_study", "cluster"),
     ("exercises",),
     ("cli",),
 )

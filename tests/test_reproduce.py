@@ -86,12 +86,14 @@ def _a_second_run_takes_the_extra_seeds_from_the_first(first):
     ):
         assert (second / name).read_text() == (first / name).read_text(), name
     # new weights behind a name: evaluated again
-    real_sha = rp.checkpoint_sha
+    from mibe_lab import stored
+
+    real_sha = stored.checkpoint_sha
     try:
-        rp.checkpoint_sha = lambda path: "0" * 16
-        assert rp.stored_evaluations(seeds, 4, first) == {}
+        stored.checkpoint_sha = lambda path: "0" * 16
+        assert stored.stored_evaluations(seeds, 4, first) == {}
     finally:
-        rp.checkpoint_sha = real_sha
+        stored.checkpoint_sha = real_sha
 
 
 def _only_new_evaluates_only_what_the_folder_lacks(first):
@@ -271,7 +273,8 @@ def check_first_batches(scene: str, folder, complete: bool) -> list[str]:
     """
     import json
 
-    from mibe_lab.reproduce import _same_as, checkpoint_sha, is_seed_copy
+    from mibe_lab.reproduce import _same_as, is_seed_copy
+    from mibe_lab.stored import checkpoint_sha
     from mibe_lab.tables import stored_outcomes
 
     stored: dict[str, list] = {}
