@@ -350,6 +350,8 @@ def test_campaign_results_come_from_campaign_checkpoints(scene, monkeypatch):
     """
     from mibe_lab import settings
 
+    if settings.CAMPAIGN_DIR.resolve() == settings.DATA_DIR.resolve():
+        pytest.skip("the campaign is the shipped data: test_shipped_results_... checks it")
     folder = settings.CAMPAIGN_DIR / "results"
     if not (folder / f"episodes_{scene}.csv").exists():
         pytest.skip(f"the campaign has no {scene} results yet")
