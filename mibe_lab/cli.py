@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -129,9 +128,6 @@ def _reproduce(args: argparse.Namespace) -> int:
             from mibe_lab.retrain import retrain
 
             retrain(args.runs, jobs=args.jobs, backend=args.backend, address=args.address)
-            # evaluate what the campaign shipped (its own data root), here and in every worker
-            os.environ["MIBE_LAB_DATA"] = str(settings.CAMPAIGN_DIR)
-            settings.DATA_DIR = settings.CAMPAIGN_DIR
         episodes = args.episodes or settings.fast_or(500, 50)
         reproduce(
             Path(args.out),
@@ -268,7 +264,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--retrain",
         action="store_true",
         help="first train every run of the equal-experience plan (mibe_lab.retrain.PLAN: "
-        "54 runs of 10,000 episodes; resumable) into data/campaign, then "
+        "54 runs of 10,000 episodes; resumable) into data/checkpoints, then "
         "evaluate those checkpoints",
     )
     rp.add_argument(

@@ -4,9 +4,9 @@
 run trains into ``runs/retrain/<scene>_<name>_s<seed>`` for a stated number of *episodes* (the same
 for every method, ``PROTOCOL_EPISODES``) with the package's one update ratio
 (``TrainConfig.updates_per_step`` over ``num_envs``), then ships its best validation checkpoint as
-``data/campaign/checkpoints/<scene>/<name>.pt`` (``settings.CAMPAIGN_DIR``, a data root of its own:
-the published tables keep reading ``data/checkpoints`` until the campaign is complete, so that they
-never mix two protocols; ``MIBE_LAB_DATA=data/campaign`` evaluates the campaign instead). Runs go
+``data/checkpoints/<scene>/<name>.pt`` (``settings.DATA_DIR``: every shipped checkpoint is one of
+this plan's, so the tables never mix two protocols; ``MIBE_LAB_DATA`` ships a campaign of your own
+into another data root). Runs go
 ``jobs`` at a time (one torch thread each; on a 2-core laptop use 2). Interrupt it whenever: a rerun
 resumes each unfinished run from its ``last.pt`` and skips runs marked done. ``--backend ray`` runs
 them as Ray tasks instead, on a cluster or a local Ray (``mibe_lab.cluster``; the ``cluster``
@@ -143,13 +143,13 @@ def plan_stamp(spec: RunSpec) -> dict:
 
 
 def _ship(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
-    """Ship ``folder`` into ``data_dir`` (default the campaign's), stamped with its plan entry."""
+    """Ship ``folder`` into ``data_dir`` (default ``settings.DATA_DIR``), stamped with its plan entry."""
     import json
 
     from mibe_lab import settings
     from mibe_lab.train.ship import ship_run
 
-    target = ship_run(folder, spec.scene, spec.name, data_dir=data_dir or settings.CAMPAIGN_DIR)
+    target = ship_run(folder, spec.scene, spec.name, data_dir=data_dir or settings.DATA_DIR)
     meta = target.with_suffix(".json")
     stamped = {**json.loads(meta.read_text()), PLAN_KEY: plan_stamp(spec)}
     tmp = meta.with_name(meta.name + ".tmp")
@@ -159,7 +159,7 @@ def _ship(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
 
 
 def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
-    """The checkpoint this plan entry shipped into ``data_dir`` (default: the campaign's), if any.
+    """The checkpoint this plan entry shipped into ``data_dir`` (default ``settings.DATA_DIR``), if any.
 
     Run folders are local; ``data/`` is what a checkout keeps, so a new checkout skips what an
     earlier one shipped, as long as the shipped config is the one the entry trains with today
@@ -170,7 +170,7 @@ def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
 
     from mibe_lab import settings
 
-    path = Path(data_dir or settings.CAMPAIGN_DIR) / "checkpoints" / spec.scene / f"{spec.name}.pt"
+    path = Path(data_dir or settings.DATA_DIR) / "checkpoints" / spec.scene / f"{spec.name}.pt"
     meta = path.with_suffix(".json")
     if not (path.exists() and meta.exists()):
         return None

@@ -24,24 +24,18 @@ def _data_dir() -> Path:
     if not (path / "checkpoints").is_dir():
         raise ValueError(
             f"MIBE_LAB_DATA={raw!r} has no checkpoints/ folder; it must be a data root "
-            f"laid out like {REPO_DATA} (e.g. {CAMPAIGN_DIR})"
+            f"laid out like {REPO_DATA}"
         )
     return path
 
-
-CAMPAIGN_DIR: Path = REPO_DATA / "campaign"
-"""Where the equal-experience campaign (``mibe_lab.retrain.PLAN``) ships, a data root of the same
-layout as ``data/``. The published tables read ``data/checkpoints`` until the campaign is complete,
-so that they never mix checkpoints of two protocols; ``MIBE_LAB_DATA=data/campaign`` points every
-reader (evaluation, tables, notebooks) at the campaign instead."""
 
 DATA_DIR: Path = _data_dir()
 """The shipped artefacts every reader uses (checkpoints, tables, figures): ``data/``, or the data
 root named by ``MIBE_LAB_DATA``."""
 SHIPPED_LOG_EVERY: int = 10
 """A shipped ``train_log.csv`` keeps every 10th episode row and the last one (the run folder keeps
-all of them), so that 54 campaign runs fit the repository's size budget; validation logs are
-shipped whole."""
+all of them), so that the 54 runs of ``mibe_lab.retrain.PLAN`` fit the repository's size budget;
+validation logs are shipped whole."""
 
 
 FAST_TRAIN: dict[str, int] = {

@@ -341,24 +341,6 @@ def test_shielded_rows_are_opt_in_and_report_the_shield(tmp_path):
     assert 0.0 <= float(metrics["override_fraction"]) <= 1.0 and float(metrics["shield_ms_per_call"]) > 0
 
 
-@pytest.mark.parametrize("scene", SCENES)
-def test_campaign_results_come_from_campaign_checkpoints(scene, monkeypatch):
-    """The campaign's tables so far (``data/campaign/results``) match its checkpoints.
-
-    The campaign ships runs one by one, so its results may lack rows; every row they hold must be
-    of the checkpoint shipped now (same weights), and the rows re-run must repeat exactly.
-    """
-    from mibe_lab import settings
-
-    if settings.CAMPAIGN_DIR.resolve() == settings.DATA_DIR.resolve():
-        pytest.skip("the campaign is the shipped data: test_shipped_results_... checks it")
-    folder = settings.CAMPAIGN_DIR / "results"
-    if not (folder / f"episodes_{scene}.csv").exists():
-        pytest.skip(f"the campaign has no {scene} results yet")
-    monkeypatch.setattr(settings, "DATA_DIR", settings.CAMPAIGN_DIR)
-    check_first_batches(scene, folder, complete=False)
-
-
 def test_first_batch_check_refuses_other_weights_and_other_outcomes(tmp_path):
     """The check is not vacuous: a row of other weights, or a changed outcome, fails it."""
     import json

@@ -137,11 +137,11 @@ def test_method_of_shipped_names():
     assert shipped_base("mibe_position_seed1") == "mibe_position"
 
 
-def test_the_campaign_ships_into_its_own_data_root(tmp_path, monkeypatch):
-    """Published tables read data/checkpoints; the plan ships into settings.CAMPAIGN_DIR."""
+def test_the_plan_ships_into_the_data_root(tmp_path, monkeypatch):
+    """The plan ships into settings.DATA_DIR (data/, or MIBE_LAB_DATA's root), which the tables read."""
     from mibe_lab import retrain, settings
 
-    monkeypatch.setattr(settings, "CAMPAIGN_DIR", tmp_path / "campaign")
+    monkeypatch.setattr(settings, "DATA_DIR", tmp_path / "mine")
     spec = RunSpec("general_dense", "sarl", 30)
     seen = []
     retrain.retrain(
@@ -149,10 +149,11 @@ def test_the_campaign_ships_into_its_own_data_root(tmp_path, monkeypatch):
         jobs=1,
         plan=(spec,),
         finish=lambda s, folder, data: seen.append(data) or folder,
-        find_shipped=lambda s, data: tmp_path / "campaign" / "x.pt" if data is None else None,
+        find_shipped=lambda s, data: tmp_path / "mine" / "x.pt" if data is None else None,
     )
-    assert seen == []  # the default data root is the campaign's: found there, nothing ran
-    target = tmp_path / "campaign/checkpoints/general_dense/sarl.pt"
+    assert seen == []  # the default data root is DATA_DIR: found there, nothing ran
+    target = tmp_path / "mine/checkpoints/general_dense/sarl.pt"
+    assert _shipped_checkpoint(spec, None) is None
     target.parent.mkdir(parents=True)
     target.write_bytes(b"")
     target.with_suffix(".json").write_text(
