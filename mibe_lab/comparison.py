@@ -500,3 +500,45 @@ def claims_markdown(folder: str | Path | None = None) -> str:
     lines = ["| claim | published | ours (95% interval) | verdict |", "|---|---|---|---|"]
     lines += [f"| {c.claim} | {c.published} | {c.ours} | {c.verdict} |" for c in claims(folder)]
     return "\n".join(lines)
+
+
+VERDICT_GROUPS: tuple[tuple[str, str], ...] = (
+    ("holds in sign", "Holds in sign, not in size"),
+    ("holds", "Holds"),
+    ("does not hold", "Does not hold"),
+    ("not resolved", "Not resolved"),
+    ("consistent", "Consistent with the published value"),
+    ("differs", "Differs from the published value"),
+)
+"""How ``verdict_summary`` sorts verdicts: (leading words of the verdict, heading), first match wins."""
+
+
+def verdict_group(verdict: str) -> str:
+    """The ``VERDICT_GROUPS`` heading of ``verdict`` (a ``Claim.verdict``)."""
+    for prefix, heading in VERDICT_GROUPS:
+        if verdict == prefix or verdict.startswith(prefix + " ") or verdict.startswith(prefix + ","):
+            return heading
+    allowed = ", ".join(repr(p) for p, _ in VERDICT_GROUPS)
+    raise ValueError(f"verdict {verdict!r} starts with none of {allowed}")
+
+
+def verdict_summary(found: Sequence[Claim]) -> str:
+    """``found`` (``claims()``) sorted by verdict, as Markdown.
+
+    One heading per verdict, one bullet per claim with our estimate; a verdict decided on one
+    training seed keeps its ``(1 seed)``.
+    """
+    groups: dict[str, list[Claim]] = {heading: [] for _, heading in VERDICT_GROUPS}
+    for c in found:
+        groups[verdict_group(c.verdict)].append(c)
+    lines = []
+    for heading, members in groups.items():
+        if not members:
+            continue
+        lines.append(f"**{heading}** ({len(members)})")
+        lines.append("")
+        for c in members:
+            mark = " *(1 seed)*" if c.verdict.endswith("(1 seed)") else ""
+            lines.append(f"* {c.claim}: {c.ours} (published {c.published}){mark}")
+        lines.append("")
+    return "\n".join(lines).rstrip("\n")

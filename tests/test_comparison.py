@@ -22,6 +22,57 @@ def test_verdict_rules():
     assert _contains((0.90, 0.95), 0.971) == "differs (ours lower)"
 
 
+def test_verdict_summary_sorts_every_verdict_the_claims_give():
+    from mibe_lab.comparison import Claim, verdict_group, verdict_summary
+
+    found = [
+        Claim("a first", "MIBE-DRL first", "x", "not resolved"),
+        Claim("b gain", "0.194", "2.48 [2.10, 2.85]", "holds in sign, size differs (ours higher) (1 seed)"),
+        Claim("c gain", "0.875", "-2.92 [-3.32, -2.52]", "does not hold (1 seed)"),
+        Claim("d rate", "0.971", "0.995 [0.994, 0.996]", "differs (ours higher)"),
+        Claim("e std", "1.603", "1.572 [1.442, 1.708]", "consistent"),
+        Claim("f order", "first", "+0.1 [0.05, 0.2]", "holds"),
+        Claim("g ranking", "first", "y", "not resolved"),
+    ]
+    assert [verdict_group(c.verdict) for c in found] == [
+        "Not resolved",
+        "Holds in sign, not in size",
+        "Does not hold",
+        "Differs from the published value",
+        "Consistent with the published value",
+        "Holds",
+        "Not resolved",
+    ]
+    text = verdict_summary(found)
+    headings = [line for line in text.splitlines() if line.startswith("**")]
+    assert headings == [
+        "**Holds in sign, not in size** (1)",
+        "**Holds** (1)",
+        "**Does not hold** (1)",
+        "**Not resolved** (2)",
+        "**Consistent with the published value** (1)",
+        "**Differs from the published value** (1)",
+    ]
+    assert "* c gain: -2.92 [-3.32, -2.52] (published 0.875) *(1 seed)*" in text
+    assert "* f order: +0.1 [0.05, 0.2] (published first)" in text.splitlines()
+    with pytest.raises(ValueError, match="'maybe'.*'holds'"):
+        verdict_group("maybe")
+    # "holds" must not swallow "holdsX" or other words that merely start alike
+    with pytest.raises(ValueError):
+        verdict_group("holdsover")
+
+
+def test_verdict_summary_covers_the_shipped_claims():
+    from mibe_lab.comparison import verdict_summary
+
+    try:
+        found = claims()
+    except FileNotFoundError:
+        pytest.skip("no shipped results")
+    text = verdict_summary(found)
+    assert sum(line.startswith("* ") for line in text.splitlines()) == len(found)
+
+
 def test_claims_need_the_tables(tmp_path):
     with pytest.raises(FileNotFoundError, match="make reproduce"):
         claims(tmp_path)
