@@ -232,8 +232,8 @@ Markdown(report())
 # shipped run, on its validation crowds only: how did the mean of its last 5 validations
 # (episodes 7,500-10,000) differ from the 5 before (5,000-7,000)? A run still learning shows a
 # positive success change and a negative time change. The runs are the independent units, so the
-# mean change over a scene's runs gets a t interval (`comparison.mean_interval`). Runs with fewer
-# than 10 validations (stopped by a wall-time budget) are left out.
+# mean change over a scene's runs gets a t interval (`comparison.mean_interval`). A run with fewer
+# than 10 validations (a short run of your own) is left out.
 
 # %%
 for scene in scenes:
@@ -248,15 +248,15 @@ for scene in scenes:
                   f"   runs from {min(values):+.3f} to {max(values):+.3f}")
 
 # %% [markdown]
-# **What it says.** Run on the first 31 equal-experience runs (`MIBE_LAB_DATA=data/campaign`:
-# 18 general_dense and 13 dense runs), validation is flat at the end on general_dense: success
-# +0.002 [-0.012, +0.017], time -0.12 [-0.35, +0.11] s. On dense it drifts slightly the wrong way:
-# success -0.016 [-0.030, -0.002], time +0.41 [+0.06, +0.76] s, and dense CADRL's best validation
-# (both seeds) is its first, right after imitating ORCA. So 10,000 episodes reach the plateau of
-# this recipe, and training longer would not by itself separate the methods; what the shipped
-# weights are is decided by the best-validation rule. The wall-budget runs above are the opposite
-# case: many stopped before their tenth validation, and the four dense runs that reached it gained
-# +0.22 success on average (an interval over four runs that still reaches below 0).
+# **What it says.** Over the shipped runs, validation is flat at the end on general_dense: the
+# interval of the mean success change sits within about ±0.02 of 0, and the time change contains 0.
+# On dense it drifts slightly the wrong way (success a little lower in the last 2,500 episodes than
+# in the 2,500 before), and dense CADRL's best validation is its first, right after imitating ORCA,
+# on every seed. So 10,000 episodes reach the plateau of this recipe: training longer would not by
+# itself separate the methods, and what the shipped weights are is decided by the best-validation
+# rule. The runs of an earlier protocol, stopped by a wall-time budget, were the opposite case (many
+# stopped before their tenth validation, still rising); they are why every run now trains the same
+# number of episodes.
 
 # %% [markdown]
 # ## Summary

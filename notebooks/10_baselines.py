@@ -124,8 +124,9 @@ plot_metric_bars(table, title="general dense, 500 test episodes")
 # * The baselines span the three axes MIBE-DRL improves: **network** (one human at a time, a
 #   sequence, attention, a graph), **reward** (CrowdNav's sparse one, SG-D3QN's with progress) and
 #   **action** (one-step lookahead or Q with shallow tree search).
-# * They share everything else with MIBE-DRL here: simulator, actions, training loop, budget per
-#   run, test crowds, so the tables compare the methods and not their code bases.
+# * They share everything else with MIBE-DRL here: simulator, actions, training loop, the same
+#   10,000 training episodes and update ratio per run, test crowds, so the tables compare the
+#   methods and not their code bases.
 
 # %% [markdown]
 # ## Exercises

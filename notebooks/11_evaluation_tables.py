@@ -40,10 +40,11 @@ import torch
 from IPython.display import Markdown, display
 
 from mibe_lab import settings
-from mibe_lab.comparison import claims_markdown
+from mibe_lab.comparison import claims, claims_markdown, verdict_summary
 from mibe_lab.evaluate import format_table
 from mibe_lab.reproduce import BATCH, evaluate_job, plan_jobs
 from mibe_lab.results import read_episodes, read_table, results_dir
+from mibe_lab.tables import stored_outcomes
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.results_plot import plot_metric_bars
 
@@ -87,15 +88,19 @@ plot_metric_bars(table2, keys=("success_rate", "nav_time", "safe_rate", "nav_tim
 # ![Fig. 8: test case 0 of the dense scene, every method](../data/results/fig8_dense.png)
 
 # %% [markdown]
-# ## Three training seeds
-# One training run is one sample of a noisy process. MIBE-DRL and SG-DQN were trained three times on
-# the general dense scene (seeds 0, 1, 2; same recipe and budget); the spread across seeds says how
-# much of a gap between two methods a single run can show by chance.
+# ## Training seeds
+# One training run is one sample of a noisy process. Every learned method and ablation network is
+# trained with seeds 0, 1 and 2 under the same protocol (`mibe_lab.retrain.PLAN`: 10,000 episodes
+# each, the same update ratio); Tables 1-2 above are the seed-0 runs. The seed tables give each row
+# as the mean ± sd over the seeds shipped (the `seeds` column says how many), the pooled rate over
+# all their test episodes, and every run's episodes, updates and wall time. The spread across seeds
+# says how much of a gap between two methods a single run can show by chance.
 
 # %%
 # NBVAL_CHECK_OUTPUT
-seeds_md = (results_dir() / "table1_seeds_general_dense.md")
-display(Markdown(seeds_md.read_text()) if seeds_md.exists() else Markdown("*no seed table shipped*"))
+for name in ("table1_seeds_general_dense.md", "table2_seeds_dense.md"):
+    seeds_md = results_dir() / name
+    display(Markdown(seeds_md.read_text()) if seeds_md.exists() else Markdown(f"*no {name} shipped*"))
 
 # %% [markdown]
 # ## The SARL paper's setting
@@ -127,10 +132,10 @@ stored = read_episodes("general_dense")
 n = BATCH
 for job in [j for j in plan_jobs("general_dense") if j.planning is None and "_seed" not in j.name]:
     _, records, _ = evaluate_job(job, n)
-    mine = [(o, round(float(t), 2)) for o, t in zip(records.outcome, records.time, strict=False)]
-    theirs = [(e["outcome"], e["time"]) for e in stored[job.label][:n]]
-    print(f"{job.label:14s} {sum(a == b for a, b in zip(mine, theirs, strict=False))}/{n} episodes identical, "
-          f"{sum(o == 'success' for o, _ in mine)} successes")
+    mine = stored_outcomes(records)  # (crowd seed, outcome, time to 0.01 s), as the csv stores them
+    theirs = [(e["seed"], e["outcome"], f"{e['time']:.2f}") for e in stored[job.label][:n]]
+    print(f"{job.label:14s} {sum(a == b for a, b in zip(mine, theirs, strict=True))}/{n} episodes identical, "
+          f"{sum(o == 'success' for _, o, _ in mine)} successes")
 
 # %% [markdown]
 # ## Do the paper's claims hold?
@@ -149,25 +154,38 @@ for job in [j for j in plan_jobs("general_dense") if j.planning is None and "_se
 display(Markdown(claims_markdown()))
 
 # %% [markdown]
+# The same claims sorted by verdict (`comparison.verdict_summary`): what holds, what does not, and
+# what the seeds shipped cannot decide yet. With two seeds the t quantile for one degree of freedom
+# is 12.7, so a paired interval is wide whenever the two seeds disagree.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+display(Markdown(verdict_summary(claims())))
+
+# %% [markdown]
 # ## How many seeds would settle a claim?
 # With k training seeds the interval of a paired comparison is at least the t interval over the k
 # seeds' mean differences: half-width $t_{0.975}(k-1)\,s/\sqrt{k}$, where $s$ is the standard
 # deviation of those means across seeds. A true gap $g$ is resolved once the half-width is below
-# $|g|$ (`comparison.seeds_to_resolve`). Below, $s$ is measured on the two methods with three seeds
-# (MIBE-DRL minus SG-DQN, navigation time on the crowds both solved), then applied to the paper's
-# gains.
+# $|g|$ (`comparison.seeds_to_resolve`). Below, $s$ is measured on MIBE-DRL minus SG-DQN (navigation
+# time on the crowds both solved) in each scene, over every seed both have shipped, then applied
+# to the paper's gains.
 
 # %%
 import numpy as np
 
 from mibe_lab.comparison import paired_differences, seed_runs, seeds_to_resolve
 
-episodes = read_episodes("general_dense")
-diffs = paired_differences(episodes, seed_runs(episodes, "general_dense", "mibe"),
-                           seed_runs(episodes, "general_dense", "sg_dqn"), "time")
-means = np.array([d.mean() for d in diffs.values()])
-s = means.std(ddof=1) if len(means) > 1 else float("nan")
-print("per-seed mean difference (s):", np.round(means, 2), f"-> spread s = {s:.2f} s")
+spread = {}
+for scene in ("general_dense", "dense"):
+    episodes = read_episodes(scene)
+    diffs = paired_differences(episodes, seed_runs(episodes, scene, "mibe"),
+                               seed_runs(episodes, scene, "sg_dqn"), "time")
+    means = np.array([d.mean() for d in diffs.values()])
+    spread[scene] = means.std(ddof=1) if len(means) > 1 else float("nan")
+    print(f"{scene:13s} per-seed mean difference (s): {np.round(means, 2)} -> spread s = {spread[scene]:.2f} s")
+s = float(np.nanmax(list(spread.values())))
+print(f"the larger spread, s = {s:.2f} s:")
 for claim, gap in (("+Network, general_dense", 0.693), ("+Network, dense", 0.875),
                    ("+Reward, dense", 0.194), ("+Action, dense", 0.788), ("a 2.5 s gap", 2.5)):
     k = seeds_to_resolve(gap, s) if np.isfinite(s) else None
@@ -180,12 +198,15 @@ for claim, gap in (("+Network, general_dense", 0.693), ("+Network, dense", 0.875
 #   time's standard deviation.
 # * The stored numbers come from the shipped models: re-running the first batch of test episodes
 #   reproduces them episode by episode.
-# * Three training seeds show how far one run can move a method; a gap between two methods smaller
+# * The training seeds show how far one run can move a method; a gap between two methods smaller
 #   than that spread is not a finding.
+# * Sorted by verdict, the paper's ranking claims are not resolved at the seeds shipped, and the
+#   claimed speed lead does not hold (`data/results/comparison.md` has the reading).
 # * `mibe_lab.comparison` checks the paper's claims with intervals; `data/results/comparison.md`
 #   discusses where we differ.
 # * At the spread between seeds measured here, sub-second gains need many more seeds than three:
-#   more seeds are the first thing that would separate the methods.
+#   more seeds are the first thing that would separate the methods (notebook 09 shows that longer
+#   training at this recipe would not: validation success does not rise over the last 5,000 episodes).
 #
 # ## Exercises
 # 1. **A per-episode safety rate.** The safety rate's interval is narrow because it counts steps, and

@@ -38,7 +38,7 @@ from IPython.display import Markdown, display
 from mibe_lab import settings
 from mibe_lab.comparison import claims
 from mibe_lab.evaluate import format_table
-from mibe_lab.results import ABLATION_FIELDS, read_table, training_log
+from mibe_lab.results import ABLATION_FIELDS, read_table, results_dir, training_log, training_summary
 from mibe_lab.train.methods import ABLATIONS
 from mibe_lab.viz.curves import plot_logs
 from mibe_lab.viz.notebook import compact_figures
@@ -73,6 +73,18 @@ display(Markdown(format_table(table4, extra=ABLATION_FIELDS)))
 plot_metric_bars(table4, keys=("success_rate", "nav_time", "safe_rate"), title="Table 4, dense")
 
 # %% [markdown]
+# ## Over the training seeds
+# Tables 3-4 above are the seed-0 models. Each of the four networks is trained with seeds 0, 1 and 2
+# (`mibe_lab.retrain.PLAN`); the seed tables give every row as the mean ± sd over the seeds shipped,
+# the pooled rate over all their test episodes, and each run's episodes, updates and wall time.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+for name in ("table3_seeds_ablation_general_dense.md", "table4_seeds_ablation_dense.md"):
+    seeds_md = results_dir() / name
+    display(Markdown(seeds_md.read_text()) if seeds_md.exists() else Markdown(f"*no {name} shipped*"))
+
+# %% [markdown]
 # ## The paper's ablation claims, checked
 # The paper reports how much each cumulative step shortens the navigation time. Our gain is the
 # mean paired difference of the two rows' navigation times on the test crowds both solved (seed k
@@ -95,10 +107,10 @@ for c in claims():
 
 # %% [markdown]
 # ## How the four networks trained
-# Validation success of the four trained ablation models per scene (same recipe and wall-time budget
-# per scene; see notebook 09 for the budgets). The budget is wall time, and the multi-interaction
-# network (a GRU over 4-step windows) costs several times more per episode than the plain GAT, so it
-# sees fewer episodes: read the curves vertically to compare at equal episodes.
+# Validation success of the four seed-0 ablation models per scene. Every run trains the same 10,000
+# episodes with the same update ratio (notebook 09), so the curves compare at equal experience; the
+# multi-interaction network (a GRU over 4-step windows) costs about twice the wall time of the plain
+# GAT for it, and the printout gives each run's minutes (two runs side by side on 2 cores).
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(10.5, 3.6), sharey=True, layout="constrained")
@@ -111,12 +123,10 @@ for ax, scene in zip(axes, ("general_dense", "dense"), strict=False):
 plt.show()
 for scene in ("general_dense", "dense"):
     for name in ABLATIONS:
-        val = training_log(scene, name, "val")
-        if val:
-            best = max(val, key=lambda r: float(r["success_rate"]))
-            print(f"{scene:13s} {name:20s} {int(val[-1]['episode']):6d} episodes in "
-                  f"{float(val[-1]['wall_s']) / 60:4.1f} min; best validation {float(best['success_rate']):.2f} "
-                  f"at episode {int(best['episode'])}")
+        if training_log(scene, name, "val"):
+            t = training_summary(scene, name)  # the shipped weights: best validation by the run's rule
+            print(f"{scene:13s} {name:20s} {t['episodes']:6d} episodes in {t['wall_min']:4.1f} min; "
+                  f"shipped weights from episode {t['best_episode']} (validation success {t['best_val_success']:.2f})")
 
 # %% [markdown]
 # ## Explore: toggle Network / Reward / Action
@@ -187,6 +197,9 @@ for label, name, planning in (("ORCA", "orca", None), ("SG-DQN (its own reward)"
 # * Network and Reward are compared across separately trained models, so their differences also carry
 #   the training noise of one run (notebook 11's seed table shows its size for the full method).
 #   Action is compared on the *same* model, so its difference is the search alone.
+# * With two seeds the paired interval is widened to the t interval over the seeds' means, whose
+#   quantile for one degree of freedom is 12.7: a gain the two seeds disagree on stays *not
+#   resolved*, however narrow each seed's own interval is.
 # * `data/results/comparison.md` discusses why our gains differ from the paper's.
 
 # %% [markdown]

@@ -281,8 +281,10 @@ slider_explorer(shield_view, controls)
 # margins $\{0, 0.05, 0.1\}$ m, take the setting with the fewest validation collisions summed over
 # MIBE-DRL and SG-DQN in both scenes, among those whose success rate is not lower and whose
 # navigation time is at most 0.5 s longer than unshielded in each; ties to the shorter horizon and
-# the smaller margin. Test crowds play no part. Measured with the shipped checkpoints on the first 200
-# validation crowds of each scene (seeds 1,000,000-1,000,199); each cell is collision / success /
+# the smaller margin. Test crowds play no part. Measured on the first 200 validation crowds of each
+# scene (seeds 1,000,000-1,000,199) with the checkpoints shipped when the default was chosen, which
+# were trained under an earlier protocol (a wall-time budget per run; the shipped checkpoints now all
+# train 10,000 episodes, and the live sweep below uses them); each cell is collision / success /
 # change in navigation time / fraction of decisions overridden:
 #
 # | H (steps) | margin (m) | g.dense MIBE | g.dense SG-DQN | dense MIBE | dense SG-DQN | collisions (of 800) |

@@ -4,7 +4,7 @@ import math
 import pytest
 
 from mibe_lab.reproduce import BATCH, available_methods, evaluate_job, plan_jobs, reproduce, run_jobs
-from mibe_lab.results import SCENES, Job, read_table
+from mibe_lab.results import SCENES, Job, read_episodes, read_table
 from mibe_lab.settings import DATA_DIR
 
 
@@ -277,9 +277,10 @@ def check_first_batches(scene: str, folder, complete: bool) -> list[str]:
     from mibe_lab.stored import checkpoint_sha
     from mibe_lab.tables import stored_outcomes
 
-    stored: dict[str, list] = {}
-    for r in csv.DictReader((folder / f"episodes_{scene}.csv").open()):
-        stored.setdefault(r["method"], []).append((int(r["seed"]), r["outcome"], r["time"]))
+    stored = {  # as stored_outcomes gives them: (crowd seed, outcome, time to 0.01 s)
+        label: [(e["seed"], e["outcome"], f"{e['time']:.2f}") for e in rows]
+        for label, rows in read_episodes(scene, folder).items()
+    }
     metrics = json.loads((folder / f"metrics_{scene}.json").read_text())
     jobs = {j.label: j for j in plan_jobs(scene, shield=any(label.endswith("(shield)") for label in stored))}
     if complete:
