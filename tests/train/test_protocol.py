@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +19,6 @@ from mibe_lab.evaluate import episode_seeds
 from mibe_lab.nets import make_network
 from mibe_lab.nets.state_predictor import StatePredictor
 from mibe_lab.policies.learned import QPlanningPolicy
-from mibe_lab.settings import DATA_DIR
 from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.train.losses import window_features
 from mibe_lab.train.methods import default_config
@@ -63,8 +63,13 @@ def test_overrides_apply_and_are_checked():
         apply_overrides(config, ["train.loss=l3"])
 
 
+LEGACY_CONFIG = Path(__file__).parent / "fixtures" / "legacy_mibe_config.json"
+"""A config as shipped before the recipe's switches and the paper-constant names existed (the
+general_dense MIBE-DRL of the wall-budget protocol), kept to test that such configs still load."""
+
+
 def test_configs_that_predate_the_switches_keep_their_behaviour():
-    stored = json.loads((DATA_DIR / "checkpoints/general_dense/mibe.json").read_text())
+    stored = json.loads(LEGACY_CONFIG.read_text())
     stored = {k: v for k, v in stored.items() if k not in ("git_commit", "package_version")}
     assert "apf_distance" not in stored["reward"]
     config = ExperimentConfig.from_dict(stored)
@@ -90,8 +95,8 @@ def test_one_paper_constant_is_set_and_checked_together():
 
 
 def test_configs_with_the_old_field_names_load():
-    """Shipped configs name the two copies ``env.discomfort_dist`` and ``net.apg_radius``."""
-    stored = json.loads((DATA_DIR / "checkpoints/general_dense/mibe.json").read_text())
+    """Older configs name the two copies ``env.discomfort_dist`` and ``net.apg_radius``."""
+    stored = json.loads(LEGACY_CONFIG.read_text())
     assert stored["env"]["discomfort_dist"] == 0.2 and stored["net"]["apg_radius"] == 3.0
     sections = {k: stored[k] for k in ("method", "seed", "env", "reward", "net", "plan", "train")}
     config = ExperimentConfig.from_dict(sections)
