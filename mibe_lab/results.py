@@ -110,6 +110,9 @@ _FULL_PRECISION = {
 }
 """The JSON beside each seed table that holds its rows at full precision (the other tables:
 ``metrics_<scene>.json``)."""
+_ROW_LABEL = {stem: " (shield)" for stem in SHIELD_TABLES.values()}
+"""What a table's row name lacks of its ``Job.label`` in ``metrics_<scene>.json``: a shield table's
+row ``mibe`` is the evaluation ``mibe (shield)``, not the unshielded ``mibe``."""
 
 
 @dataclass(frozen=True)
@@ -201,9 +204,11 @@ def read_table(stem: str, folder: str | Path | None = None) -> dict[str, dict[st
     if scene is None or not metrics.exists():
         return rows
     stored = json.loads(metrics.read_text())
+    suffix = _ROW_LABEL.get(stem, "")
     for label, row in rows.items():
-        full = stored.get(label, stored.get(label.split(" = ")[0]))  # "<job label> = <row name>"
-        if full is None or int(full.get("episodes", -1)) != int(row["episodes"]):
+        job_label = label.split(" = ")[0] + suffix  # "<job label> = <row name>"
+        full = stored.get(label + suffix, stored.get(job_label))
+        if full is None or not _describes(full, row):
             continue
         for key in row.keys() & full.keys():
             if key in INTERVAL_FIELDS:
@@ -211,6 +216,22 @@ def read_table(stem: str, folder: str | Path | None = None) -> dict[str, dict[st
             elif key not in TEXT_FIELDS and key not in BUDGET_FIELDS:
                 row[key] = float(full[key])
     return rows
+
+
+def _describes(full: dict[str, Any], row: dict[str, Any]) -> bool:
+    """Whether a full-precision ``metrics`` row is the CSV ``row``, else the CSV's numbers stand.
+
+    The same episodes, and the same rates and time to the CSV's 4 decimals.
+    """
+    if int(full.get("episodes", -1)) != int(row["episodes"]):
+        return False
+    for key in ("success_rate", "collision_rate", "nav_time"):
+        if key not in full or key not in row:
+            continue
+        a, b = float(full[key]), float(row[key])
+        if not (math.isnan(a) and math.isnan(b)) and not abs(a - b) <= 5.1e-5:
+            return False
+    return True
 
 
 def read_episodes(scene: str, folder: str | Path | None = None) -> dict[str, list[dict[str, Any]]]:

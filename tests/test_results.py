@@ -237,3 +237,32 @@ def test_seed_rows_of_every_method_and_ablation():
     for base, runs in {**names, **ablation_seed_names("general_dense")}.items():
         assert runs[0] == base and [seed_of(r) for r in runs] == sorted(seed_of(r) for r in runs)
     assert seed_names("crowdnav_classic") == {}
+
+
+def test_shield_table_reads_the_shielded_rows_at_full_precision(tmp_path):
+    """Regression: a shield table's row ``orca`` took the unshielded ``orca`` of the metrics JSON
+    (same episodes), so every shield table read back as the table without the shield."""
+    from mibe_lab.evaluate import save_metrics
+
+    plain = _rows()["orca"]
+    shielded = {**plain, "success_rate": 0.91234, "collision_rate": 0.08766, "override_fraction": 0.25}
+    write_table({"orca": shielded}, tmp_path / "table_shield_general_dense", extra=("override_fraction",))
+    save_metrics({"orca": plain, "orca (shield)": shielded}, tmp_path / "metrics_general_dense.json")
+    back = read_table("table_shield_general_dense", tmp_path)["orca"]
+    assert back["success_rate"] == 0.91234 and back["collision_rate"] == 0.08766
+    assert read_table("table_shield_general_dense", tmp_path)["orca"]["override_fraction"] == 0.25
+
+
+def test_metrics_that_disagree_with_the_csv_leave_the_csv_numbers(tmp_path):
+    """Metrics of other evaluations (same episodes, other outcomes) do not describe the rows."""
+    from mibe_lab.evaluate import save_metrics
+
+    rows = _rows()
+    rows["orca"].update(success_rate=0.5, collision_rate=0.5, safe_rate=0.99546)
+    write_table(rows, tmp_path / "table1_general_dense")
+    save_metrics(
+        {"orca": {**rows["orca"], "success_rate": 0.25, "safe_rate": 0.5}},
+        tmp_path / "metrics_general_dense.json",
+    )
+    back = read_table("table1_general_dense", tmp_path)["orca"]
+    assert (back["success_rate"], back["safe_rate"]) == (0.5, 0.9955)
