@@ -155,8 +155,9 @@ display(Markdown(claims_markdown()))
 
 # %% [markdown]
 # The same claims sorted by verdict (`comparison.verdict_summary`): what holds, what does not, and
-# what the seeds shipped cannot decide yet. With two seeds the t quantile for one degree of freedom
-# is 12.7, so a paired interval is wide whenever the two seeds disagree.
+# what the seeds shipped cannot decide yet. The t quantile is 4.3 with three seeds and 12.7 with two,
+# so a paired interval over two seeds is wide whenever they disagree, and one over three is about a
+# third as wide.
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -201,7 +202,8 @@ for claim, gap in (("+Network, general_dense", 0.693), ("+Network, dense", 0.875
 # * The training seeds show how far one run can move a method; a gap between two methods smaller
 #   than that spread is not a finding.
 # * Sorted by verdict, the paper's ranking claims are not resolved at the seeds shipped, and the
-#   claimed speed lead does not hold (`data/results/comparison.md` has the reading).
+#   claimed speed lead does not hold: the opposite is significant for most baselines
+#   (`data/results/comparison.md` has the reading).
 # * `mibe_lab.comparison` checks the paper's claims with intervals; `data/results/comparison.md`
 #   discusses where we differ.
 # * At the spread between seeds measured here, sub-second gains need many more seeds than three:

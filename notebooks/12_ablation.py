@@ -197,8 +197,8 @@ for label, name, planning in (("ORCA", "orca", None), ("SG-DQN (its own reward)"
 # * Network and Reward are compared across separately trained models, so their differences also carry
 #   the training noise of one run (notebook 11's seed table shows its size for the full method).
 #   Action is compared on the *same* model, so its difference is the search alone.
-# * With two seeds the paired interval is widened to the t interval over the seeds' means, whose
-#   quantile for one degree of freedom is 12.7: a gain the two seeds disagree on stays *not
+# * With two or more seeds the paired interval is widened to the t interval over the seeds' means,
+#   whose quantile is 12.7 for two seeds and 4.3 for three: a gain the seeds disagree on stays *not
 #   resolved*, however narrow each seed's own interval is.
 # * `data/results/comparison.md` discusses why our gains differ from the paper's.
 
