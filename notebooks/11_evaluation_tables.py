@@ -201,7 +201,8 @@ for claim, gap in (("+Network, general_dense", 0.693), ("+Network, dense", 0.875
 #   reproduces them episode by episode.
 # * The training seeds show how far one run can move a method; a gap between two methods smaller
 #   than that spread is not a finding.
-# * Sorted by verdict, the paper's ranking claims are not resolved at the seeds shipped, and the
+# * Sorted by verdict, the paper's ranking claims are not resolved on general_dense and do not hold
+#   on dense, where SG-D3QN is significantly more successful than MIBE-DRL over three seeds; the
 #   claimed speed lead does not hold: the opposite is significant for most baselines
 #   (`data/results/comparison.md` has the reading).
 # * `mibe_lab.comparison` checks the paper's claims with intervals; `data/results/comparison.md`
