@@ -210,9 +210,10 @@ for label, name, planning in (("ORCA", "orca", None), ("SG-DQN (its own reward)"
 # * A component's effect is the difference of two rows that differ only in it, read with the
 #   intervals; Action compares one model with itself, Network and Reward also carry training noise.
 # * The direction reward is as large as everything the position reward pays, and it pays for
-#   following the APF force around people: it makes the plain GAT safer and slower. The exception
-#   is the paper's own +Reward step on dense, where the multi-interaction network trained on the
-#   position reward alone is slow, and the direction reward shortens its time (Table 4 over seeds).
+#   following the APF force around people: it makes the plain GAT safer and slower. On the
+#   multi-interaction network its effect depends on the seed: on dense it shortens the greedy time
+#   on two seeds of three and lengthens it on the third, so the paper's +Reward step is not
+#   resolved (Table 4 over seeds).
 #
 # ## Exercises
 # 1. **The discounted return.** Write `discounted_return(rewards, gamma_bar)`:
