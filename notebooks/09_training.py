@@ -251,8 +251,8 @@ for scene in scenes:
 # **What it says.** Over the shipped runs, validation is flat at the end on general_dense: the
 # interval of the mean success change sits within about ±0.02 of 0, and the time change contains 0.
 # On dense it drifts slightly the wrong way (success no higher and the time a little longer in the
-# last 2,500 episodes than in the 2,500 before), and dense CADRL's best validation is its first, right after imitating ORCA,
-# on seeds 0 and 1 (its last on seed 2). So 10,000 episodes reach the plateau of this recipe:
+# last 2,500 episodes than in the 2,500 before), and dense CADRL's best validation is its first,
+# right after imitating ORCA, on seeds 0 and 1 (its last on seed 2). So 10,000 episodes reach the plateau of this recipe:
 # training longer would not by itself separate the methods, and what the shipped weights are is
 # decided by the best-validation rule. The runs of an earlier protocol, stopped by a wall-time budget, were the opposite case (many
 # stopped before their tenth validation, still rising); they are why every run now trains the same
