@@ -10,7 +10,7 @@ BROWSER_STAMP := $(VENV)/.mibe_lab_browser_installed
 TORCH_SPEC ?= torch==2.13.0
 OUT ?= out/reproduce
 
-.PHONY: reproduce test test-browser lint bench notebooks notebooks-sync clean-venv
+.PHONY: reproduce test test-full test-browser lint bench notebooks notebooks-sync clean-venv
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -34,10 +34,17 @@ $(BROWSER_STAMP): $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/mibe-lab reproduce --out $(OUT)
 
+# `make test`: the unit and property tests in the mode the environment sets (full unless
+# MIBE_LAB_FAST=1), then every notebook under nbval in fast mode (small episode counts, minutes);
+# `make test-full` runs the notebooks in full mode too, as a user's kernel would (see README)
+NBVAL := -m pytest -q --nbval-lax --nbval-current-env --nbval-sanitize-with notebooks/sanitize.cfg notebooks
 test: $(CLUSTER_STAMP)
-	$(BIN)/python -m pytest -q -m "not slow" tests
-	$(BIN)/python -m pytest -q --nbval-lax --nbval-current-env \
-		--nbval-sanitize-with notebooks/sanitize.cfg notebooks
+	$(BIN)/python -m pytest -rs -m "not slow" tests
+	MIBE_LAB_FAST=1 $(BIN)/python $(NBVAL)
+
+test-full: $(CLUSTER_STAMP)
+	MIBE_LAB_FAST=0 $(BIN)/python -m pytest -rs tests
+	MIBE_LAB_FAST=0 $(BIN)/python $(NBVAL)
 
 # the notebooks' explorers in JupyterLab and headless Chromium (tests/browser, fast mode); as root,
 # Debian's chromium is installed when no Chromium is found

@@ -113,10 +113,29 @@ def _ship(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check(out: Path, scenes: tuple[str, ...]) -> int:
+    """``--check``: what in ``out`` differs from the shipped results (``mibe_lab.portability``)."""
+    from mibe_lab.portability import compare_results, fingerprint, format_report, stored_fingerprint
+
+    report = compare_results(out, scenes=scenes)
+    if not report:
+        raise ValueError(f"--out {out} holds no episodes_<scene>.csv to compare; run without --tables-only")
+    text = format_report(report, fingerprint(), stored_fingerprint())
+    (out / "check.md").write_text(text + "\n")
+    print(f"{text}\n(written to {out / 'check.md'})")
+    return 0
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from mibe_lab.reproduce import reproduce
 
+    if args.check and (args.only_new or args.retrain):
+        raise ValueError(
+            "--check compares a fresh evaluation with data/results: not with --only-new or --retrain"
+        )
     if args.tables_only:
+        if args.check:
+            return _check(Path(args.out), tuple(args.scenes))
         from mibe_lab.tables import rewrite_tables
 
         rewrite_tables(Path(args.out), None if args.scenes == list(SCENARIOS) else tuple(args.scenes))
@@ -124,6 +143,10 @@ def _reproduce(args: argparse.Namespace) -> int:
     if args.address is not None and args.backend != "ray":
         raise ValueError(f"--address {args.address} needs --backend ray")
     try:
+        if args.address is not None:  # a wrong address is an error before any work, or none
+            from mibe_lab.cluster import check_address
+
+            check_address(args.address)
         if args.retrain:
             from mibe_lab.retrain import retrain
 
@@ -144,7 +167,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     except ConnectionError as error:  # an unreachable --address
         print(f"mibe-lab: error: {error}", file=sys.stderr)
         return 2
-    return 0
+    return _check(Path(args.out), tuple(args.scenes)) if args.check else 0
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -286,6 +309,12 @@ def build_parser() -> argparse.ArgumentParser:
         "their first batch, which must repeat the stored outcomes",
     )
     rp.add_argument(
+        "--check",
+        action="store_true",
+        help="then print, per scene, how many outcomes, times and separations differ from "
+        "data/results and which table cells move (with --tables-only: compare --out as it is)",
+    )
+    rp.add_argument(
         "--tables-only",
         action="store_true",
         help="rebuild the tables in --out from its stored metrics, without evaluating",
@@ -315,6 +344,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mibe-lab`` console script."""
     args = build_parser().parse_args(argv)
     try:
+        settings.DATA_DIR  # noqa: B018 -- a wrong MIBE_LAB_DATA is an error of every command
         return args.func(args)
     except ValueError as error:
         print(f"mibe-lab: error: {error}", file=sys.stderr)

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from mibe_lab.config import NUM_ROOT_SEEDS, PHASE_SEEDS, SEED_STRIDE, EnvConfig
-from mibe_lab.policies.base import Policy
+from mibe_lab.policies.base import Policy, decision_margins
 from mibe_lab.rollout import rollout
 from mibe_lab.sim.crowd import CrowdSim
 
@@ -71,11 +71,17 @@ class EpisodeRecords:
     """``(E,)`` steps with some human within ``d_safe``."""
     min_separation: np.ndarray
     """``(E,)`` smallest surface distance to any human over the episode, m."""
+    min_margin: np.ndarray | None = None
+    """``(E,)`` the nearest tie among the episode's decisions (``policies.base.decision_margins``):
+    an episode whose every choice won by more than the CPUs' rounding differences takes the same
+    path on every CPU (``mibe_lab.portability.NEAR_TIE``). Not stored with the results."""
     robot_path: list[np.ndarray] = field(default_factory=list)
     """Per episode ``(T + 1, 9)`` robot states (when recorded)."""
     human_path: list[np.ndarray] = field(default_factory=list)
     """Per episode ``(T + 1, N, 5)`` human states (when recorded)."""
     turning_points: list[list[tuple[int, int, float, float]]] = field(default_factory=list)
+    margins: list[np.ndarray] = field(default_factory=list)
+    """Per episode ``(T,)`` the margin of each decision (when recorded; ``min_margin`` is their min)."""
 
 
 def run_episodes(
@@ -97,13 +103,14 @@ def run_episodes(
         parts.append(_run_batch(policy, config, seeds[start : start + batch_size], record))
     cat = {
         k: np.concatenate([getattr(p, k) for p in parts])
-        for k in ("seeds", "outcome", "time", "steps", "unsafe_steps", "min_separation")
+        for k in ("seeds", "outcome", "time", "steps", "unsafe_steps", "min_separation", "min_margin")
     }
     return EpisodeRecords(
         **cat,
         robot_path=sum((p.robot_path for p in parts), []),
         human_path=sum((p.human_path for p in parts), []),
         turning_points=sum((p.turning_points for p in parts), []),
+        margins=sum((p.margins for p in parts), []),
     )
 
 
@@ -127,10 +134,12 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
     policy.reset(b)
     outcome = np.full(b, "", dtype=object)
     unsafe = np.zeros(b, dtype=np.int64)
-    min_sep = np.full(b, np.inf)
-    robots, humans = [sim.robot.copy()], [sim.humans.copy()]
+    min_sep, min_margin = np.full(b, np.inf), np.full(b, np.inf)
+    robots, humans, margins = [sim.robot.copy()], [sim.humans.copy()], []
     for step in rollout(sim, policy):
         live, events = step.live, step.events
+        margin = decision_margins(policy, b)
+        min_margin = np.where(live, np.fmin(min_margin, margin), min_margin)
         unsafe += (live & (events.min_separation < config.d_safe)).astype(np.int64)
         min_sep = np.where(live, np.minimum(min_sep, events.min_separation), min_sep)
         for name in ("collision", "success", "timeout"):
@@ -138,6 +147,7 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
         if record:
             robots.append(sim.robot.copy())
             humans.append(sim.humans.copy())
+            margins.append(margin)
     rec = EpisodeRecords(
         seeds=np.asarray(seeds),
         outcome=outcome.astype(str),
@@ -145,12 +155,15 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
         steps=sim.steps.copy(),
         unsafe_steps=unsafe,
         min_separation=min_sep,
+        min_margin=min_margin,
     )
     if record:
         r, h = np.stack(robots, 1), np.stack(humans, 1)
         rec.robot_path = [r[i, : sim.steps[i] + 1] for i in range(b)]
         rec.human_path = [h[i, : sim.steps[i] + 1] for i in range(b)]
         rec.turning_points = [list(tp) for tp in sim.turning_points]
+        m = np.stack(margins, 1) if margins else np.zeros((b, 0))
+        rec.margins = [m[i, : sim.steps[i]] for i in range(b)]
     return rec
 
 

@@ -61,6 +61,23 @@ def goal_heading(robot: Any) -> Any:
     )
 
 
+def heading_wrap_margin(robot: Any) -> Any:
+    """``(...,)`` rad between the heading feature ``theta - goal angle`` and its wrap at +-pi.
+
+    ``robot_centric`` wraps the heading into ``(-pi, pi]``: a robot facing straight away from its
+    goal sits on that jump, and the last bit of a CPU's ``sin`` or ``atan2`` then decides whether the
+    network sees +pi or -pi. A small value marks that near-tie (``tree_search.decision_margin``).
+    """
+    xp = array_module(robot)
+    goal = (
+        xp.arctan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
+        if xp is np
+        else xp.atan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
+    )
+    gap = xp.remainder(robot[..., 8] - goal, 2 * np.pi)  # [0, 2 pi): the wrap is at pi
+    return xp.abs(gap - np.pi)
+
+
 def rotate(x: Any, y: Any, cos: Any, sin: Any) -> tuple[Any, Any]:
     """Express world vectors ``(x, y)`` in a frame rotated by the angle with ``cos``/``sin``."""
     return x * cos + y * sin, y * cos - x * sin

@@ -79,8 +79,14 @@ def is_seed_copy(job: Job) -> bool:
     return "_seed" in job.name
 
 
-def evaluate_job(job: Job, episodes: int) -> tuple[Job, EpisodeRecords, dict[str, Any]]:
-    """Run ``job``'s test episodes; records keep the trajectory of ``FIGURE_CASE`` only."""
+def evaluate_job(
+    job: Job, episodes: int, keep_paths: bool = False
+) -> tuple[Job, EpisodeRecords, dict[str, Any]]:
+    """Run ``job``'s test episodes.
+
+    The records keep the trajectory of ``FIGURE_CASE`` only (every trajectory and per-step margin
+    with ``keep_paths``: ``mibe_lab.portability``).
+    """
     import torch
 
     torch.set_num_threads(settings.TORCH_THREADS)
@@ -107,17 +113,20 @@ def evaluate_job(job: Job, episodes: int) -> tuple[Job, EpisodeRecords, dict[str
             override_fraction=f"{stats['override_fraction']:.3f}",
             shield_ms_per_call=f"{stats['ms_per_call']:.2f}",
         )
+    if keep_paths:
+        return job, records, metrics
     keep = slice(FIGURE_CASE, FIGURE_CASE + 1)
     records = replace(
         records,
         robot_path=records.robot_path[keep],
         human_path=records.human_path[keep],
         turning_points=records.turning_points[keep],
+        margins=records.margins[keep],
     )
     return job, records, metrics
 
 
-def _same_as(job: Job) -> Job | None:
+def same_as(job: Job) -> Job | None:
     """An equivalent evaluation: planning forced to what the checkpoint does anyway.
 
     MIBE-DRL's runs (every seed) plan by themselves; the other ablation networks act as told.
@@ -149,7 +158,7 @@ def run_jobs(
         raise ValueError(f"backend={backend!r}; allowed: ('local', 'ray')")
     if address is not None and backend != "ray":
         raise ValueError(f"address={address!r} needs backend='ray' (got {backend!r})")
-    unique = [j for j in jobs if _same_as(j) not in jobs]
+    unique = [j for j in jobs if same_as(j) not in jobs]
     bar = tqdm(total=len(unique), desc="evaluations", unit="eval", disable=not progress, dynamic_ncols=True)
 
     def report(job: Job, metrics: dict[str, Any]) -> None:
@@ -190,7 +199,7 @@ def run_jobs(
     bar.close()
     results = {job: (records, metrics) for job, records, metrics in done}
     for job in jobs:
-        twin = _same_as(job)
+        twin = same_as(job)
         if job not in results and twin is not None:
             results[job] = results[twin]
     return results

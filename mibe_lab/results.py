@@ -248,6 +248,7 @@ def read_episodes(scene: str, folder: str | Path | None = None) -> dict[str, lis
                     "outcome": row["outcome"],
                     "time": float(row["time"]),
                     "min_separation": float(row["min_separation"]),
+                    "min_margin": float(row["min_margin"]) if row.get("min_margin") else None,
                 }
             )
     return out

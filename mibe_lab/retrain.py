@@ -27,6 +27,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+from mibe_lab import settings
 from mibe_lab.config import ExperimentConfig
 from mibe_lab.train.methods import ABLATIONS, LEARNED_METHODS, method_of, run_config, shipped_base
 from mibe_lab.train.run_folder import last_complete_row, resumed_config
@@ -146,7 +147,6 @@ def _ship(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
     """Ship ``folder`` into ``data_dir`` (default ``settings.DATA_DIR``), stamped with its plan entry."""
     import json
 
-    from mibe_lab import settings
     from mibe_lab.train.ship import ship_run
 
     target = ship_run(folder, spec.scene, spec.name, data_dir=data_dir or settings.DATA_DIR)
@@ -379,6 +379,10 @@ def retrain(
         raise ValueError(f"backend={backend!r}; allowed: {BACKENDS}")
     if address is not None and backend != "ray":
         raise ValueError(f"address={address!r} needs backend='ray' (got {backend!r})")
+    if address is not None:  # a wrong address is an error even when every run has shipped
+        from mibe_lab.cluster import check_address
+
+        check_address(address)
     todo = select(plan, runs, only)
     if backend == "ray":
         from mibe_lab.cluster import retrain_on_ray
@@ -450,12 +454,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.address is not None and args.backend != "ray":
         parser.error(f"--address {args.address} needs --backend ray")
-    if args.status:
-        print_status(status(tuple(select(PLAN, args.runs, args.only)), args.runs))
-        return 0
     try:
+        settings.DATA_DIR  # noqa: B018 -- a wrong MIBE_LAB_DATA is an error, not an empty status
+        if args.status:
+            print_status(status(tuple(select(PLAN, args.runs, args.only)), args.runs))
+            return 0
         retrain(args.runs, args.jobs, only=args.only, backend=args.backend, address=args.address)
-    except ConnectionError as error:
+    except (ConnectionError, ValueError) as error:
         print(f"retrain: error: {error}", file=sys.stderr)
         return 2
     return 0

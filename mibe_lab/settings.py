@@ -29,9 +29,18 @@ def _data_dir() -> Path:
     return path
 
 
-DATA_DIR: Path = _data_dir()
-"""The shipped artefacts every reader uses (checkpoints, tables, figures): ``data/``, or the data
-root named by ``MIBE_LAB_DATA``."""
+def __getattr__(name: str) -> Path:
+    """``DATA_DIR``, read when used: ``data/`` or the data root named by ``MIBE_LAB_DATA``.
+
+    The shipped artefacts every reader uses (checkpoints, tables, figures). Read at use, not at
+    import, so that a wrong ``MIBE_LAB_DATA`` is the one-line error of the command that needed it
+    (``mibe-lab: error: MIBE_LAB_DATA=...``), not a traceback from an import.
+    """
+    if name == "DATA_DIR":
+        return _data_dir()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 SHIPPED_LOG_EVERY: int = 10
 """A shipped ``train_log.csv`` keeps every 10th episode row and the last one (the run folder keeps
 all of them), so that the 54 runs of ``mibe_lab.retrain.PLAN`` fit the repository's size budget;

@@ -74,6 +74,9 @@ def stored_evaluations(
                 steps=np.round(time_s / dt).astype(np.int64),
                 unsafe_steps=np.full(len(eps), -1, np.int64),  # not stored: the metrics are
                 min_separation=np.array([float(r["min_separation"]) for r in eps]),
+                min_margin=np.array([float(r["min_margin"]) for r in eps])
+                if eps[0].get("min_margin")
+                else None,
             )
             metrics = {k: tuple(v) if k.endswith("_ci") else v for k, v in m.items()}
             found[job] = (records, metrics)

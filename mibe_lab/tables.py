@@ -81,14 +81,21 @@ def stored_outcomes(rec: EpisodeRecords) -> list[tuple[int, str, str]]:
 
 
 def write_episodes(per_episode: dict[str, EpisodeRecords], path: Path) -> None:
-    """Per-episode outcomes (method, seed, outcome, time, min separation) as CSV, atomically."""
+    """Per-episode outcomes (method, seed, outcome, time, min separation) as CSV, atomically.
+
+    Where records carry ``min_margin`` (each episode's nearest tie, from a live evaluation, which
+    ``mibe-lab reproduce --check`` reads), it is written as a sixth column (blank for rows read back
+    from stored results).
+    """
+    margins = any(rec.min_margin is not None for rec in per_episode.values())
     tmp = path.with_suffix(".csv.tmp")
     with tmp.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["method", "seed", "outcome", "time", "min_separation"])
+        writer.writerow(["method", "seed", "outcome", "time", "min_separation"] + ["min_margin"] * margins)
         for method, rec in per_episode.items():
-            for key, sep in zip(stored_outcomes(rec), rec.min_separation, strict=True):
-                writer.writerow([method, *key, f"{sep:.6f}"])
+            for i, (key, sep) in enumerate(zip(stored_outcomes(rec), rec.min_separation, strict=True)):
+                margin = "" if rec.min_margin is None else f"{rec.min_margin[i]:.3g}"
+                writer.writerow([method, *key, f"{sep:.6f}"] + [margin] * margins)
     tmp.replace(path)
 
 

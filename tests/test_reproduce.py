@@ -3,7 +3,8 @@ import math
 
 import pytest
 
-from mibe_lab.reproduce import BATCH, available_methods, evaluate_job, plan_jobs, reproduce, run_jobs
+from mibe_lab.portability import NEAR_TIE, first_batch_jobs
+from mibe_lab.reproduce import available_methods, evaluate_job, plan_jobs, reproduce, run_jobs
 from mibe_lab.results import SCENES, Job, read_episodes, read_table
 from mibe_lab.settings import DATA_DIR
 
@@ -229,10 +230,10 @@ def test_seed_copies_of_the_ablation_are_planned_greedy_and_planning():
         for run in runs:
             assert Job("general_dense", run, False) in jobs and Job("general_dense", run, True) in jobs
     # a MIBE-DRL run forced to plan is that run: evaluated once
-    from mibe_lab.reproduce import _same_as
+    from mibe_lab.reproduce import same_as
 
-    assert _same_as(Job("dense", "mibe_seed2", True)) == Job("dense", "mibe_seed2")
-    assert _same_as(Job("dense", "mibe_position_seed2", True)) is None
+    assert same_as(Job("dense", "mibe_seed2", True)) == Job("dense", "mibe_seed2")
+    assert same_as(Job("dense", "mibe_position_seed2", True)) is None
 
 
 def test_reproduce_rejects_unknown_scene(tmp_path):
@@ -265,19 +266,25 @@ def check_first_batches(scene: str, folder, complete: bool) -> list[str]:
     """Check the stored rows of ``folder`` against the checkpoints shipped now; the rows re-run.
 
     Every row with a checkpoint must carry that checkpoint's ``checkpoint_sha`` (the same weights).
-    The first batch of test episodes is re-evaluated, exactly as ``reproduce`` simulated it, for
-    every seed-0 row and for the first seed copy of the plan; its outcomes must repeat the stored
-    ones. The other seed copies are the same evaluation of other weights, so the sha covers them.
     A row equivalent to another (``mibe (tree search)`` is ``mibe``) must store the same episodes.
     With ``complete``, every planned row must be stored (the shipped set); else a subset may be.
+    Then the first batch of every seed-0 row and of the first seed copy is re-run exactly as
+    ``reproduce`` simulated it, and each episode's path compared step by step with the stored one
+    (``portability.check_paths``):
+
+    * on a machine with the results' fingerprint (the same torch kernels), every path repeats bit
+      for bit, so every outcome, time and separation does;
+    * on any other, every episode repeats its stored path and row, or leaves the path at a decision
+      that was a near-tie there (margin < ``NEAR_TIE``): the one way torch's last bits can change
+      a run. Never a parting at a clear decision.
     """
     import json
 
-    from mibe_lab.reproduce import _same_as, is_seed_copy
+    from mibe_lab.portability import check_paths, same_bits, stored_fingerprint
+    from mibe_lab.reproduce import same_as
     from mibe_lab.stored import checkpoint_sha
-    from mibe_lab.tables import stored_outcomes
 
-    stored = {  # as stored_outcomes gives them: (crowd seed, outcome, time to 0.01 s)
+    stored = {
         label: [(e["seed"], e["outcome"], f"{e['time']:.2f}") for e in rows]
         for label, rows in read_episodes(scene, folder).items()
     }
@@ -286,7 +293,6 @@ def check_first_batches(scene: str, folder, complete: bool) -> list[str]:
     if complete:
         assert set(jobs) == set(stored), "shipped checkpoints and shipped results differ"
     assert set(stored) <= set(jobs), f"rows without a shipped checkpoint: {set(stored) - set(jobs)}"
-    rerun, copy_seen = [], False
     for label, job in jobs.items():
         if label not in stored:
             continue
@@ -295,23 +301,23 @@ def check_first_batches(scene: str, folder, complete: bool) -> list[str]:
                 f"{scene} {label}: the stored results are of other weights than the shipped "
                 "checkpoint; regenerate them (mibe-lab reproduce)"
             )
-        twin = _same_as(job)
+        twin = same_as(job)
         if twin is not None and twin.label in stored:
             assert stored[label] == stored[twin.label], label
-            continue
-        if is_seed_copy(job):
-            if copy_seen:
-                continue
-            copy_seen = True
-        _, rec, _ = evaluate_job(job, BATCH)
-        assert stored_outcomes(rec) == stored[label][:BATCH], label
-        rerun.append(label)
-    return rerun
+    compared, partings = check_paths(scene, folder)
+    assert compared > 0
+    if same_bits(stored_fingerprint(folder)):
+        assert partings == [], f"{scene}: paths left the stored ones on the machine that stored them"
+    else:
+        unexplained = [p for p in partings if not p.near_tie]
+        assert unexplained == [], f"{scene}: paths left at clear decisions: {unexplained}"
+    return sorted({j.label for j in first_batch_jobs(scene)})
 
 
 @pytest.mark.parametrize("scene", SCENES)
 def test_shipped_results_come_from_shipped_checkpoints(scene):
-    """The shipped results are of the shipped checkpoints and their first batches re-evaluate exactly."""
+    """The shipped results are of the shipped checkpoints, and their first batches re-run along the
+    stored paths: exactly on the machine that stored them, elsewhere apart from near-ties."""
     if not (DATA_DIR / "results" / f"episodes_{scene}.csv").exists():
         pytest.skip("no shipped results")
     rerun = check_first_batches(scene, DATA_DIR / "results", complete=True)
@@ -352,7 +358,11 @@ def test_first_batch_check_refuses_other_weights_and_other_outcomes(tmp_path):
     src = DATA_DIR / "results"
     if not (src / "episodes_crowdnav_classic.csv").exists():
         pytest.skip("no shipped results")
-    for name in ("episodes_crowdnav_classic.csv", "metrics_crowdnav_classic.json"):
+    for name in (
+        "episodes_crowdnav_classic.csv",
+        "metrics_crowdnav_classic.json",
+        "paths_crowdnav_classic.npz",
+    ):
         shutil.copy(src / name, folder / name)
     metrics_path = folder / "metrics_crowdnav_classic.json"
     metrics = json.loads(metrics_path.read_text())
@@ -369,6 +379,43 @@ def test_first_batch_check_refuses_other_weights_and_other_outcomes(tmp_path):
     (folder / "episodes_crowdnav_classic.csv").write_text("\n".join(rows) + "\n")
     with pytest.raises(AssertionError, match="orca"):
         check_first_batches("crowdnav_classic", folder, complete=True)
+    # a stored path that an ORCA episode (no discrete choice, no near-tie) leaves: refused
+    shutil.copy(src / "episodes_crowdnav_classic.csv", folder / "episodes_crowdnav_classic.csv")
+    import numpy as np
+
+    paths = dict(np.load(src / "paths_crowdnav_classic.npz"))
+    key = next(k for k in paths if k.startswith("orca|"))
+    paths[key] = paths[key].copy()
+    paths[key][5] ^= 1
+    np.savez(folder / "paths_crowdnav_classic.npz", **paths)
+    with pytest.raises(AssertionError, match="clear decisions.*'orca'"):
+        check_first_batches("crowdnav_classic", folder, complete=True)
+
+
+def test_on_avx2_kernels_every_path_repeats_or_parts_at_a_near_tie():
+    """This CPU running torch's AVX2 kernels (and MKL's) against the shipped AVX-512 paths.
+
+    On an AVX2 CPU these are the kernels torch picks itself, and there the test above takes the
+    near-tie branch; here it is forced, so that every machine checks what an AVX2 user gets."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    if not (DATA_DIR / "results" / "paths_general_dense.npz").exists():
+        pytest.skip("no shipped paths")
+    env = {**os.environ, "ATEN_CPU_CAPABILITY": "avx2", "MKL_ENABLE_INSTRUCTIONS": "AVX2"}
+    code = (
+        "import json, torch; from mibe_lab.portability import check_paths; "
+        "n, parts = check_paths('general_dense'); "
+        "print(json.dumps([torch.backends.cpu.get_cpu_capability(), n, [[p.label, p.seed, p.step, p.margin] "
+        "for p in parts]]))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    capability, compared, parts = json.loads(out.stdout.splitlines()[-1])
+    assert capability in ("AVX2", "DEFAULT") and compared > 500
+    assert all(margin < NEAR_TIE for *_, margin in parts), parts
 
 
 def test_cli_reproduce_scenes(monkeypatch, tmp_path, capsys):

@@ -37,7 +37,7 @@ from typing import NamedTuple
 import torch
 
 from mibe_lab.config import EnvConfig
-from mibe_lab.frames import check_state
+from mibe_lab.frames import check_state, heading_wrap_margin
 from mibe_lab.sim.actions import NUM_ACTIONS, next_robot
 
 Tensor = torch.Tensor
@@ -86,6 +86,26 @@ class PlanResult(NamedTuple):
     """Recurrent memory after processing the root state (None for non-recurrent networks)."""
     tree: tuple[PlanLevel, ...]
     """``depth`` levels, root first (empty when ``plan(..., keep_tree=False)``)."""
+    margin: Tensor
+    """``(B,)`` how near the search came to another choice (``decision_margin``): the smallest gap
+    between two values where a comparison picked one, the root's best expanded action over the
+    runner-up and, at every expanded node, its w-th best Q over the (w + 1)-th that was left out;
+    and the nearest any node's heading feature came to its wrap (``frames.heading_wrap_margin``)."""
+
+
+def decision_margin(scores: Tensor) -> Tensor:
+    """``(M,)`` best of ``scores`` ``(M, K)`` minus the best value below it (inf if there is none).
+
+    Float arithmetic differs in the last bits between CPUs (torch's kernels for AVX2 and AVX-512),
+    so two values this close may compare the other way there: a near-tie, and where it picks the
+    action, a place where an episode can take another path on another CPU
+    (``mibe_lab.portability.NEAR_TIE``). Values exactly equal to the best are an exact tie, which
+    ``argmax`` gives to the lowest index on every CPU: the actions that end an episode score its
+    terminal reward, the same constant everywhere, and several often reach the goal at once.
+    """
+    best = scores.max(-1, keepdim=True).values
+    below = torch.where(scores < best, scores, float("-inf")).max(-1).values
+    return torch.where(torch.isinf(below), float("inf"), best.squeeze(-1) - below)
 
 
 def _per_node(x: Tensor | None, nodes_per_env: int) -> Tensor | None:
@@ -153,15 +173,20 @@ def plan(
     hidden_after_root = node_hidden
     # forward: expand level by level; node tensors are flat (B * w^l, ...), environment-major
     robots, crowds, qs, tops = [robot], [humans], [q], []
+    margin = heading_wrap_margin(robot).to(q.dtype)
     for level in range(1, depth):
         top_q, top_a = q.topk(w, dim=-1)
         tops.append((top_q, top_a))
+        if w < NUM_ACTIONS:  # which w actions were expanded: the w-th best against the next
+            left_out = q.topk(w + 1, dim=-1).values[:, -1]
+            margin = torch.minimum(margin, (top_q[:, -1] - left_out).view(b, -1).min(1).values)
         node_robot = next_robot(robots[-1].repeat_interleave(w, 0), top_a.reshape(-1), dt, frame="robot")
         crowds.append(predictor(crowds[-1], mask))
         if node_hidden is not None:
             node_hidden = node_hidden.repeat_interleave(w, 0)
         k = w**level
         q, node_hidden = q_fn(node_robot, _per_node(crowds[-1], k), _per_node(mask, k), node_hidden)
+        margin = torch.minimum(margin, heading_wrap_margin(node_robot).to(q.dtype).view(b, -1).min(1).values)
         robots.append(node_robot)
         qs.append(q)
     # every edge's reward in one call: edges of level l join level l - 1 to level l
@@ -192,13 +217,15 @@ def plan(
         edge_q.insert(0, expanded)
     if depth == 1:
         action, q_out = qs[0].argmax(-1), qs[0]
+        margin = torch.minimum(margin, decision_margin(qs[0]))
     else:
         top_a = tops[0][1]
         action = top_a.gather(1, edge_q[0].argmax(-1, keepdim=True)).squeeze(1)
         q_out = qs[0].scatter(1, top_a, edge_q[0])
+        margin = torch.minimum(margin, decision_margin(edge_q[0]))
     tree = _tree(robots, crowds, tops, rewards, terminals, edge_q, values, b, w) if keep_tree else ()
     return PlanResult(
-        action, q_out, qs[0], q_out.gather(1, action[:, None]).squeeze(1), hidden_after_root, tree
+        action, q_out, qs[0], q_out.gather(1, action[:, None]).squeeze(1), hidden_after_root, tree, margin
     )
 
 

@@ -28,6 +28,25 @@ class Decision:
     frame: str
     """``world`` (value policies: the env's indices) or ``robot`` (Q policies: indices from the
     goal direction, as the Q network outputs them); ``sim.actions.FRAMES``."""
+    margin: np.ndarray | None = None
+    """``(B,)`` how near the choice came to another (``tree_search.decision_margin``): the best
+    score minus the runner-up, the smallest such gap of a tree search; NaN on rows not live."""
+
+
+def decision_margins(policy: object, batch: int) -> np.ndarray:
+    """``(B,)`` the margin of ``policy``'s last choice.
+
+    ``Decision.margin`` of a learned policy, ``last_margin`` of a wrapper that chooses itself (the
+    shield), inf for a policy with no discrete choice (ORCA's velocity is continuous in its float64
+    input).
+    """
+    own = getattr(policy, "last_margin", None)
+    if own is None:
+        decision = getattr(policy, "last_decision", None)
+        own = None if decision is None else decision.margin
+    if own is None or len(own) != batch:
+        return np.full(batch, np.inf)
+    return np.asarray(own, dtype=float)
 
 
 class Policy(Protocol):

@@ -26,9 +26,9 @@ import numpy as np
 import torch
 
 from mibe_lab.config import EnvConfig, PlanConfig, RewardConfig, discount_per_step
-from mibe_lab.frames import check_state
+from mibe_lab.frames import check_state, heading_wrap_margin
 from mibe_lab.inductive_bias.rewards import reward
-from mibe_lab.inductive_bias.tree_search import PlanResult, Predictor, plan
+from mibe_lab.inductive_bias.tree_search import PlanResult, Predictor, decision_margin, plan
 from mibe_lab.nets.base import featurize
 from mibe_lab.policies.adapters import environment_reward_fn, network_q_fn
 from mibe_lab.policies.base import Decision
@@ -54,18 +54,23 @@ class _EpsilonGreedy:
         self.rng = np.random.default_rng(seed)
         self.last_decision = self._decision(np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0, np.float32))
 
-    def _decision(self, velocity: np.ndarray, action: np.ndarray, value: np.ndarray) -> Decision:
-        return Decision(velocity, np.asarray(action, dtype=np.int64), value, self.frame)
+    def _decision(
+        self, velocity: np.ndarray, action: np.ndarray, value: np.ndarray, margin: np.ndarray | None = None
+    ) -> Decision:
+        margin = np.full(len(action), np.inf) if margin is None else np.asarray(margin, dtype=float)
+        return Decision(velocity, np.asarray(action, dtype=np.int64), value, self.frame, margin)
 
     def _on_live(self, decide: Any, robot: np.ndarray, humans: np.ndarray, live: np.ndarray) -> Decision:
         """``decide`` on the live rows; the others stop (action 0, value NaN)."""
         idx = np.nonzero(live)[0]
         velocity, action = np.zeros((len(robot), 2)), np.zeros(len(robot), dtype=np.int64)
         value = np.full(len(robot), np.nan, dtype=np.float32)
+        margin = np.full(len(robot), np.nan)
         if len(idx):
             inner = decide(robot[idx], humans[idx])
             velocity[idx], action[idx], value[idx] = inner.velocity, inner.action, inner.value
-        return self._decision(velocity, action, value)
+            margin[idx] = inner.margin
+        return self._decision(velocity, action, value, margin)
 
     def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
         """World velocities ``(B, 2)`` of ``decide``."""
@@ -158,6 +163,7 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
         f = featurize(next_r, rep_next_h)
         v = self.net.value(f.robot.unsqueeze(1), f.humans.unsqueeze(1), None)[:, -1]
         terminal = events.collision | events.success
+        self._wrap_margin = heading_wrap_margin(next_r).view(b, NUM_ACTIONS).min(1).values
         return (rew + self.gamma_bar * torch.where(terminal, 0.0, v)).view(b, NUM_ACTIONS)
 
     def decide(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> Decision:
@@ -172,7 +178,8 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
         )
         c = self.env_config
         velocity, _ = action_velocities(actions, np.asarray(robot)[:, 8], c.v_pref, c.kinematics)
-        self.last_decision = self._decision(velocity, actions, value)
+        margin = torch.minimum(decision_margin(values), self._wrap_margin.to(values.dtype)).cpu().numpy()
+        self.last_decision = self._decision(velocity, actions, value, margin)
         return self.last_decision
 
 
@@ -339,6 +346,9 @@ class QPlanningPolicy(_EpsilonGreedy):
         h = torch.as_tensor(humans, dtype=torch.float32, device=self.device)
         c = self.plan_config
         depth = c.depth if c.enabled else 1
+        wrap = np.inf
+        if self.memory == "window" and self.past is not None and len(self.past[0]) == len(robot):
+            wrap = np.fmin.reduce(heading_wrap_margin(self.past[0]), axis=1, initial=np.inf)  # the memory's
         hidden = self._window_memory(robot, humans) if self.memory == "window" else self.hidden
         result = plan(
             self.q_fn,
@@ -361,4 +371,4 @@ class QPlanningPolicy(_EpsilonGreedy):
             result.q.gather(1, torch.as_tensor(actions, device=self.device)[:, None]).squeeze(1).cpu().numpy()
         )
         velocity = robot_frame_velocities(actions, np.asarray(robot, dtype=float), v_pref=None)
-        return self._decision(velocity, actions, value)
+        return self._decision(velocity, actions, value, np.fmin(result.margin.cpu().numpy(), wrap))

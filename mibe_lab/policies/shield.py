@@ -32,7 +32,7 @@ import torch
 
 from mibe_lab.config import EnvConfig, ShieldConfig
 from mibe_lab.frames import check_state
-from mibe_lab.policies.base import Policy
+from mibe_lab.policies.base import Policy, decision_margins
 from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
 from mibe_lab.sim.actions import NUM_ACTIONS, velocities
 from mibe_lab.sim.events import closest_approach
@@ -138,6 +138,42 @@ def choose(
     return choice, tier
 
 
+def choice_margin(
+    clearance: np.ndarray,
+    current: np.ndarray,
+    ranking: np.ndarray,
+    distances: tuple[float, ...],
+    choice: np.ndarray,
+    tier: np.ndarray,
+) -> np.ndarray:
+    """``(B,)`` how near ``choose`` came to another candidate.
+
+    The chosen candidate's ranking minus the best other one that passed the same test (inf where
+    nothing else passed, or where the policy's own velocity passed: its ranking is not compared).
+    The tests themselves compare float64 clearances, the same on every CPU; the ranking is the
+    policy's (torch) values.
+    """
+    clearance = np.where(np.isnan(clearance), -np.inf, clearance)
+    big = np.finfo(float).max
+    ranking = np.nan_to_num(ranking, nan=-big, posinf=big, neginf=-big)
+    eligible = np.zeros(ranking.shape, dtype=bool)
+    for t, distance in enumerate(distances, 1):
+        rows = tier == t
+        need = np.minimum(distance, current[rows])[:, None, :] - TOLERANCE
+        eligible[rows] = (clearance[rows] >= need).all(-1)
+    rows = tier == len(distances) + 1
+    if rows.any():
+        worst = clearance[rows].min(-1)
+        eligible[rows] = worst >= worst.max(-1, keepdims=True) - TOLERANCE
+    b = np.arange(len(choice))
+    eligible[b, choice] = False
+    chosen = ranking[b, choice]
+    runner_up = np.where(eligible, ranking, -np.inf).max(-1)
+    with np.errstate(over="ignore"):  # ranks of +-big (no ranking of their own) are far apart
+        margin = np.where(np.isfinite(runner_up), chosen - runner_up, np.inf)
+    return np.where(choice == 0, np.inf, margin)
+
+
 class Shielded:
     """Any policy behind the safety shield (batched like every policy; no training).
 
@@ -175,6 +211,9 @@ class Shielded:
         self.last_choice = np.zeros(0, dtype=np.int64)
         self.last_tier = np.zeros(0, dtype=np.int64)
         self.last_clearance = np.zeros((0, NUM_ACTIONS + 1))
+        self.last_margin = np.zeros(0)
+        """``(B,)`` the nearest tie of the last step: the wrapped policy's own choice, or the
+        shield's among its candidates (``choice_margin``), whichever is nearer; NaN not live."""
         self.reset_stats()
 
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
@@ -220,15 +259,19 @@ class Shielded:
         idx = np.arange(b) if live is None else np.nonzero(live)[0]
         self.last_choice, self.last_tier = np.full(b, -1), np.zeros(b, dtype=np.int64)
         self.last_clearance = np.full((b, NUM_ACTIONS + 1), np.nan)
+        self.last_margin = np.full(b, np.nan)
+        own_margin = decision_margins(self.policy, b)
         if len(idx):
             out = velocity.copy()
-            out[idx] = self._shield(robot[idx], humans[idx], velocity[idx], idx)
+            out[idx] = self._shield(robot[idx], humans[idx], velocity[idx], idx, own_margin[idx])
             velocity = out
         self._calls += 1
         self._seconds += time.perf_counter() - start
         return velocity
 
-    def _shield(self, robot: np.ndarray, humans: np.ndarray, own: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    def _shield(
+        self, robot: np.ndarray, humans: np.ndarray, own: np.ndarray, idx: np.ndarray, own_margin: np.ndarray
+    ) -> np.ndarray:
         c, e = self.config, self.env_config
         speed, v_pref = np.sqrt((own**2).sum(-1, keepdims=True)), robot[:, 7:8]
         own = np.where(speed > v_pref + TOLERANCE, own * v_pref / np.maximum(speed, 1e-12), own)
@@ -250,6 +293,9 @@ class Shielded:
             ranking[need, 1:] = self._ranking(robot, humans, own, need)
         choice, tier = choose(clearance, current, ranking, distances)
         self.last_choice[idx], self.last_tier[idx] = choice, tier
+        self.last_margin[idx] = np.minimum(
+            own_margin, choice_margin(clearance, current, ranking, distances, choice, tier)
+        )
         self.last_clearance[idx] = clearance.min(-1) if clearance.shape[-1] else np.inf
         self._decisions += len(idx)
         self._overrides += int((choice != 0).sum())

@@ -12,12 +12,14 @@ Index 0 is the stop action; index ``1 + k * 16 + j`` is speed ``k`` and heading 
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
 from mibe_lab.frames import array_module
+from mibe_lab.sim.angles import atan2
 
 NUM_SPEEDS = 5
 NUM_HEADINGS = 16
@@ -26,8 +28,9 @@ NUM_ACTIONS = 1 + NUM_SPEEDS * NUM_HEADINGS
 
 def speeds(v_pref: float = 1.0) -> np.ndarray:
     """The 5 exponentially spaced speeds, ``(5,)`` in m/s."""
-    k = np.arange(1, NUM_SPEEDS + 1)
-    return (np.exp(k / NUM_SPEEDS) - 1.0) / (np.e - 1.0) * v_pref
+    # the C library's exp, not NumPy's: NumPy's float64 exp loop depends on the CPU (angles.py)
+    exp = np.array([math.exp(k / NUM_SPEEDS) for k in range(1, NUM_SPEEDS + 1)])
+    return (exp - 1.0) / (np.e - 1.0) * v_pref
 
 
 def holonomic_headings() -> np.ndarray:
@@ -168,13 +171,14 @@ def _world_holonomic(v_pref: float) -> tuple[np.ndarray, np.ndarray]:
 def _goal_angle(robot: Any) -> Any:
     """Angle of the robot-to-goal vector, ``(...,)`` in rad (the robot frame's x-axis).
 
-    The two array modules take their operands in different layouts on purpose: torch's vectorised
-    and scalar ``atan2`` differ in the last bit, and this is how the planner (torch, strided) and
-    the policies (NumPy, contiguous) computed the shipped results (``tests/test_reproduce.py``).
+    NumPy arrays (the velocities the simulator is stepped with) take ``angles.atan2``, whose last
+    bit is the same on every CPU; torch tensors (the planner's imagined states) take torch's
+    ``atan2``, whose vectorised and scalar kernels differ in the last bit, so its operands keep the
+    strided layout the shipped results were computed with (``tests/test_reproduce.py``).
     """
     xp = array_module(robot)
     if xp is np:
-        return np.arctan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
+        return atan2(robot[..., 6] - robot[..., 1], robot[..., 5] - robot[..., 0])
     to_goal = robot[..., 5:7] - robot[..., 0:2]
     return xp.atan2(to_goal[..., 1], to_goal[..., 0])
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from mibe_lab.config import EnvConfig
 from mibe_lab.frames import HUMAN_DIM, ROBOT_DIM
+from mibe_lab.sim.angles import atan2
 from mibe_lab.sim.events import StepEvents
 from mibe_lab.sim.fused_step import advance
 from mibe_lab.sim.orca import orca_velocities
@@ -121,7 +122,7 @@ class CrowdSim:
                 gx,
                 gy,
                 c.v_pref,
-                np.arctan2(gy - py, gx - px),
+                float(atan2(gy - py, gx - px)),
             )
             self.steps[index] = 0
             self.done[index] = False
@@ -194,7 +195,7 @@ class CrowdSim:
         )
         if robot_theta is None:
             moving = (velocity**2).sum(-1) > 0
-            heading = np.arctan2(velocity[:, 1], velocity[:, 0])
+            heading = atan2(velocity[:, 1], velocity[:, 0])
             next_robot[:, 8] = np.where(moving & live, heading, self.robot[:, 8])
         else:
             next_robot[:, 8] = np.where(live, robot_theta, self.robot[:, 8])

@@ -349,3 +349,38 @@ def test_the_planner_moves_the_robot_as_the_shipped_results_were_computed():
     )
     assert torch.equal(moved[:, 2:4], velocity)
     assert torch.equal(moved[:, :2], robot[:, :2] + velocity * DT)
+
+
+def test_margin_is_the_nearest_comparison_of_the_search():
+    """Hand-computed: depth 1 compares Q[SLOW] = 0.6 with Q[FAST] = 0.5; depth 2 the blended
+    0.75 with 0.54 at the root, and the cut of the top-2 (0.5 against -1) where it expanded."""
+    assert hand_plan(1).margin.item() == pytest.approx(0.1)
+    assert hand_plan(2).margin.item() == pytest.approx(0.75 - 0.54)
+
+
+def test_decision_margin_of_exact_and_near_ties():
+    from mibe_lab.inductive_bias.tree_search import decision_margin
+
+    scores = torch.tensor([[1.0, 1.0, 0.25], [0.5, 0.5 - 1e-6, 0.0], [2.0, 2.0, 2.0], [3.0, -1.0, 1.0]])
+    got = decision_margin(scores)
+    # an exact tie goes to the lowest index on every CPU: measured against the next value below
+    assert got[0].item() == 0.75 and got[1].item() == pytest.approx(1e-6, rel=0.05)  # float32 steps at 0.5
+    assert math.isinf(got[2].item()) and got[3].item() == 2.0
+
+
+def test_a_heading_on_its_wrap_is_a_near_tie():
+    """A robot facing straight away from its goal sits on the +-pi jump of its heading feature."""
+    robot = robot_at_rest()
+    robot[0, 8] = -math.pi / 2  # goal straight ahead (+y), facing -y
+    result = plan(
+        hand_q_fn,
+        constant_velocity,
+        hand_reward_fn(),
+        robot,
+        far_human(),
+        width=2,
+        depth=1,
+        gamma_bar=GAMMA_BAR,
+        dt=DT,
+    )
+    assert result.margin.item() == pytest.approx(0.0, abs=1e-6)

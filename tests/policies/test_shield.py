@@ -462,3 +462,19 @@ def test_checkers_pass_solutions_and_explain_mistakes(capsys):
     capsys.readouterr()
     assert not check_shield_choice(ignores_the_gap_rule)
     assert "min(m, current)" in capsys.readouterr().out
+
+
+def test_choice_margin_compares_the_candidates_that_passed():
+    """Hand-computed: the own velocity (0) fails, candidates 1 and 2 pass with rankings 0.7 and 0.4,
+    candidate 3 fails with a better ranking; the choice is 1, by 0.3. Where the own velocity
+    passes there is no ranking to compare (inf)."""
+    from mibe_lab.policies.shield import choice_margin, choose
+
+    clearance = np.array([[[-0.1], [0.5], [0.6], [-0.2]], [[0.5], [0.5], [0.6], [0.7]]])
+    current = np.array([[1.0], [1.0]])
+    ranking = np.array([[np.inf, 0.7, 0.4, 0.9], [np.inf, 0.7, 0.4, 0.9]])
+    distances = (0.2, 0.0)
+    choice, tier = choose(clearance, current, ranking, distances)
+    assert choice.tolist() == [1, 0] and tier.tolist() == [1, 1]
+    margin = choice_margin(clearance, current, ranking, distances, choice, tier)
+    assert margin[0] == pytest.approx(0.3) and np.isinf(margin[1])

@@ -21,7 +21,9 @@ F32 = np.float32
 
 @pytest.fixture(scope="module")
 def pyrvo():
-    return pytest.importorskip("pyrvo")
+    return pytest.importorskip(
+        "pyrvo", reason="the ORCA oracle is test-only: pip install --no-deps pyrvo==0.4.3 (make test does)"
+    )
 
 
 def rvo_step(pyrvo, pos, vel, pref, radii, vmax, *, dt, nd, mn, th):

@@ -11,13 +11,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import ray
 import torch
 
-from mibe_lab import cluster, settings
-from mibe_lab.reproduce import run_jobs
-from mibe_lab.results import Job
-from mibe_lab.retrain import DONE, RunSpec, retrain
+ray = pytest.importorskip(
+    "ray",
+    reason="the Ray backend's tests need the cluster extra: pip install -e '.[cluster]' (make test does)",
+)
+
+from mibe_lab import cluster, settings  # noqa: E402 -- after the skip: cluster imports ray
+from mibe_lab.reproduce import run_jobs  # noqa: E402
+from mibe_lab.results import Job  # noqa: E402
+from mibe_lab.retrain import DONE, RunSpec, retrain  # noqa: E402
 
 PLAN = (
     RunSpec("general_dense", "cadrl", 20),
@@ -47,7 +51,10 @@ def reference(tmp_path_factory, fast_mode):
 
 @pytest.fixture(scope="module")
 def local_ray(fast_mode):
-    ray.init(address="local", num_cpus=2, include_dashboard=False)
+    try:
+        ray.init(address="local", num_cpus=2, include_dashboard=False)
+    except Exception as error:  # no shared memory, no free ports, a sandbox without sockets ...
+        pytest.skip(f"a local Ray cannot start on this machine: {type(error).__name__}: {error}")
     yield
     ray.shutdown()
 
