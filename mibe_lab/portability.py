@@ -203,10 +203,12 @@ def compare_results(
     """What differs between a re-evaluation in ``folder`` and the shipped results, per scene.
 
     Returns ``{scene: {"rows", "evaluated", "outcomes", "times", "separations", "near_ties",
-    "with_margin", "cells"}}``: rows compared and how many of them were evaluated (the others were
-    read back from stored results, as ``reproduce`` does for unchanged extra seeds), rows whose
-    outcome / time (0.01 s) / minimum separation (1e-6 m) differ, how many of the differing rows
-    had a decision within ``NEAR_TIE`` in either run (of those with a recorded margin), and the
+    "with_margin", "tied", "margins", "cells"}}``: rows compared and how many of them were
+    evaluated (the others were read back from stored results, as ``reproduce`` does for unchanged
+    extra seeds), rows whose outcome / time (0.01 s) / minimum separation (1e-6 m) differ, how
+    many of the differing rows had a decision within ``NEAR_TIE`` in either run (of those with a
+    recorded margin), how many of all rows with a recorded margin had one (``tied`` of
+    ``margins``: the base rate), and the
     table cells that move (``file: row / column: shipped -> here``; timings left out).
     """
     shipped = Path(shipped or results_dir())
@@ -215,7 +217,17 @@ def compare_results(
         if not (folder / f"episodes_{scene}.csv").exists():
             continue
         mine, theirs = read_episodes(scene, folder), read_episodes(scene, shipped)
-        keys = ("rows", "evaluated", "outcomes", "times", "separations", "near_ties", "with_margin")
+        keys = (
+            "rows",
+            "evaluated",
+            "outcomes",
+            "times",
+            "separations",
+            "near_ties",
+            "with_margin",
+            "tied",
+            "margins",
+        )
         counts = dict.fromkeys(keys, 0)
         for label, rows in mine.items():
             for a, b in zip(rows, theirs.get(label, []), strict=False):
@@ -237,6 +249,9 @@ def compare_results(
                     moved = True
                 recorded = [m for m in (a.get("min_margin"), b.get("min_margin")) if m is not None]
                 margin = min(recorded) if recorded else None  # either run's nearest tie
+                if margin is not None and not np.isnan(margin):
+                    counts["margins"] += 1
+                    counts["tied"] += int(margin < NEAR_TIE)
                 if moved and margin is not None and not np.isnan(margin):
                     counts["with_margin"] += 1
                     counts["near_ties"] += int(margin < NEAR_TIE)
@@ -292,7 +307,8 @@ def format_report(report: dict[str, Any], here: dict[str, str], stored: dict[str
             f"{scene}: {r['rows']} rows ({r['evaluated']} evaluated here, the others read back from "
             f"the stored results); differ: {r['outcomes']} outcomes, {r['times']} times, "
             f"{r['separations']} minimum separations; {r['near_ties']} of the {r['with_margin']} "
-            f"differing rows evaluated here had a near-tie (margin < {NEAR_TIE:g})"
+            f"differing rows had a near-tie (margin < {NEAR_TIE:g}), as had "
+            f"{r['tied'] / max(r['margins'], 1):.0%} of all rows"
         )
         lines += [f"  moves: {cell}" for cell in r["cells"]] or ["  no table cell moves"]
     return "\n".join(lines)

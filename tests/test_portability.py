@@ -101,7 +101,10 @@ def test_compare_results_counts_what_moves(tmp_path):
     assert report["evaluated"] == 3500 and report["with_margin"] == 3 and report["near_ties"] == 1
     assert len(report["cells"]) >= 1 and "-> 9.999" in report["cells"][0]
     text = format_report({"crowdnav_classic": report}, fingerprint(), None)
-    assert "1 outcomes, 1 times, 1 minimum separations" in text and "1 of the 3 differing rows" in text
+    assert (
+        "1 outcomes, 1 times, 1 minimum separations" in text
+        and "1 of the 3 differing rows had a near-tie" in text
+    )
 
 
 def test_cli_check_compares_a_folder_and_writes_the_report(tmp_path, capsys):
