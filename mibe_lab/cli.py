@@ -167,7 +167,22 @@ def _reproduce(args: argparse.Namespace) -> int:
     except ConnectionError as error:  # an unreachable --address
         print(f"mibe-lab: error: {error}", file=sys.stderr)
         return 2
+    _store_paths_with_shipped_results(Path(args.out), tuple(args.scenes))
     return _check(Path(args.out), tuple(args.scenes)) if args.check else 0
+
+
+def _store_paths_with_shipped_results(out: Path, scenes: tuple[str, ...]) -> None:
+    """Beside the shipped results (``data/results``): their first batches' paths, this fingerprint.
+
+    ``make test`` checks the shipped results against them (``mibe_lab.portability``).
+    """
+    from mibe_lab.portability import write_paths
+    from mibe_lab.results import results_dir
+
+    if out.resolve() != results_dir().resolve():
+        return
+    for scene in scenes:
+        print(f"stored the first batches' paths: {write_paths(scene, out)}")
 
 
 def _bench(args: argparse.Namespace) -> int:

@@ -422,17 +422,22 @@ def test_cli_reproduce_scenes(monkeypatch, tmp_path, capsys):
     """``--scenes`` picks what is evaluated; with ``--tables-only`` what is rebuilt; others are refused.
 
     ``--only-new`` reuses the rows of the folder it writes."""
+    from mibe_lab import portability, results, tables
     from mibe_lab import reproduce as rp
-    from mibe_lab import tables
     from mibe_lab.cli import main
 
-    seen = {}
+    seen, paths = {}, []
     monkeypatch.setattr(rp, "reproduce", lambda out, **kw: seen.update(kw, out=out))
+    monkeypatch.setattr(portability, "write_paths", lambda scene, out: paths.append((scene, out)))
+    monkeypatch.setattr(results, "results_dir", lambda: tmp_path / "shipped")
+    assert main(["reproduce", "--out", str(tmp_path / "shipped"), "--scenes", "dense"]) == 0
+    assert paths == [("dense", tmp_path / "shipped")]  # the shipped results: their paths with them
     assert main(["reproduce", "--out", str(tmp_path), "--scenes", "general_dense", "crowdnav_classic"]) == 0
     assert seen["scenes"] == ("general_dense", "crowdnav_classic") and seen["out"] == tmp_path
     assert seen["only_new"] is False and seen["stored"] is None  # the main job: seed-0 rows live
     assert main(["reproduce", "--out", str(tmp_path), "--only-new"]) == 0
     assert seen["only_new"] is True and seen["stored"] == tmp_path  # reused from the folder it rewrites
+    assert len(paths) == 1  # another folder than the shipped results: no paths written
     rebuilt = []
     monkeypatch.setattr(tables, "rewrite_tables", lambda folder, scenes=None: rebuilt.append(scenes))
     main(["reproduce", "--tables-only", "--out", str(tmp_path)])
