@@ -1,7 +1,7 @@
 """Frozen, documented configuration dataclasses and the paper's scene presets.
 
 Every default is the paper's "Implementation details" value where the paper gives one, otherwise the
-CrowdNav family's (``shared/reference_facts.md``) and marked as such. Configs round-trip through JSON so
+CrowdNav family's (``docs/reference_facts.md``) and marked as such. Configs round-trip through JSON so
 that every run folder and checkpoint carries the exact settings that produced it.
 """
 

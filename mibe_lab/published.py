@@ -1,7 +1,7 @@
 """Published numbers we compare with (never tune on): the paper's claims and the SARL paper's table.
 
 Sources: the MIBE-DRL paper's text (its Tables 1-4 are images; the numbers it states in words are
-here) and ``shared/reference_facts.md`` for the SARL paper (arXiv 1809.08835, Table I: invisible
+here) and ``docs/reference_facts.md`` for the SARL paper (arXiv 1809.08835, Table I: invisible
 robot, 5 circle-crossing humans who stop at their goals, 500 test episodes).
 """
 

@@ -17,7 +17,7 @@ Choices:
   Unlike ``GraphAttention``'s stack (``X_{l+1} = X_l + h(X_l)``), SG-D3QN chains the layers
   without a residual in between and adds all three at the end, so the layers are composed here.
 * **Dueling head** subtracts each sample's own mean advantage (``base.DuelingHead``), not the
-  batch mean of SG-D3QN's code (a known fault, see ``shared/reference_facts.md``).
+  batch mean of SG-D3QN's code (a known fault, see ``docs/reference_facts.md``).
 """
 
 from __future__ import annotations
