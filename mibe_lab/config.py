@@ -25,6 +25,8 @@ REWARD_KINDS = ("mibe", "mibe_position", "crowdnav", "sg_dqn")
 KINEMATICS = ("holonomic", "unicycle")
 APF_DISTANCES = ("surface", "centre")
 COLLISION_TERMS = ("tau_only", "literal")
+ATTRACTIONS = ("linear", "unit")
+DIRECTION_FORMS = ("heading", "progress")
 MEMORIES = ("window", "episode")
 LOSSES = ("mse", "huber")
 CHECKPOINT_SELECT = ("success_then_time", "success")
@@ -192,6 +194,16 @@ class RewardConfig:
     """What the position reward pays on a collision step (``COLLISION_TERMS``): ``tau_only`` (the
     CrowdNav family: the penalty alone) or ``literal`` (eq. 19-23 as written: progress + tau +
     safety, where the safety term reads the penetration depth)."""
+    attraction: str = "linear"
+    """The attractive force of the direction reward's field (``ATTRACTIONS``): ``linear`` (eq. 14,
+    ``delta (g - p_0)``, whose size ``delta d_g`` dwarfs the repulsion far from the goal) or ``unit``
+    (an extension: ``delta`` times the unit vector to the goal, the conic potential
+    ``delta d_g``, so that repulsion can bend the field along the whole route)."""
+    direction_form: str = "heading"
+    """What the direction reward charges (``DIRECTION_FORMS``): ``heading`` (eq. 17,
+    ``-zeta |theta_resu - theta_0| / pi``, whatever the speed) or ``progress`` (an extension:
+    ``zeta (v . F_hat) / v_pref - zeta``, the velocity's progress along the field, so that stopping
+    costs ``zeta`` per step and a 45-degree full-speed sidestep about ``0.29 zeta``)."""
     crowdnav_success: float = 1.0
     """CrowdNav: success reward."""
     crowdnav_collision: float = -0.25
@@ -220,6 +232,11 @@ class RewardConfig:
         _check(
             self.collision_terms in COLLISION_TERMS,
             f"collision_terms={self.collision_terms!r}; allowed: {COLLISION_TERMS}",
+        )
+        _check(self.attraction in ATTRACTIONS, f"attraction={self.attraction!r}; allowed: {ATTRACTIONS}")
+        _check(
+            self.direction_form in DIRECTION_FORMS,
+            f"direction_form={self.direction_form!r}; allowed: {DIRECTION_FORMS}",
         )
 
 

@@ -193,6 +193,33 @@ def compute_metrics(records: EpisodeRecords) -> dict[str, Any]:
     return metrics
 
 
+SLOW_SPEED = 0.3
+"""Robot speeds below this (m/s) count as slow steps in ``behaviour``: creeping or waiting."""
+
+
+def behaviour(records: EpisodeRecords, slow_speed: float = SLOW_SPEED) -> dict[str, float]:
+    """How the robot moved, from recorded paths (``run_episodes(..., record=True)``).
+
+    Returns:
+        ``mean_speed``: mean over all steps of the executed speed, m/s; ``slow_fraction``: share of
+        steps slower than ``slow_speed``; ``path_ratio``: mean over successful episodes of the path
+        length over the straight start-goal distance (1 = straight).
+    """
+    if not records.robot_path:
+        raise ValueError("records hold no paths; evaluate with record=True")
+    speeds = np.concatenate([np.hypot(p[1:, 2], p[1:, 3]) for p in records.robot_path])
+    ratios = [
+        float(np.hypot(*np.diff(p[:, 0:2], axis=0).T).sum() / np.hypot(*(p[0, 5:7] - p[0, 0:2])))
+        for p, o in zip(records.robot_path, records.outcome, strict=True)
+        if o == "success"
+    ]
+    return {
+        "mean_speed": float(speeds.mean()) if len(speeds) else float("nan"),
+        "slow_fraction": float((speeds < slow_speed).mean()) if len(speeds) else float("nan"),
+        "path_ratio": float(np.mean(ratios)) if ratios else float("nan"),
+    }
+
+
 def format_table(
     rows: dict[str, dict[str, Any]], extra: tuple[str, ...] = (), trailing: tuple[str, ...] = ()
 ) -> str:

@@ -129,38 +129,55 @@ def variant_of(spec_name: str) -> str:
     return spec_name.removeprefix("mibe_").split("_seed")[0]
 
 
-def score_run(folder: Path, scene: str, episodes: int = HELD_OUT) -> dict[str, Any]:
-    """``best.pt`` of a finished run on the held-out validation crowds, as it is tested."""
+def score_run(folder: Path, scene: str, episodes: int = HELD_OUT, *, moves: bool = False) -> dict[str, Any]:
+    """``best.pt`` of a finished run on the held-out validation crowds, as it is tested.
+
+    ``moves=True`` records the paths and adds ``evaluate.behaviour`` (speed, slow steps, path ratio)
+    and each episode's minimum separation.
+    """
     from mibe_lab.config import scenario_config
-    from mibe_lab.evaluate import compute_metrics, run_episodes
+    from mibe_lab.evaluate import behaviour, compute_metrics, run_episodes
     from mibe_lab.policies.loading import policy_from_checkpoint
 
     policy = policy_from_checkpoint(folder / "best.pt", scenario_config(scene))
-    records = run_episodes(policy, scenario_config(scene), episodes, phase="val", seed=HELD_OUT_OFFSET)
+    records = run_episodes(
+        policy, scenario_config(scene), episodes, phase="val", seed=HELD_OUT_OFFSET, record=moves
+    )
     metrics = compute_metrics(records)
     metrics["outcomes"] = records.outcome.tolist()
     metrics["times"] = records.time.tolist()
+    if moves:
+        metrics.update(behaviour(records))
+        metrics["min_separations"] = records.min_separation.tolist()
     return metrics
 
 
 def finish_run(spec: RunSpec, folder: Path, data_dir: Path | None = None) -> Path:
     """Score a trained study run and ship its config, logs and score into ``data/recipe_study``."""
     data = Path(data_dir or settings.DATA_DIR)
-    target = data / "recipe_study" / folder.name
+    target = ship_score(spec, folder, data / "recipe_study" / folder.name, variant_of(spec.name))
+    write_report(data)
+    return target
+
+
+def ship_score(
+    spec: RunSpec, folder: Path, target: Path, variant: str, score: dict[str, Any] | None = None
+) -> Path:
+    """Write a finished study run's ``score.json`` (``score_run`` unless given), config and logs."""
     target.mkdir(parents=True, exist_ok=True)
-    score = score_run(folder, spec.scene)
+    score = dict(score_run(folder, spec.scene) if score is None else score)
     last = last_complete_row(folder / "train_log.csv")
     if last is None:
         raise ValueError(f"{folder / 'train_log.csv'} has no complete row: the run has not trained")
     score.update(
         scene=spec.scene,
-        variant=variant_of(spec.name),
+        variant=variant,
         seed=spec.seed,
         train_episodes=int(last["episode"]),
         env_steps=int(last["env_steps"]),
         updates=int(last["updates"]),
         wall_s=float(last["wall_s"]),
-        best_val_success=_best_val(folder / "val_log.csv"),
+        best_val_success=best_val_success(folder / "val_log.csv"),
     )
     tmp = target / "score.json.tmp"
     tmp.write_text(json.dumps(score, indent=1, default=float))
@@ -168,7 +185,6 @@ def finish_run(spec: RunSpec, folder: Path, data_dir: Path | None = None) -> Pat
     (target / "config.json").write_text((folder / "config.json").read_text())
     (target / "val_log.csv").write_text((folder / "val_log.csv").read_text())
     copy_log(folder / "train_log.csv", target / "train_log.csv", every=10)
-    write_report(data)
     return target
 
 
@@ -178,7 +194,8 @@ def shipped_score(spec: RunSpec, data_dir: Path | None = None) -> Path | None:
     return target if (target / "score.json").exists() else None
 
 
-def _best_val(path: Path) -> float:
+def best_val_success(path: Path) -> float:
+    """The best validation success of a run's ``val_log.csv`` (what its checkpoint was chosen by)."""
     with path.open(newline="") as handle:
         return max(float(r["success_rate"]) for r in csv.DictReader(handle))
 

@@ -7,6 +7,7 @@ from mibe_lab.cli import main
 from mibe_lab.config import GENERAL_DENSE, ExperimentConfig
 from mibe_lab.evaluate import (
     EpisodeRecords,
+    behaviour,
     compute_metrics,
     episode_seeds,
     run_episodes,
@@ -37,6 +38,34 @@ def test_metrics_by_hand():
     assert m["nav_time"] == 11.0 and m["nav_time_std"] == 1.0
     assert m["safe_rate"] == pytest.approx(1 - 10 / 208)
     assert m["discomfort_frequency"] == pytest.approx(10 / 208)
+
+
+def path(*rows):
+    """Robot states ``(x, y, vx, vy)`` with goal (4, 0)."""
+    return np.array([[x, y, vx, vy, 0.3, 4.0, 0.0, 1.0, 0.0] for x, y, vx, vy in rows])
+
+
+def test_behaviour_by_hand():
+    straight = path((0, 0, 0, 0), (1, 0, 1, 0), (2, 0, 1, 0), (3, 0, 1, 0), (4, 0, 1, 0))
+    # a detour over (2, 1): legs of 1, sqrt(2), sqrt(2) and 1 m, so 2 + 2 sqrt(2) m for 4 m
+    detour = path((0, 0, 0, 0), (1, 0, 0.2, 0), (2, 1, 1, 1), (3, 0, 1, -1), (4, 0, 0.2, 0))
+    rec = EpisodeRecords(
+        seeds=np.arange(2),
+        outcome=np.array(["success", "success"]),
+        time=np.array([1.0, 1.0]),
+        steps=np.array([4, 4]),
+        unsafe_steps=np.zeros(2, int),
+        min_separation=np.ones(2),
+        robot_path=[straight, detour],
+    )
+    b = behaviour(rec)
+    speeds = [1, 1, 1, 1, 0.2, np.sqrt(2), np.sqrt(2), 0.2]
+    assert b["mean_speed"] == pytest.approx(np.mean(speeds))
+    assert b["slow_fraction"] == pytest.approx(2 / 8)
+    assert b["path_ratio"] == pytest.approx((1.0 + (2 + 2 * np.sqrt(2)) / 4) / 2)
+    rec.robot_path = []
+    with pytest.raises(ValueError, match="record=True"):
+        behaviour(rec)
 
 
 def test_fixed_seeds_same_crowds_any_batch():

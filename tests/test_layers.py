@@ -23,6 +23,7 @@ LAYERS = (
         "viz",
         "retrain",
         "recipe_study",
+        "direction_study",
         "cluster",
         "portability",
     ),

@@ -39,6 +39,16 @@ How the paper's equations are read here (each choice is tested in
 * **No preferred direction.** When the resultant force vanishes (robot on its goal with no human in
   range, or exactly balanced forces) ``theta_resu`` is undefined and the reward is 0.
 
+Two switches go beyond the paper (``RewardConfig``; the defaults are eq. 14 and eq. 17 as written).
+With the paper's constants the attraction ``delta d_g`` (about 8 at the start of a route) dwarfs a
+human's repulsion (about 0.67 at 1 m), so the field barely bends, and eq. 17 charges the heading
+whatever the speed, so creeping along the field costs nothing:
+
+* ``attraction="unit"``: the attraction has size ``delta`` everywhere (the conic potential
+  ``delta d_g``), so that repulsion can bend the field far from the goal too;
+* ``direction_form="progress"``: ``zeta (v . F_hat) / v_pref - zeta`` rewards the velocity's
+  progress along the field, in ``[-2 zeta, 0]``: standing still costs ``zeta``.
+
 All functions take NumPy arrays or torch tensors (float32 or float64) and return the same kind;
 state layouts are those of ``mibe_lab.frames``. Padded humans (``mask`` False) exert no force.
 """
@@ -50,7 +60,7 @@ from typing import Any
 
 import numpy as np
 
-from mibe_lab.config import APF_DISTANCES, RewardConfig
+from mibe_lab.config import APF_DISTANCES, ATTRACTIONS, RewardConfig
 from mibe_lab.frames import array_module, check_state
 from mibe_lab.inductive_bias import fused_reward
 
@@ -101,9 +111,24 @@ def attractive_potential(robot: Any, *, delta: float = _DEFAULT.delta) -> Any:
     return 0.5 * delta * (goal_vector**2).sum(-1)
 
 
-def attractive_force(robot: Any, *, delta: float = _DEFAULT.delta) -> Any:
-    """Eq. 14 read as a vector: ``F_attr = -grad U_attr = delta * (g - p_0)``, ``(B, 2)``."""
-    return delta * (robot[:, 5:7] - robot[:, 0:2])
+def attractive_force(
+    robot: Any, *, delta: float = _DEFAULT.delta, attraction: str = _DEFAULT.attraction
+) -> Any:
+    """Eq. 14 read as a vector: ``F_attr = -grad U_attr = delta * (g - p_0)``, ``(B, 2)``.
+
+    ``attraction="unit"`` (an extension, ``RewardConfig.attraction``) is the gradient of the conic
+    potential ``delta d_g`` instead: ``delta (g - p_0) / d_g``, of size ``delta`` wherever the robot
+    is, and 0 on the goal.
+    """
+    if attraction not in ATTRACTIONS:
+        raise ValueError(f"attraction={attraction!r}; allowed: {ATTRACTIONS}")
+    goal = robot[:, 5:7] - robot[:, 0:2]
+    if attraction == "linear":
+        return delta * goal
+    xp = array_module(robot)
+    norm = xp.sqrt((goal**2).sum(-1))
+    safe = xp.where(norm > _TINY, norm, 1.0)
+    return delta * xp.where((norm > _TINY)[:, None], goal / safe[:, None], 0.0)
 
 
 def repulsive_potential(
@@ -175,12 +200,16 @@ def resultant_force(
     d_huma: float = _DEFAULT.d_huma,
     mask: Any = None,
     distance: str = _DEFAULT.apf_distance,
+    attraction: str = _DEFAULT.attraction,
 ) -> Any:
-    """Eq. 16: ``F_resu = F_attr + sum_i F_rep,i``, ``(B, 2)`` (world axes; ``distance`` as eq. 15)."""
+    """Eq. 16: ``F_resu = F_attr + sum_i F_rep,i``, ``(B, 2)`` in world axes.
+
+    ``distance`` reads ``d_i`` as in eq. 15; ``attraction`` as in ``attractive_force``.
+    """
     validate_state(robot, humans, mask)
     _check_reading(distance)
     repulsion = _repulsive_force(robot, humans, phi, d_huma, mask, distance).sum(-2)
-    return attractive_force(robot, delta=delta) + repulsion
+    return attractive_force(robot, delta=delta, attraction=attraction) + repulsion
 
 
 def motion_direction(next_robot: Any) -> Any:
@@ -211,6 +240,9 @@ def direction_reward(
 ) -> Any:
     """Eq. 17: ``r_dire = -zeta * |theta_resu - theta_0| / pi``, in ``[-zeta, 0]``.
 
+    ``config.attraction`` and ``config.direction_form`` select the extensions of the module
+    docstring (``progress``: ``zeta (v . F_hat) / v_pref - zeta``, in ``[-2 zeta, 0]``).
+
     Args:
         config: reward constants (``delta``, ``phi``, ``d_huma``, ``zeta``, ``apf_distance``).
         robot: ``(B, 9)`` robot state before the step (where the force is evaluated).
@@ -232,23 +264,42 @@ def direction_reward(
 def direction_term(config: RewardConfig, robot: Any, humans: Any, next_robot: Any, mask: Any = None) -> Any:
     """``direction_reward`` without its input checks, for states the caller has checked."""
     xp = array_module(robot)
-    if compiled(robot, humans):  # the same numbers in one call (mibe_lab.inductive_bias.fused_reward)
-        present = np.ones(humans.shape[:2], dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-        centre = config.apf_distance == "centre"
-        force = fused_reward.resultant_force(
-            robot, humans, present, config.phi, config.d_huma, config.delta, centre, _TINY, CONTACT_EPS
-        )
-    else:
-        repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask, config.apf_distance).sum(
-            -2
-        )
-        force = attractive_force(robot, delta=config.delta) + repulsion  # eq. 16
+    force = field(config, robot, humans, mask)
+    defined = (force**2).sum(-1) > FORCE_EPS**2
+    if config.direction_form == "progress":
+        return xp.where(defined, progress_term(config, force, next_robot, defined), 0.0)
     theta_resu = xp.arctan2(force[:, 1], force[:, 0])
     gap = angle_difference(theta_resu, motion_direction(next_robot))
     # clip: a float32 atan2 can return float32(pi), a hair above math.pi
     penalty = 0.0 - config.zeta * (gap / math.pi).clip(0.0, 1.0)  # 0.0 - x: no -0.0 for x = 0
-    defined = (force**2).sum(-1) > FORCE_EPS**2
     return xp.where(defined, penalty, 0.0)
+
+
+def field(config: RewardConfig, robot: Any, humans: Any, mask: Any = None) -> Any:
+    """The resultant force of eq. 16 under ``config``'s readings, ``(B, 2)`` (no input checks)."""
+    if compiled(robot, humans):  # the same numbers in one call (mibe_lab.inductive_bias.fused_reward)
+        present = np.ones(humans.shape[:2], dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        centre = config.apf_distance == "centre"
+        unit = config.attraction == "unit"
+        return fused_reward.resultant_force(
+            robot, humans, present, config.phi, config.d_huma, config.delta, centre, _TINY, CONTACT_EPS, unit
+        )
+    repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask, config.apf_distance).sum(-2)
+    return attractive_force(robot, delta=config.delta, attraction=config.attraction) + repulsion  # eq. 16
+
+
+def progress_term(config: RewardConfig, force: Any, next_robot: Any, defined: Any) -> Any:
+    """``direction_form="progress"``: ``zeta (v . F_hat) / v_pref - zeta``, ``(B,)``.
+
+    ``v`` is the executed velocity ``next_robot[:, 2:4]`` and ``F_hat`` the unit resultant force:
+    full speed along the field earns 0, standing still ``-zeta``, full speed against it ``-2 zeta``.
+    Entries where ``defined`` is False (no field direction) are meaningless; the caller masks them.
+    """
+    xp = array_module(force)
+    norm = xp.sqrt((force**2).sum(-1))
+    along = (next_robot[:, 2:4] * force).sum(-1) / xp.where(defined, norm, 1.0)
+    v_pref = next_robot[:, 7]
+    return config.zeta * (along / xp.where(v_pref > 0, v_pref, 1.0)) - config.zeta
 
 
 def goal_alignment(config: RewardConfig, robot: Any, humans: Any, *, mask: Any = None) -> Any:
@@ -262,7 +313,7 @@ def goal_alignment(config: RewardConfig, robot: Any, humans: Any, *, mask: Any =
     xp = array_module(robot)
     repulsion = _repulsive_force(robot, humans, config.phi, config.d_huma, mask, config.apf_distance).sum(-2)
     goal = attractive_force(robot, delta=1.0)
-    force = attractive_force(robot, delta=config.delta) + repulsion
+    force = attractive_force(robot, delta=config.delta, attraction=config.attraction) + repulsion
     norms = xp.sqrt((force**2).sum(-1) * (goal**2).sum(-1))
     defined = norms > FORCE_EPS
     cosine = (force * goal).sum(-1) / xp.where(defined, norms, 1.0)

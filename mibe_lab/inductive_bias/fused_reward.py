@@ -66,7 +66,7 @@ def _pairwise_sum(values):
 
 
 @njit(cache=True)
-def resultant_force(robot, humans, mask, phi, d_huma, delta, centre, tiny, contact_eps):
+def resultant_force(robot, humans, mask, phi, d_huma, delta, centre, tiny, contact_eps, unit=False):
     """Eq. 16 at each robot, ``(B, 2)``: ``delta (g - p_0) + sum_i F_rep,i`` (``apf`` reading).
 
     Args:
@@ -79,6 +79,8 @@ def resultant_force(robot, humans, mask, phi, d_huma, delta, centre, tiny, conta
         centre: read ``d_i`` centre to centre (else surface to surface).
         tiny: ``apf._TINY``, below which centres coincide.
         contact_eps: ``apf.CONTACT_EPS``, the clamp of ``d_i``.
+        unit: the attraction is ``delta`` times the unit vector to the goal
+            (``RewardConfig.attraction="unit"``; 0 on the goal), else eq. 14's ``delta (g - p_0)``.
     """
     n_b, n_h = humans.shape[0], humans.shape[1]
     force = np.empty((n_b, 2))
@@ -100,8 +102,15 @@ def resultant_force(robot, humans, mask, phi, d_huma, delta, centre, tiny, conta
                 magnitude = 0.0
             sx += magnitude * ux  # a running sum from 0.0, as NumPy's sum over axis -2
             sy += magnitude * uy
-        force[b, 0] = delta * (robot[b, 5] - robot[b, 0]) + sx
-        force[b, 1] = delta * (robot[b, 6] - robot[b, 1]) + sy
+        gx, gy = robot[b, 5] - robot[b, 0], robot[b, 6] - robot[b, 1]
+        if unit:
+            goal = math.sqrt(gx * gx + gy * gy)
+            if goal > tiny:
+                gx, gy = gx / goal, gy / goal
+            else:
+                gx, gy = 0.0, 0.0
+        force[b, 0] = delta * gx + sx
+        force[b, 1] = delta * gy + sy
     return force
 
 
