@@ -23,22 +23,20 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mibe_lab import settings
 from mibe_lab.config import PlanConfig, RewardConfig, TrainConfig, scenario_config
 from mibe_lab.evaluate import compute_metrics, run_episodes
+from mibe_lab.naming import checkpoint_path
 from mibe_lab.nets import MIBE, ConstantVelocityPredictor
+from mibe_lab.policies import make_policy
 from mibe_lab.policies.learned import QPlanningPolicy
-from mibe_lab.policies.loading import policy_from_checkpoint
 
-DEFAULT_CHECKPOINT = settings.DATA_DIR / "checkpoints/general_dense/mibe.pt"
+DEFAULT_CHECKPOINT = checkpoint_path("general_dense", "mibe")
 TARGET_MINUTES = 3.0
 
 
 def _policy(checkpoint: Path, config, width: int, depth: int) -> QPlanningPolicy:
     if checkpoint.exists():
-        return policy_from_checkpoint(
-            checkpoint, config, method="mibe", planning_width=width, planning_depth=depth
-        )
+        return make_policy("mibe", config, checkpoint=checkpoint, planning_width=width, planning_depth=depth)
     torch.manual_seed(0)
     return QPlanningPolicy(
         MIBE().eval(),

@@ -49,7 +49,7 @@ def main() -> None:
             _timeit(lambda: orca.orca_velocities(*args, **kw)),  # noqa: B023
             _timeit(lambda: orca.orca_velocities_unchecked(*args, **kw)),  # noqa: B023
             _timeit(lambda: orca._validate(*args, None)),  # noqa: B023
-            _timeit(lambda: orca._orca_kernel(*arrays, mask, *constants, out, used)),  # noqa: B023
+            _timeit(lambda: orca.orca_kernel(*arrays, mask, *constants, out, used)),  # noqa: B023
         )
         label = f"B={batch} N={agents} ({side:g} m)"
         print(f"{label:>24} " + " ".join(f"{t:9.1f}" for t in times))

@@ -5,7 +5,7 @@ Each method trains ``--episodes`` episodes from scratch on one torch thread with
 (no imitation warm start, no validation, so the figures are the RL loop alone: acting, stepping,
 storing and updating), after ``--warmup`` episodes that are not timed. Prints, per method and scene,
 episodes/min, environment steps/s, updates/s and the projected minutes for the protocol's 10,000
-episodes (``mibe_lab.retrain.PROTOCOL_EPISODES``), with the targets of the campaign beside them:
+episodes (``mibe_lab.train.plan.PROTOCOL_EPISODES``), with the targets of the campaign beside them:
 MIBE-DRL <= 25 min on general_dense, SARL and LSTM-RL <= 20 min.
 
 Early episodes explore more (epsilon 0.5) and last longer than late ones, so the projection is
@@ -24,8 +24,8 @@ TARGET_MINUTES = {"mibe": 25.0, "sarl": 20.0, "lstm_rl": 20.0}
 
 
 def bench(method: str, scene: str, episodes: int, warmup: int) -> dict[str, float]:
-    from mibe_lab.retrain import PROTOCOL_EPISODES
     from mibe_lab.train.methods import default_config
+    from mibe_lab.train.plan import PROTOCOL_EPISODES
     from mibe_lab.train.trainer import Trainer
 
     out = Path(tempfile.mkdtemp(prefix=f"bench_{method}_"))

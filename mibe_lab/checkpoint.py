@@ -17,7 +17,7 @@ from typing import Any
 import torch
 
 from mibe_lab import __version__
-from mibe_lab.config import ExperimentConfig
+from mibe_lab.config import CHECKPOINT_SELECT, ExperimentConfig
 
 FORMAT = "mibe_lab.checkpoint/1"
 REQUIRED = ("format", "config", "method", "model")
@@ -107,3 +107,15 @@ def export_checkpoint(source: str | Path, target: str | Path) -> Path:
     """
     data = load_checkpoint(source)
     return save_checkpoint(target, {k: data[k] for k in SHIPPED_FIELDS if k in data})
+
+
+def improves(success: float, nav_time: float, best_success: float, best_time: float, rule: str) -> bool:
+    """Whether a validation beats the best one so far under ``TrainConfig.checkpoint_select``.
+
+    ``nav_time`` is the mean navigation time of its successes (``inf`` when there are none).
+    """
+    if rule not in CHECKPOINT_SELECT:
+        raise ValueError(f"checkpoint_select={rule!r}; allowed: {CHECKPOINT_SELECT}")
+    if success != best_success:
+        return success > best_success
+    return rule == "success_then_time" and nav_time < best_time

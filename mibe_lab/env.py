@@ -5,7 +5,7 @@
   with ``NEXT_STEP`` autoreset (the step after an episode ends returns the new episode's first
   observation with reward 0).
 
-Observation: ``{"robot": (9,), "humans": (N, 5)}`` world-frame arrays (``mibe_lab.frames``); action:
+Observation: ``{"robot": (9,), "humans": (N, 5)}`` world-frame arrays (``mibe_lab.state``); action:
 ``Discrete(81)`` (``mibe_lab.sim.actions``). An episode that ends in a collision or success is
 ``terminated``; one that runs out of time is ``truncated`` (it could have gone on). The reward is
 ``mibe_lab.inductive_bias.rewards.reward`` with the configured kind: the same function planners use.
@@ -22,11 +22,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mibe_lab.config import EnvConfig, RewardConfig
-from mibe_lab.frames import HUMAN_DIM, ROBOT_DIM
 from mibe_lab.inductive_bias.rewards import reward as reward_fn
 from mibe_lab.sim.actions import NUM_ACTIONS, action_velocities
 from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.sim.events import StepEvents
+from mibe_lab.state import HUMAN_DIM, ROBOT_DIM
 
 
 def _observation_space(num_humans: int) -> spaces.Dict:

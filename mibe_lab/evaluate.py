@@ -24,6 +24,7 @@ from mibe_lab.config import NUM_ROOT_SEEDS, PHASE_SEEDS, SEED_STRIDE, EnvConfig
 from mibe_lab.policies.base import Policy, decision_margins
 from mibe_lab.rollout import rollout
 from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.stats import wilson_interval
 
 METRIC_KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std", "safe_rate")
 
@@ -46,17 +47,6 @@ def episode_seeds(phase: str, episodes: int, seed: int = 0) -> np.ndarray:
     return PHASE_SEEDS[phase] + seed * SEED_STRIDE + np.arange(episodes)
 
 
-def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
-    """95% Wilson score interval of a binomial proportion."""
-    if trials <= 0:
-        return (float("nan"), float("nan"))
-    p = successes / trials
-    denom = 1 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denom
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
 @dataclass
 class EpisodeRecords:
     """Per-episode outcomes of an evaluation, plus optional trajectories."""
@@ -74,7 +64,7 @@ class EpisodeRecords:
     min_margin: np.ndarray | None = None
     """``(E,)`` the nearest tie among the episode's decisions (``policies.base.decision_margins``):
     an episode whose every choice won by more than the CPUs' rounding differences takes the same
-    path on every CPU (``mibe_lab.portability.NEAR_TIE``). Not stored with the results."""
+    path on every CPU (``mibe_lab.results.portability.NEAR_TIE``). Not stored with the results."""
     robot_path: list[np.ndarray] = field(default_factory=list)
     """Per episode ``(T + 1, 9)`` robot states (when recorded)."""
     human_path: list[np.ndarray] = field(default_factory=list)

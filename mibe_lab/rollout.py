@@ -21,6 +21,7 @@ import numpy as np
 from mibe_lab.config import PHASE_SEEDS, EnvConfig, RewardConfig, scenario_config
 from mibe_lab.inductive_bias.rewards import reward as reward_fn
 from mibe_lab.policies.base import Policy
+from mibe_lab.policies.orca import OrcaPolicy
 from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.sim.events import StepEvents
 
@@ -88,8 +89,6 @@ def reference_scene(
     Returns the one-episode simulator, so that a notebook can read ``sim.robot`` / ``sim.humans``
     or step on from there. ``config`` defaults to ``general_dense``.
     """
-    from mibe_lab.policies.orca import OrcaPolicy
-
     if not isinstance(steps, int) or steps < 0:
         raise ValueError(f"steps={steps!r}; must be an int >= 0")
     config = config or scenario_config("general_dense")

@@ -43,7 +43,7 @@ def __getattr__(name: str) -> Path:
 
 SHIPPED_LOG_EVERY: int = 10
 """A shipped ``train_log.csv`` keeps every 10th episode row and the last one (the run folder keeps
-all of them), so that the 54 runs of ``mibe_lab.retrain.PLAN`` fit the repository's size budget;
+all of them), so that the 54 runs of ``mibe_lab.train.plan.PLAN`` fit the repository's size budget;
 validation logs are shipped whole."""
 
 

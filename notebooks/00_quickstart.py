@@ -35,9 +35,9 @@ import numpy as np
 from mibe_lab import settings
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import compute_metrics, format_table, run_episodes
-from mibe_lab.frames import HUMAN_FIELDS, ROBOT_FIELDS
 from mibe_lab.policies import make_policy
 from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.state import HUMAN_FIELDS, ROBOT_FIELDS
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.trajectories import animate_episode, plot_trajectory, save_gif
 
@@ -125,7 +125,7 @@ print(f"ORCA, test case {case}: {gif.relative_to(settings.DATA_DIR.parent)}")
 # \qquad z = 1.96 \text{ for } 95\%:$$
 #
 # always inside $[0, 1]$, never empty, and close to Wald's when $n\hat p$ is large. At 500 episodes a
-# rate of 0.43 is known to about $\pm 0.043$ (`mibe_lab.evaluate.wilson_interval`).
+# rate of 0.43 is known to about $\pm 0.043$ (`mibe_lab.stats.wilson_interval`).
 
 # %%
 episodes = settings.fast_or(500, 50)

@@ -39,7 +39,8 @@ from mibe_lab.policies import make_policy
 from mibe_lab.sim.crowd import CrowdSim, preferred_velocity
 from mibe_lab.sim.orca import orca_half_planes, orca_velocities
 from mibe_lab.viz.notebook import compact_figures
-from mibe_lab.viz.orca_plot import orca_decision, orca_explorer, orca_view, plot_half_planes
+from mibe_lab.viz.orca_explorer import orca_explorer, orca_view
+from mibe_lab.viz.orca_plot import orca_decision, plot_half_planes
 from mibe_lab.viz.trajectories import human_color
 
 compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette

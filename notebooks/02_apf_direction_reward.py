@@ -180,7 +180,7 @@ for reading in ("surface", "centre"):
 # %% [markdown]
 # Under the surface reading the APF turns away from the goal on more than a quarter of the steps,
 # so eq. 17 keeps pushing the robot sideways and back: safe, but slow. Which reading trains the better
-# navigator is an empirical question; `mibe_lab.recipe_study` answers it on validation crowds
+# navigator is an empirical question; `mibe_lab.train.recipe_study` answers it on validation crowds
 # (notebook 09), and the package default follows that answer. Both readings stay a config switch.
 
 # %% [markdown]

@@ -35,9 +35,9 @@ import numpy as np
 from IPython.display import display
 
 from mibe_lab.config import scenario_config
-from mibe_lab.frames import robot_centric, to_world
 from mibe_lab.inductive_bias.angular_grid import angular_grid, append_angular_grid, sector_index
 from mibe_lab.rollout import reference_scene
+from mibe_lab.state import robot_centric, to_world
 from mibe_lab.viz.grid_plot import angular_grid_explorer, angular_grid_view
 from mibe_lab.viz.notebook import compact_figures
 

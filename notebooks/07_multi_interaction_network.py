@@ -46,10 +46,11 @@ import torch
 from mibe_lab import settings
 from mibe_lab.config import NetConfig, PlanConfig, RewardConfig, TrainConfig, scenario_config
 from mibe_lab.inductive_bias.angular_grid import angular_grid
+from mibe_lab.naming import checkpoint_path
 from mibe_lab.nets import MIBE, ConstantVelocityPredictor
 from mibe_lab.nets.base import featurize
+from mibe_lab.policies import make_policy
 from mibe_lab.policies.learned import QPlanningPolicy
-from mibe_lab.policies.loading import policy_from_checkpoint
 from mibe_lab.rollout import reference_scene
 from mibe_lab.viz.attention_plot import plot_attention
 from mibe_lab.viz.notebook import compact_figures
@@ -182,9 +183,9 @@ except ValueError as error:
 # it. The network runs over the 9-state history, so its memory is the episode's.
 
 # %%
-CHECKPOINT = settings.DATA_DIR / "checkpoints/general_dense/mibe.pt"
+CHECKPOINT = checkpoint_path("general_dense", "mibe")
 if CHECKPOINT.exists():
-    policy = policy_from_checkpoint(CHECKPOINT, config)
+    policy = make_policy("mibe", config, checkpoint=CHECKPOINT)
     print(f"weights: the shipped checkpoint {CHECKPOINT.relative_to(settings.DATA_DIR.parent)}")
 else:
     torch.manual_seed(0)

@@ -55,11 +55,11 @@ from mibe_lab import settings
 from mibe_lab.config import PlanConfig, RewardConfig, TrainConfig, scenario_config
 from mibe_lab.evaluate import compute_metrics, format_table, run_episodes
 from mibe_lab.inductive_bias.tree_search import plan
+from mibe_lab.naming import checkpoint_path
 from mibe_lab.nets import MIBE, ConstantVelocityPredictor
 from mibe_lab.nets.base import featurize
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.learned import QPlanningPolicy
-from mibe_lab.policies.loading import policy_from_checkpoint
 from mibe_lab.rollout import reference_scene
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.planning_plot import plan_decision, planning_explorer, planning_view
@@ -78,13 +78,13 @@ print("fast mode:", settings.FAST)
 
 # %%
 config = scenario_config("general_dense")
-CHECKPOINT = settings.DATA_DIR / "checkpoints/general_dense/mibe.pt"
+CHECKPOINT = checkpoint_path("general_dense", "mibe")
 
 
 def mibe_policy(width=2, depth=5):
     """The MIBE policy with tree search of width w and depth d (shipped weights, else random)."""
     if CHECKPOINT.exists():
-        return policy_from_checkpoint(CHECKPOINT, config, planning_width=width, planning_depth=depth)
+        return make_policy("mibe", config, checkpoint=CHECKPOINT, planning_width=width, planning_depth=depth)
     torch.manual_seed(0)
     return QPlanningPolicy(MIBE().eval(), ConstantVelocityPredictor(dt=config.time_step), config,
                            RewardConfig(), PlanConfig(width=width, depth=depth), gamma=TrainConfig().gamma)

@@ -64,8 +64,9 @@ import matplotlib.pyplot as plt
 import torch
 
 from mibe_lab import settings
-from mibe_lab.comparison import mean_interval
-from mibe_lab.results import late_trend, shipped_names, training_log, training_summary
+from mibe_lab.naming import shipped_names
+from mibe_lab.results.files import late_trend, training_log, training_summary
+from mibe_lab.stats import mean_interval
 from mibe_lab.train import methods
 from mibe_lab.train.methods import LEARNED_METHODS, default_config
 from mibe_lab.train.trainer import Trainer
@@ -135,7 +136,7 @@ print("now at episode", after["episodes"], "| validations logged:",
 # %% [markdown]
 # The same works from the command line: `mibe-lab train --method mibe --scenario general_dense --out
 # runs/mibe`, and after an interruption the same command with `--resume`.
-# `mibe-lab reproduce --retrain` runs the equal-experience plan (`mibe_lab.retrain.PLAN`: 6 methods
+# `mibe-lab reproduce --retrain` runs the equal-experience plan (`mibe_lab.train.plan.PLAN`: 6 methods
 # and 3 ablation networks, 2 scenes, 3 seeds, 10,000 episodes each) two at a time and resumes every
 # unfinished run when restarted.
 #
@@ -173,7 +174,7 @@ for scene in scenes:
 
 # %% [markdown]
 # ## The recipe study: decided on validation crowds
-# Several choices of MIBE-DRL's recipe are not pinned down by the paper. `mibe_lab.recipe_study`
+# Several choices of MIBE-DRL's recipe are not pinned down by the paper. `mibe_lab.train.recipe_study`
 # changes one at a time from the recipe every earlier run used (`BASE`) and trains each variant for
 # the same 4000 episodes (the whole $\epsilon$ schedule) on two training seeds:
 #
@@ -192,12 +193,12 @@ for scene in scenes:
 # its memory), and is then scored on 200 held-out validation crowds no run chose on. Variants rank by
 # pooled success (Wilson 95% interval), then by navigation time. The test crowds are not used. The
 # table below is `data/results/recipe_study.md`, rebuilt from the shipped scores
-# (`python -m mibe_lab.recipe_study --report`).
+# (`python -m mibe_lab.train.recipe_study --report`).
 
 # %%
 from IPython.display import Markdown
 
-from mibe_lab.recipe_study import report
+from mibe_lab.train.recipe_study import report
 
 Markdown(report())
 

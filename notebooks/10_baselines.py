@@ -44,8 +44,9 @@ import torch
 from mibe_lab import settings
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import run_case
+from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import METHODS, make_policy
-from mibe_lab.results import checkpoint_path, read_table
+from mibe_lab.results.files import read_table
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.trajectories import episode_case, plot_comparison
 

@@ -40,11 +40,11 @@ import torch
 from IPython.display import Markdown, display
 
 from mibe_lab import settings
-from mibe_lab.comparison import claims, claims_markdown, verdict_summary
 from mibe_lab.evaluate import format_table
-from mibe_lab.reproduce import BATCH, evaluate_job, plan_jobs
-from mibe_lab.results import read_episodes, read_table, results_dir
-from mibe_lab.tables import stored_outcomes
+from mibe_lab.results.claims import claims, claims_markdown, verdict_summary
+from mibe_lab.results.files import read_episodes, read_table, results_dir
+from mibe_lab.results.reproduce import BATCH, evaluate_job, plan_jobs
+from mibe_lab.results.tables import stored_outcomes
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.results_plot import plot_metric_bars
 
@@ -90,7 +90,7 @@ plot_metric_bars(table2, keys=("success_rate", "nav_time", "safe_rate", "nav_tim
 # %% [markdown]
 # ## Training seeds
 # One training run is one sample of a noisy process. Every learned method and ablation network is
-# trained with seeds 0, 1 and 2 under the same protocol (`mibe_lab.retrain.PLAN`: 10,000 episodes
+# trained with seeds 0, 1 and 2 under the same protocol (`mibe_lab.train.plan.PLAN`: 10,000 episodes
 # each, the same update ratio); Tables 1-2 above are the seed-0 runs. The seed tables give each row
 # as the mean ± sd over the seeds shipped (the `seeds` column says how many), the pooled rate over
 # all their test episodes, and every run's episodes, updates and wall time. The spread across seeds
@@ -110,7 +110,7 @@ for name in ("table1_seeds_general_dense.md", "table2_seeds_dense.md"):
 
 # %%
 # NBVAL_CHECK_OUTPUT
-from mibe_lab.published import SARL_TABLE_CROWDNAV
+from mibe_lab.results.published import SARL_TABLE_CROWDNAV
 
 classic = read_table("table_crowdnav_classic")
 print(f"{'method':8s} {'ours: success':>22s} {'nav. time':>9s} | {'SARL paper':>10s} {'time':>6s}")
@@ -139,7 +139,7 @@ for job in [j for j in plan_jobs("general_dense") if j.planning is None and "_se
 
 # %% [markdown]
 # ## Do the paper's claims hold?
-# `mibe_lab.comparison` checks each claim the paper makes in words against these tables, with
+# `mibe_lab.results.claims` checks each claim the paper makes in words against these tables, with
 # intervals. Comparisons between methods are *paired*: seed k of one method against seed k of the
 # other on the same test crowds (times only where both succeeded), with a bootstrap that resamples
 # the seeds, then the crowds within each, widened with two or more seeds to the t interval over the
@@ -175,7 +175,8 @@ display(Markdown(verdict_summary(claims())))
 # %%
 import numpy as np
 
-from mibe_lab.comparison import paired_differences, seed_runs, seeds_to_resolve
+from mibe_lab.results.pairing import paired_differences, seed_runs
+from mibe_lab.stats import seeds_to_resolve
 
 spread = {}
 for scene in ("general_dense", "dense"):
@@ -205,7 +206,7 @@ for claim, gap in (("+Network, general_dense", 0.693), ("+Network, dense", 0.875
 #   on dense, where SG-D3QN is significantly more successful than MIBE-DRL over three seeds; the
 #   claimed speed lead does not hold: the opposite is significant for most baselines
 #   (`data/results/comparison.md` has the reading).
-# * `mibe_lab.comparison` checks the paper's claims with intervals; `data/results/comparison.md`
+# * `mibe_lab.results.claims` checks the paper's claims with intervals; `data/results/comparison.md`
 #   discusses where we differ.
 # * At the spread between seeds measured here, sub-second gains need many more seeds than three:
 #   more seeds are the first thing that would separate the methods (notebook 09 shows that longer

@@ -36,10 +36,10 @@ import torch
 from IPython.display import Markdown, display
 
 from mibe_lab import settings
-from mibe_lab.comparison import claims
 from mibe_lab.evaluate import format_table
-from mibe_lab.results import ABLATION_FIELDS, read_table, results_dir, training_log, training_summary
-from mibe_lab.train.methods import ABLATIONS
+from mibe_lab.naming import ABLATIONS
+from mibe_lab.results.claims import claims
+from mibe_lab.results.files import ABLATION_FIELDS, read_table, results_dir, training_log, training_summary
 from mibe_lab.viz.curves import plot_logs
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.results_plot import ablation_explorer, ablation_view, plot_metric_bars
@@ -75,7 +75,7 @@ plot_metric_bars(table4, keys=("success_rate", "nav_time", "safe_rate"), title="
 # %% [markdown]
 # ## Over the training seeds
 # Tables 3-4 above are the seed-0 models. Each of the four networks is trained with seeds 0, 1 and 2
-# (`mibe_lab.retrain.PLAN`); the seed tables give every row as the mean ± sd over the seeds shipped,
+# (`mibe_lab.train.plan.PLAN`); the seed tables give every row as the mean ± sd over the seeds shipped,
 # the pooled rate over all their test episodes, and each run's episodes, updates and wall time.
 
 # %%
@@ -165,8 +165,8 @@ import numpy as np
 from mibe_lab.config import RewardConfig, scenario_config
 from mibe_lab.evaluate import run_episodes
 from mibe_lab.inductive_bias.rewards import discounted_terms
+from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import make_policy
-from mibe_lab.results import checkpoint_path
 
 config = scenario_config("general_dense")
 gamma_bar = 0.9 ** (config.time_step * config.v_pref)

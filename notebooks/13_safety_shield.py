@@ -40,10 +40,11 @@ from mibe_lab import settings
 from mibe_lab.config import ShieldConfig, scenario_config
 from mibe_lab.evaluate import compute_metrics, format_table, run_case, run_episodes
 from mibe_lab.exercises import check_shield_choice, check_swept_clearance
+from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.shield import Shielded, choose, predict_humans, sweep_clearance
-from mibe_lab.reproduce import FIGURE_CASE
-from mibe_lab.results import checkpoint_path, read_table
+from mibe_lab.results.files import read_table
+from mibe_lab.results.reproduce import FIGURE_CASE
 from mibe_lab.sim.actions import action_table
 from mibe_lab.viz.explorer import draw_scene, slider_explorer
 from mibe_lab.viz.notebook import compact_figures

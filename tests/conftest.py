@@ -10,7 +10,7 @@ torch.set_num_threads(1)
 def pytest_report_header(config):
     """What of this machine the tests depend on, at the top of every run."""
     from mibe_lab import settings
-    from mibe_lab.portability import EXACT_KEYS, fingerprint, same_bits, stored_fingerprint
+    from mibe_lab.results.portability import EXACT_KEYS, fingerprint, same_bits, stored_fingerprint
 
     here, stored = fingerprint(), stored_fingerprint()
     cpuinfo = Path("/proc/cpuinfo")

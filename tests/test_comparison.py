@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from mibe_lab.comparison import _contains, _order_verdict, bootstrap, claims
+from mibe_lab.results.claims import _contains, _order_verdict, claims
+from mibe_lab.stats import bootstrap
 
 
 def test_bootstrap_interval_brackets_the_statistic():
@@ -23,7 +24,7 @@ def test_verdict_rules():
 
 
 def test_verdict_summary_sorts_every_verdict_the_claims_give():
-    from mibe_lab.comparison import Claim, verdict_group, verdict_summary
+    from mibe_lab.results.claims import Claim, verdict_group, verdict_summary
 
     found = [
         Claim("a first", "MIBE-DRL first", "x", "not resolved"),
@@ -63,7 +64,7 @@ def test_verdict_summary_sorts_every_verdict_the_claims_give():
 
 
 def test_verdict_summary_covers_the_shipped_claims():
-    from mibe_lab.comparison import verdict_summary
+    from mibe_lab.results.claims import verdict_summary
 
     try:
         found = claims()
@@ -80,7 +81,7 @@ def test_claims_need_the_tables(tmp_path):
 
 # ----------------------------------------------------------------------------- paired comparisons
 def test_paired_bootstrap_detects_a_known_shift():
-    from mibe_lab.comparison import paired_bootstrap
+    from mibe_lab.stats import paired_bootstrap
 
     # every pair differs by exactly 0.5 s: no resample can say otherwise
     assert paired_bootstrap([np.full(100, 0.5)] * 3) == (0.5, (0.5, 0.5))
@@ -93,7 +94,7 @@ def test_paired_bootstrap_detects_a_known_shift():
 
 
 def test_paired_bootstrap_of_no_shift_is_not_resolved():
-    from mibe_lab.comparison import paired_bootstrap
+    from mibe_lab.stats import paired_bootstrap
 
     symmetric = [np.array([-1.0, 1.0] * 150)] * 3  # mean exactly 0
     estimate, (lo, hi) = paired_bootstrap(symmetric)
@@ -105,7 +106,7 @@ def test_paired_bootstrap_resamples_the_seeds():
     """Seeds +1, -1, +1 with no spread within a seed: the mean is 1/3, but one draw in 27 picks
     seed 1 three times (mean -1, above the 2.5% tail) and 8 in 27 never pick it (mean +1): the
     interval is [-1, 1]. A bootstrap over crowds alone would give the point 1/3."""
-    from mibe_lab.comparison import paired_bootstrap
+    from mibe_lab.stats import paired_bootstrap
 
     seeds = [np.ones(50), -np.ones(50), np.ones(50)]
     estimate, interval = paired_bootstrap(seeds)
@@ -115,7 +116,7 @@ def test_paired_bootstrap_resamples_the_seeds():
 
 
 def test_t_975_table_and_expansion():
-    from mibe_lab.comparison import T_975, t_975
+    from mibe_lab.stats import T_975, t_975
 
     assert t_975(1) == 12.706 and t_975(2) == 4.303 and t_975(30) == 2.042
     # the expansion joins the table, and tends to the normal 1.960
@@ -128,7 +129,7 @@ def test_t_975_table_and_expansion():
 
 def test_seed_interval_by_hand():
     """Seed means 1, 2, 3: mean 2, sd 1, half-width 4.303 / sqrt(3) = 2.4843."""
-    from mibe_lab.comparison import seed_interval
+    from mibe_lab.stats import seed_interval
 
     seeds = [np.array([0.5, 1.5]), np.array([2.0, 2.0, 2.0]), np.array([3.0])]
     lo, hi = seed_interval(seeds)
@@ -139,7 +140,7 @@ def test_seed_interval_by_hand():
 
 def test_mean_interval_by_hand():
     """Values 1, 2, 3: mean 2, sd 1, half-width 4.303 / sqrt(3); one value has no interval."""
-    from mibe_lab.comparison import mean_interval
+    from mibe_lab.stats import mean_interval
 
     mean, (lo, hi) = mean_interval([3.0, 1.0, 2.0])
     assert (
@@ -158,7 +159,7 @@ def test_paired_intervals_cover_a_true_zero_95_percent_of_the_time_over_three_se
     each with noise sd 1.0 s. The bootstrap alone covers 0 in about 72% of 300 trials; widened to
     the seeds' t interval (exact 95% coverage) it covers it at 95% within the trials' binomial
     noise (sd 1.3%)."""
-    from mibe_lab.comparison import paired_bootstrap, paired_interval
+    from mibe_lab.stats import paired_bootstrap, paired_interval
 
     rng = np.random.default_rng(7)
     boot = widened = 0
@@ -174,7 +175,7 @@ def test_paired_intervals_cover_a_true_zero_95_percent_of_the_time_over_three_se
 
 
 def test_paired_widens_the_bootstrap_to_the_seeds_t_interval():
-    from mibe_lab.comparison import paired
+    from mibe_lab.results.pairing import paired
 
     # seeds' mean differences 1, 2, 3 s on every crowd: the bootstrap gives [1, 3], the t interval
     # 2 -+ 4.303 / sqrt(3)
@@ -198,7 +199,7 @@ def _episodes(outcomes, times, first_crowd=2_000_000):
 
 
 def test_pairing_is_by_crowd_and_seed():
-    from mibe_lab.comparison import paired, paired_differences
+    from mibe_lab.results.pairing import paired, paired_differences
 
     rng = np.random.default_rng(0)
     crowds = 300
@@ -233,7 +234,7 @@ def test_pairing_is_by_crowd_and_seed():
 
 
 def test_navigation_time_pairs_only_crowds_both_succeeded():
-    from mibe_lab.comparison import paired, paired_differences
+    from mibe_lab.results.pairing import paired, paired_differences
 
     episodes = {
         "a": _episodes(["success", "success", "collision", "success"], [10, 11, 3, 12]),
@@ -249,7 +250,7 @@ def test_navigation_time_pairs_only_crowds_both_succeeded():
 
 def _method_episodes(success_by_method, crowds=400, seeds=(0,)):
     """Episodes where method m succeeds on the first success * crowds crowds of every seed."""
-    from mibe_lab.results import run_name
+    from mibe_lab.naming import run_name
 
     episodes = {}
     for m, success in success_by_method.items():
@@ -261,7 +262,7 @@ def _method_episodes(success_by_method, crowds=400, seeds=(0,)):
 
 
 def test_a_ranking_over_part_of_the_methods_is_not_resolved():
-    from mibe_lab.comparison import _ranking
+    from mibe_lab.results.claims import _ranking
 
     partial = _method_episodes({"orca": 0.4, "mibe": 0.99})
     first, order = _ranking(dict.fromkeys(partial), partial, "dense")
@@ -280,7 +281,7 @@ def test_a_ranking_over_part_of_the_methods_is_not_resolved():
 
 
 def test_a_verdict_on_one_training_seed_is_marked_and_three_seeds_are_not():
-    from mibe_lab.comparison import _provisional, _ranking
+    from mibe_lab.results.claims import _provisional, _ranking
 
     assert _provisional("holds", 1) == "holds (1 seed)"
     assert _provisional("does not hold", 1) == "does not hold (1 seed)"
@@ -298,7 +299,7 @@ def test_a_verdict_on_one_training_seed_is_marked_and_three_seeds_are_not():
 
 
 def test_ranking_pairs_seed_k_with_seed_k_and_orca_with_every_seed():
-    from mibe_lab.comparison import _ranking
+    from mibe_lab.results.claims import _ranking
 
     episodes = _method_episodes({"orca": 0.4, "sg_dqn": 0.9, "mibe": 0.95}, seeds=(0, 1, 2))
     episodes.update(_method_episodes({"sarl": 0.9}))  # one seed only
@@ -315,8 +316,9 @@ def test_ranking_pairs_seed_k_with_seed_k_and_orca_with_every_seed():
 def test_ablation_gain_is_paired_and_says_how(tmp_path):
     import csv
 
-    from mibe_lab.comparison import _ablation_claims
-    from mibe_lab.results import CUMULATIVE, Job, run_name
+    from mibe_lab.naming import run_name
+    from mibe_lab.results.claims import _ablation_claims
+    from mibe_lab.results.files import CUMULATIVE, Job
 
     rng = np.random.default_rng(0)
     hard = rng.uniform(10.0, 16.0, 200)
@@ -343,7 +345,7 @@ def test_ablation_gain_is_paired_and_says_how(tmp_path):
 
 
 def test_seeds_to_resolve_by_hand():
-    from mibe_lab.comparison import seeds_to_resolve
+    from mibe_lab.stats import seeds_to_resolve
 
     # sd 1 s: 3 seeds give a half-width of 4.303 / sqrt(3) = 2.484 s, 2 seeds 12.706 / sqrt(2) = 8.98 s
     assert seeds_to_resolve(2.5, 1.0) == 3

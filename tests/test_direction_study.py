@@ -2,9 +2,9 @@ import json
 
 import pytest
 
-from mibe_lab import direction_study as ds
 from mibe_lab.config import ExperimentConfig, RewardConfig
-from mibe_lab.retrain import CONFIG_SECTIONS
+from mibe_lab.train import direction_study as ds
+from mibe_lab.train.plan import CONFIG_SECTIONS
 
 
 def test_each_variant_is_a_reward_switch_on_the_campaign_recipe():
@@ -30,7 +30,7 @@ def test_the_reference_is_the_shipped_campaign_recipe_on_a_shorter_budget():
         shipped.net,
         shipped.plan,
     )
-    budget = {"episodes"}
+    budget = {"episodes", *ds.settings.FAST_TRAIN}  # fast mode shrinks the whole budget
     differ = {
         f for f in paper.train.__dataclass_fields__ if getattr(paper.train, f) != getattr(shipped.train, f)
     }

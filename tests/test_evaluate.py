@@ -5,15 +5,9 @@ import pytest
 
 from mibe_lab.cli import main
 from mibe_lab.config import GENERAL_DENSE, ExperimentConfig
-from mibe_lab.evaluate import (
-    EpisodeRecords,
-    behaviour,
-    compute_metrics,
-    episode_seeds,
-    run_episodes,
-    wilson_interval,
-)
+from mibe_lab.evaluate import EpisodeRecords, behaviour, compute_metrics, episode_seeds, run_episodes
 from mibe_lab.policies import make_policy
+from mibe_lab.stats import wilson_interval
 
 
 def test_wilson_interval_known_values():

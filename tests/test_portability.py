@@ -1,4 +1,4 @@
-"""``mibe_lab.portability``: fingerprints, path hashes, the whole-results comparison, the CLI check."""
+"""``results.portability``: fingerprints, path hashes, the whole-results comparison, the CLI check."""
 
 import csv
 import json
@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from mibe_lab.portability import (
+from mibe_lab.results.portability import (
     EXACT_KEYS,
     NEAR_TIE,
     Parting,
@@ -126,7 +126,7 @@ def test_a_wrong_data_root_is_a_one_line_error(tmp_path):
     evaluate = "-m mibe_lab.cli evaluate --method orca --scenario general_dense --episodes 1".split()
     for args in (
         evaluate,
-        ["-m", "mibe_lab.retrain", "--status"],
+        ["-m", "mibe_lab.cli", "retrain", "--status"],
     ):
         out = subprocess.run([sys.executable, *args], env=env, capture_output=True, text=True, timeout=120)
         assert out.returncode == 2, out.stderr

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from mibe_lab import recipe_study as rs
+from mibe_lab.train import recipe_study as rs
 
 
 def test_every_run_spells_out_the_whole_recipe():

@@ -3,9 +3,10 @@ import math
 
 import pytest
 
-from mibe_lab.portability import NEAR_TIE, first_batch_jobs
-from mibe_lab.reproduce import available_methods, evaluate_job, plan_jobs, reproduce, run_jobs
-from mibe_lab.results import SCENES, Job, read_episodes, read_table
+from mibe_lab.naming import is_seed_copy
+from mibe_lab.results.files import SCENES, Job, read_episodes, read_table
+from mibe_lab.results.portability import NEAR_TIE, first_batch_jobs
+from mibe_lab.results.reproduce import available_methods, evaluate_job, plan_jobs, reproduce, run_jobs
 from mibe_lab.settings import DATA_DIR
 
 
@@ -48,7 +49,7 @@ def test_reproduce_writes_tables_and_figures(tmp_path, capsys):
 
 def _tables_only_rebuilds_the_scenes_a_folder_holds(folder):
     """A results folder of one scene (a campaign part-way) rebuilds as written; none is an error."""
-    from mibe_lab.tables import rewrite_tables
+    from mibe_lab.results.tables import rewrite_tables
 
     written = {p.name: p.read_text() for p in folder.glob("*") if p.suffix in (".md", ".csv")}
     rewrite_tables(folder)
@@ -62,9 +63,9 @@ def _tables_only_rebuilds_the_scenes_a_folder_holds(folder):
 
 def _a_second_run_takes_the_extra_seeds_from_the_first(first):
     """Seed copies with unchanged weights are read back, and the tables come out the same."""
-    from mibe_lab import reproduce as rp
+    from mibe_lab.results import reproduce as rp
 
-    seeds = [j for j in plan_jobs("general_dense") if rp.is_seed_copy(j)]
+    seeds = [j for j in plan_jobs("general_dense") if is_seed_copy(j.name)]
     if not seeds:
         pytest.skip("no extra training seeds shipped")
     assert set(rp.stored_evaluations(seeds, 4, first)) == set(seeds)
@@ -77,7 +78,7 @@ def _a_second_run_takes_the_extra_seeds_from_the_first(first):
         reproduce(second, episodes=4, scenes=("general_dense",), stored=first)
     finally:
         rp.evaluate_job = real
-    assert evaluated and not any(rp.is_seed_copy(j) for j in evaluated)
+    assert evaluated and not any(is_seed_copy(j.name) for j in evaluated)
     for name in (
         "table1_general_dense.csv",
         "table1_seeds_general_dense.md",
@@ -87,7 +88,7 @@ def _a_second_run_takes_the_extra_seeds_from_the_first(first):
     ):
         assert (second / name).read_text() == (first / name).read_text(), name
     # new weights behind a name: evaluated again
-    from mibe_lab import stored
+    from mibe_lab.results import stored
 
     real_sha = stored.checkpoint_sha
     try:
@@ -102,7 +103,7 @@ def _only_new_evaluates_only_what_the_folder_lacks(first):
     must repeat the stored outcomes), ORCA runs in full, and the tables come out the same."""
     import shutil
 
-    from mibe_lab import reproduce as rp
+    from mibe_lab.results import reproduce as rp
 
     folder = first / "only_new"
     shutil.copytree(first, folder, ignore=shutil.ignore_patterns("second", "only_new", "empty", "*.png"))
@@ -143,7 +144,7 @@ def _only_new_evaluates_only_what_the_folder_lacks(first):
 
 def _an_interrupted_run_resumes_where_it_stopped(first, capsys):
     """Finished evaluations survive an interruption (``JOURNAL``); the rerun does only the rest."""
-    from mibe_lab import reproduce as rp
+    from mibe_lab.results import reproduce as rp
 
     folder, nowhere = first / "interrupted", first / "nothing_stored"
     real = rp.evaluate_job
@@ -182,7 +183,7 @@ def _rows_shipped_since_are_left_out(first):
     import json
     import shutil
 
-    from mibe_lab.tables import rewrite_tables
+    from mibe_lab.results.tables import rewrite_tables
 
     folder = first / "shipped_since"
     shutil.copytree(first / "interrupted", folder)
@@ -209,7 +210,7 @@ def test_shipped_tables_rebuild_from_the_stored_outputs(tmp_path):
     """``mibe-lab reproduce --tables-only`` on a copy of data/results rewrites every table as shipped."""
     import shutil
 
-    from mibe_lab.tables import rewrite_tables
+    from mibe_lab.results.tables import rewrite_tables
 
     shipped = DATA_DIR / "results"
     if not (shipped / "metrics_general_dense.json").exists():
@@ -223,14 +224,14 @@ def test_shipped_tables_rebuild_from_the_stored_outputs(tmp_path):
 
 
 def test_seed_copies_of_the_ablation_are_planned_greedy_and_planning():
-    from mibe_lab.results import ablation_seed_names
+    from mibe_lab.results.files import ablation_seed_names
 
     jobs = plan_jobs("general_dense")
     for runs in ablation_seed_names("general_dense").values():
         for run in runs:
             assert Job("general_dense", run, False) in jobs and Job("general_dense", run, True) in jobs
     # a MIBE-DRL run forced to plan is that run: evaluated once
-    from mibe_lab.reproduce import same_as
+    from mibe_lab.results.reproduce import same_as
 
     assert same_as(Job("dense", "mibe_seed2", True)) == Job("dense", "mibe_seed2")
     assert same_as(Job("dense", "mibe_position_seed2", True)) is None
@@ -250,7 +251,7 @@ def test_parallel_evaluation_matches_serial():
 
 
 def test_forced_tree_search_on_mibe_reuses_its_evaluation(monkeypatch):
-    import mibe_lab.reproduce as reproduce_module
+    import mibe_lab.results.reproduce as reproduce_module
 
     calls = []
     monkeypatch.setattr(
@@ -280,9 +281,9 @@ def check_first_batches(scene: str, folder, complete: bool) -> list[str]:
     """
     import json
 
-    from mibe_lab.portability import check_paths, same_bits, stored_fingerprint
-    from mibe_lab.reproduce import same_as
-    from mibe_lab.stored import checkpoint_sha
+    from mibe_lab.results.portability import check_paths, same_bits, stored_fingerprint
+    from mibe_lab.results.reproduce import same_as
+    from mibe_lab.results.stored import checkpoint_sha
 
     stored = {
         label: [(e["seed"], e["outcome"], f"{e['time']:.2f}") for e in rows]
@@ -406,7 +407,7 @@ def test_on_avx2_kernels_every_path_repeats_or_parts_at_a_near_tie():
         pytest.skip("no shipped paths")
     env = {**os.environ, "ATEN_CPU_CAPABILITY": "avx2", "MKL_ENABLE_INSTRUCTIONS": "AVX2"}
     code = (
-        "import json, torch; from mibe_lab.portability import check_paths; "
+        "import json, torch; from mibe_lab.results.portability import check_paths; "
         "n, parts = check_paths('general_dense'); "
         "print(json.dumps([torch.backends.cpu.get_cpu_capability(), n, [[p.label, p.seed, p.step, p.margin] "
         "for p in parts]]))"
@@ -422,14 +423,12 @@ def test_cli_reproduce_scenes(monkeypatch, tmp_path, capsys):
     """``--scenes`` picks what is evaluated; with ``--tables-only`` what is rebuilt; others are refused.
 
     ``--only-new`` reuses the rows of the folder it writes."""
-    from mibe_lab import portability, results, tables
-    from mibe_lab import reproduce as rp
-    from mibe_lab.cli import main
+    from mibe_lab.cli import commands, main
 
     seen, paths = {}, []
-    monkeypatch.setattr(rp, "reproduce", lambda out, **kw: seen.update(kw, out=out))
-    monkeypatch.setattr(portability, "write_paths", lambda scene, out: paths.append((scene, out)))
-    monkeypatch.setattr(results, "results_dir", lambda: tmp_path / "shipped")
+    monkeypatch.setattr(commands, "reproduce", lambda out, **kw: seen.update(kw, out=out))
+    monkeypatch.setattr(commands, "write_paths", lambda scene, out: paths.append((scene, out)))
+    monkeypatch.setattr(commands, "results_dir", lambda: tmp_path / "shipped")
     assert main(["reproduce", "--out", str(tmp_path / "shipped"), "--scenes", "dense"]) == 0
     assert paths == [("dense", tmp_path / "shipped")]  # the shipped results: their paths with them
     assert main(["reproduce", "--out", str(tmp_path), "--scenes", "general_dense", "crowdnav_classic"]) == 0
@@ -439,7 +438,7 @@ def test_cli_reproduce_scenes(monkeypatch, tmp_path, capsys):
     assert seen["only_new"] is True and seen["stored"] == tmp_path  # reused from the folder it rewrites
     assert len(paths) == 1  # another folder than the shipped results: no paths written
     rebuilt = []
-    monkeypatch.setattr(tables, "rewrite_tables", lambda folder, scenes=None: rebuilt.append(scenes))
+    monkeypatch.setattr(commands, "rewrite_tables", lambda folder, scenes=None: rebuilt.append(scenes))
     main(["reproduce", "--tables-only", "--out", str(tmp_path)])
     main(["reproduce", "--tables-only", "--out", str(tmp_path), "--scenes", "dense"])
     assert rebuilt == [None, ("dense",)]  # default: every scene the folder holds

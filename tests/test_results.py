@@ -5,9 +5,10 @@ import pytest
 
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import compute_metrics, run_case, run_episodes
+from mibe_lab.naming import shipped_names
 from mibe_lab.policies import make_policy
-from mibe_lab.results import read_episodes, read_table, shipped_names, training_log, training_summary
-from mibe_lab.tables import write_table
+from mibe_lab.results.files import read_episodes, read_table, training_log, training_summary
+from mibe_lab.results.tables import write_table
 
 
 def _rows():
@@ -114,7 +115,7 @@ def test_training_summary_names_the_validation_best_pt_holds(tmp_path, monkeypat
 def test_late_trend_compares_the_last_validations_with_those_before(tmp_path, monkeypatch):
     """Hand-computed: k = 2 over six validations; a validation without successes has no time."""
     from mibe_lab import settings
-    from mibe_lab.results import late_trend
+    from mibe_lab.results.files import late_trend
 
     folder = tmp_path / "checkpoints/dense"
     folder.mkdir(parents=True)
@@ -162,7 +163,7 @@ def _three_seeds():
 
 
 def test_seed_summary_by_hand():
-    from mibe_lab.tables import seed_summary
+    from mibe_lab.results.tables import seed_summary
 
     s = seed_summary(_three_seeds(), ["m", "m_seed1", "m_seed2"])
     assert s["seeds"] == 3 and s["runs"] == "m / m_seed1 / m_seed2" and s["episodes"] == 500
@@ -183,7 +184,7 @@ def test_seed_summary_by_hand():
 
 
 def test_seed_summary_rejects_mixed_episode_counts():
-    from mibe_lab.tables import seed_summary
+    from mibe_lab.results.tables import seed_summary
 
     runs = _three_seeds()
     runs["m_seed2"]["episodes"] = 400
@@ -194,7 +195,7 @@ def test_seed_summary_rejects_mixed_episode_counts():
 
 
 def test_seed_table_round_trip_and_a_one_seed_row(tmp_path):
-    from mibe_lab.tables import seed_summary, write_seed_table
+    from mibe_lab.results.tables import seed_summary, write_seed_table
 
     runs = {**_three_seeds(), "solo": _run(0.9, 0.1, 11.0), "orca": _run(0.4, 0.6, 10.0, budget=("-",) * 4)}
     for row in runs.values():  # the per-run listing shows intervals
@@ -228,7 +229,8 @@ def test_seed_table_round_trip_and_a_one_seed_row(tmp_path):
 
 def test_seed_rows_of_every_method_and_ablation():
     """Every main-table method is a seed-table row, one run or several, seed 0 first."""
-    from mibe_lab.results import ablation_seed_names, available_methods, run_name, seed_names, seed_of
+    from mibe_lab.naming import run_name, seed_of
+    from mibe_lab.results.files import ablation_seed_names, available_methods, seed_names
 
     assert run_name("mibe", 0) == "mibe" and run_name("mibe_position", 2) == "mibe_position_seed2"
     assert seed_of("mibe_position_seed2") == 2 and seed_of("sg_dqn") == 0

@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from mibe_lab.exercises._checks import Case, close, run_cases
+from mibe_lab.exercises.checks import Case, close, run_cases
 from mibe_lab.inductive_bias.graph_attention import GraphAttentionLayer
 
 

@@ -6,8 +6,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mibe_lab.evaluate import wilson_interval
-from mibe_lab.exercises._checks import Case, close, run_cases
+from mibe_lab.exercises.checks import Case, close, run_cases
+from mibe_lab.stats import wilson_interval
 
 
 def reference_episode_safety(min_separation, d_safe: float) -> tuple[float, float, float]:
@@ -17,7 +17,7 @@ def reference_episode_safety(min_separation, d_safe: float) -> tuple[float, floa
 
 
 def check_episode_safety(fn: Callable) -> bool:
-    """Check ``fn(min_separation (E,), d_safe) -> (rate, low, high)`` (``evaluate.wilson_interval``)."""
+    """Check ``fn(min_separation (E,), d_safe) -> (rate, low, high)`` (``stats.wilson_interval``)."""
     ref = reference_episode_safety
     hand = [
         ((np.array([0.5, 0.1, 0.3, 0.25]), 0.2), "3 of 4 episodes stay farther than 0.2 m: 0.75"),

@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mibe_lab.exercises._checks import Case, run_cases
+from mibe_lab.exercises.checks import Case, run_cases
 
 
 def reference_blend(

@@ -1,4 +1,4 @@
-"""Self-check for notebook 00: the 95% Wilson interval of a rate (``evaluate.wilson_interval``)."""
+"""Self-check for notebook 00: the 95% Wilson interval of a rate (``stats.wilson_interval``)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mibe_lab.evaluate import wilson_interval
-from mibe_lab.exercises._checks import Case, run_cases
+from mibe_lab.exercises.checks import Case, run_cases
+from mibe_lab.stats import wilson_interval
 
 
 def check_wilson_interval(fn: Callable) -> bool:

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from mibe_lab.config import RewardConfig
-from mibe_lab.exercises._checks import Case, run_cases
+from mibe_lab.exercises.checks import Case, run_cases
 from mibe_lab.inductive_bias.rewards import safety_reward
 
 

@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from mibe_lab.exercises._checks import Case, run_cases
+from mibe_lab.exercises.checks import Case, run_cases
 
 
 def reference_gru_cell(x, h, w_ih, w_hh, b_ih, b_hh) -> np.ndarray:

@@ -15,7 +15,7 @@ Choices (tested in ``tests/inductive_bias/test_angular_grid.py``):
   same spot (then ``beta`` is undefined and ``atan2(0, 0) = 0`` puts the neighbour in sector 0).
 * **Sectors** are half-open, ``[2 pi u / U, 2 pi (u + 1) / U)`` with angles in ``[0, 2 pi)`` (``u``
   from 0; eq. 6 counts from 1 with closed intervals that overlap on the boundaries).
-* **Frame.** Angles are measured in the robot-centric frame of ``mibe_lab.frames`` (x-axis towards
+* **Frame.** Angles are measured in the robot-centric frame of ``mibe_lab.state`` (x-axis towards
   the robot's goal), so sector 0 starts along the goal direction and the grid is invariant to
   rotating or translating the whole world scene. Feed ``robot_centric(robot, humans)[1][..., :2]``.
 * **Padding.** Absent humans (``mask`` False) appear in no one's grid and their own grid is
@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from mibe_lab.config import NetConfig
-from mibe_lab.frames import array_module
+from mibe_lab.state import array_module
 
 _DEFAULT = NetConfig()
 
@@ -109,7 +109,7 @@ def append_angular_grid(
     """The extended human state ``s~_i = [s_i, I_i]`` of the paper.
 
     Args:
-        human_features: ``(B, N, 7)`` robot-centric human features of ``frames.robot_centric``
+        human_features: ``(B, N, 7)`` robot-centric human features of ``state.robot_centric``
             (positions in the first two columns), or any ``(B, N, D)`` that starts with them.
         mask: optional ``(B, N)`` bool, True for present humans.
         sectors: number of sectors ``U``.

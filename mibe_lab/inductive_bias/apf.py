@@ -50,7 +50,7 @@ whatever the speed, so creeping along the field costs nothing:
   progress along the field, in ``[-2 zeta, 0]``: standing still costs ``zeta``.
 
 All functions take NumPy arrays or torch tensors (float32 or float64) and return the same kind;
-state layouts are those of ``mibe_lab.frames``. Padded humans (``mask`` False) exert no force.
+state layouts are those of ``mibe_lab.state``. Padded humans (``mask`` False) exert no force.
 """
 
 from __future__ import annotations
@@ -61,8 +61,8 @@ from typing import Any
 import numpy as np
 
 from mibe_lab.config import APF_DISTANCES, ATTRACTIONS, RewardConfig
-from mibe_lab.frames import array_module, check_state
 from mibe_lab.inductive_bias import fused_reward
+from mibe_lab.state import array_module, check_state
 
 CONTACT_EPS = 1e-2
 """Smallest surface distance (m) used inside the repulsive field; overlap is clamped to it."""

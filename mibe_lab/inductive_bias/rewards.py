@@ -49,10 +49,10 @@ from typing import Any
 import numpy as np
 
 from mibe_lab.config import REWARD_KINDS, RewardConfig
-from mibe_lab.frames import array_module
 from mibe_lab.inductive_bias import fused_reward
 from mibe_lab.inductive_bias.apf import compiled, direction_reward, direction_term, validate_state
 from mibe_lab.sim.events import StepEvents, step_events
+from mibe_lab.state import array_module
 
 TERMS = ("direction", "goal", "collision", "safety", "position", "total")
 """Keys of ``reward_terms``, in plotting order."""

@@ -26,7 +26,7 @@ import torch
 from torch import nn
 
 from mibe_lab.config import NetConfig
-from mibe_lab.frames import HUMAN_FEATURES, ROBOT_FEATURES
+from mibe_lab.state import HUMAN_FEATURES, ROBOT_FEATURES
 
 
 def embedding(in_dim: int, out_dim: int) -> nn.Sequential:
@@ -39,7 +39,7 @@ class TemporalModule(nn.Module):
 
     Args:
         config: sizes (``embed_dim``, ``hidden_dim``, ``apg_sectors``).
-        robot_dim: robot feature width (default 6, ``frames.ROBOT_FEATURES``).
+        robot_dim: robot feature width (default 6, ``state.ROBOT_FEATURES``).
         human_dim: human feature width (default 7 + U: robot-centric features plus the APG).
     """
 

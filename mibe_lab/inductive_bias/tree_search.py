@@ -37,8 +37,8 @@ from typing import NamedTuple
 import torch
 
 from mibe_lab.config import EnvConfig
-from mibe_lab.frames import check_state, heading_wrap_margin
 from mibe_lab.sim.actions import NUM_ACTIONS, next_robot
+from mibe_lab.state import check_state, heading_wrap_margin
 
 Tensor = torch.Tensor
 QFn = Callable[[Tensor, Tensor, Tensor | None, Tensor | None], tuple[Tensor, Tensor | None]]
@@ -90,7 +90,7 @@ class PlanResult(NamedTuple):
     """``(B,)`` how near the search came to another choice (``decision_margin``): the smallest gap
     between two values where a comparison picked one, the root's best expanded action over the
     runner-up and, at every expanded node, its w-th best Q over the (w + 1)-th that was left out;
-    and the nearest any node's heading feature came to its wrap (``frames.heading_wrap_margin``)."""
+    and the nearest any node's heading feature came to its wrap (``state.heading_wrap_margin``)."""
 
 
 def decision_margin(scores: Tensor) -> Tensor:
@@ -99,7 +99,7 @@ def decision_margin(scores: Tensor) -> Tensor:
     Float arithmetic differs in the last bits between CPUs (torch's kernels for AVX2 and AVX-512),
     so two values this close may compare the other way there: a near-tie, and where it picks the
     action, a place where an episode can take another path on another CPU
-    (``mibe_lab.portability.NEAR_TIE``). Values exactly equal to the best are an exact tie, which
+    (``mibe_lab.results.portability.NEAR_TIE``). Values exactly equal to the best are an exact tie, which
     ``argmax`` gives to the lowest index on every CPU: the actions that end an episode score its
     terminal reward, the same constant everywhere, and several often reach the goal at once.
     """

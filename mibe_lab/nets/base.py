@@ -1,6 +1,6 @@
 """What every network sees and returns: the shared contract of ``mibe_lab.nets``.
 
-Inputs are always the robot-centric features of ``mibe_lab.frames.robot_centric`` as float32
+Inputs are always the robot-centric features of ``mibe_lab.state.robot_centric`` as float32
 tensors, optionally with a time axis:
 
 * ``robot``: ``(B, T, 6)`` = dg, v_pref, theta, radius, vx, vy
@@ -29,8 +29,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from mibe_lab.frames import robot_centric
 from mibe_lab.sim.actions import NUM_ACTIONS
+from mibe_lab.state import robot_centric
 
 
 class Features(NamedTuple):

@@ -12,8 +12,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from mibe_lab.frames import HUMAN_FEATURES, ROBOT_FEATURES
 from mibe_lab.nets.base import mlp
+from mibe_lab.state import HUMAN_FEATURES, ROBOT_FEATURES
 
 ROBOT_IN = len(ROBOT_FEATURES)
 HUMAN_IN = len(HUMAN_FEATURES)

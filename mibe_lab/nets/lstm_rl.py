@@ -27,9 +27,9 @@ import torch
 from torch import nn
 
 from mibe_lab.config import NetConfig
-from mibe_lab.frames import HUMAN_FEATURES
 from mibe_lab.nets.base import ValueNetwork, mlp, prepare_inputs
 from mibe_lab.nets.layers import HUMAN_IN, ROBOT_IN, joint_state
+from mibe_lab.state import HUMAN_FEATURES
 
 EMBED_DIMS = (150, 100)
 """Per-human embedding widths (CrowdNav)."""

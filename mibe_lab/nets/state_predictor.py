@@ -28,9 +28,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from mibe_lab.frames import HUMAN_DIM
 from mibe_lab.nets.base import mlp
 from mibe_lab.nets.layers import masked_softmax
+from mibe_lab.state import HUMAN_DIM
 
 DT = 0.25
 """Default step, s (CrowdNav)."""

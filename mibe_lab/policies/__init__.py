@@ -6,6 +6,7 @@ from typing import Any
 
 from mibe_lab.config import METHODS, EnvConfig
 from mibe_lab.policies.base import Policy
+from mibe_lab.policies.loading import policy_from_checkpoint
 from mibe_lab.policies.orca import OrcaPolicy
 
 
@@ -20,7 +21,6 @@ def make_policy(name: str, config: EnvConfig, **kwargs: Any) -> Policy:
     if name in METHODS:
         if "checkpoint" not in kwargs:
             raise ValueError(f"policy {name!r} is learned: pass checkpoint=PATH")
-        from mibe_lab.policies.loading import policy_from_checkpoint
 
         return policy_from_checkpoint(kwargs.pop("checkpoint"), config, method=name, **kwargs)
     raise ValueError(f"unknown policy {name!r}; available: {list(METHODS)}")

@@ -1,6 +1,6 @@
 """What every policy provides: ``reset`` at episode start and a batched ``act``.
 
-Policies see the world-frame state arrays of ``mibe_lab.frames`` and return world-frame robot
+Policies see the world-frame state arrays of ``mibe_lab.state`` and return world-frame robot
 velocities; learned policies convert to the robot-centric frame themselves (one shared transform).
 """
 

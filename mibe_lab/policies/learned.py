@@ -26,7 +26,6 @@ import numpy as np
 import torch
 
 from mibe_lab.config import EnvConfig, PlanConfig, RewardConfig, discount_per_step
-from mibe_lab.frames import check_state, heading_wrap_margin
 from mibe_lab.inductive_bias.rewards import reward
 from mibe_lab.inductive_bias.tree_search import PlanResult, Predictor, decision_margin, plan
 from mibe_lab.nets.base import featurize
@@ -34,6 +33,7 @@ from mibe_lab.policies.adapters import environment_reward_fn, network_q_fn
 from mibe_lab.policies.base import Decision
 from mibe_lab.sim.actions import NUM_ACTIONS, action_velocities, next_robot, robot_frame_velocities
 from mibe_lab.sim.events import step_events
+from mibe_lab.state import check_state, heading_wrap_margin
 
 
 def _device(net: Any) -> torch.device:

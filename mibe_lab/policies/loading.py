@@ -5,8 +5,12 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+from mibe_lab.checkpoint import checkpoint_config, load_checkpoint, load_state
 from mibe_lab.config import EnvConfig
+from mibe_lab.nets import make_network
+from mibe_lab.nets.state_predictor import StatePredictor
 from mibe_lab.policies.base import Policy
+from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
 
 
 def policy_from_checkpoint(
@@ -37,11 +41,6 @@ def policy_from_checkpoint(
     Raises:
         CheckpointError: if the file is missing, corrupt or holds another method.
     """
-    from mibe_lab.checkpoint import checkpoint_config, load_checkpoint, load_state
-    from mibe_lab.nets import make_network
-    from mibe_lab.nets.state_predictor import StatePredictor
-    from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
-
     data = load_checkpoint(path, method=method)
     config = checkpoint_config(data)
     env = env_config or config.env

@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 
 from mibe_lab.config import EnvConfig
-from mibe_lab.frames import check_state
 from mibe_lab.policies.base import on_live_rows
 from mibe_lab.sim.crowd import preferred_velocity
 from mibe_lab.sim.orca import orca_velocities_unchecked
+from mibe_lab.state import check_state
 
 
 class OrcaPolicy:

@@ -31,11 +31,11 @@ import numpy as np
 import torch
 
 from mibe_lab.config import EnvConfig, ShieldConfig
-from mibe_lab.frames import check_state
 from mibe_lab.policies.base import Policy, decision_margins
 from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
 from mibe_lab.sim.actions import NUM_ACTIONS, velocities
 from mibe_lab.sim.events import closest_approach
+from mibe_lab.state import check_state
 
 TIERS = ("discomfort", "contact", "fallback")
 """What picked the action, ``last_tier`` 1, 2 and 3."""

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from mibe_lab.frames import array_module
 from mibe_lab.sim.angles import atan2
+from mibe_lab.state import array_module
 
 NUM_SPEEDS = 5
 NUM_HEADINGS = 16
@@ -71,7 +71,7 @@ def _table(v_pref: float, kinematics: str) -> np.ndarray:
 FRAMES = ("world", "robot")
 """How an action's heading index is read: ``world`` (a world-frame angle, or a turn of the unicycle;
 what the env takes) or ``robot`` (an angle from the robot's goal direction, the robot-centric frame
-of ``mibe_lab.frames`` that Q networks index)."""
+of ``mibe_lab.state`` that Q networks index)."""
 
 
 def _check_actions(actions: np.ndarray) -> None:
@@ -186,7 +186,7 @@ def _goal_angle(robot: Any) -> Any:
 def robot_frame_velocities(actions: Any, robot: Any, v_pref: float | None = 1.0) -> Any:
     """World velocities of holonomic actions indexed in the robot-centric frame.
 
-    Learned Q networks see the frame whose x-axis points at the goal (``mibe_lab.frames``), so their
+    Learned Q networks see the frame whose x-axis points at the goal (``mibe_lab.state``), so their
     heading ``j`` means ``2 pi j / 16`` *from the goal direction*; this turns it back into world
     axes. NumPy or torch in, same out.
 

@@ -23,12 +23,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from mibe_lab.config import EnvConfig
-from mibe_lab.frames import HUMAN_DIM, ROBOT_DIM
 from mibe_lab.sim.angles import atan2
 from mibe_lab.sim.events import StepEvents
 from mibe_lab.sim.fused_step import advance
 from mibe_lab.sim.orca import orca_velocities
 from mibe_lab.sim.scenarios import sample_humans, sample_new_goal
+from mibe_lab.state import HUMAN_DIM, ROBOT_DIM
 
 
 def preferred_velocity(position: np.ndarray, goal: np.ndarray, v_pref: float) -> np.ndarray:
@@ -43,7 +43,7 @@ class CrowdSim:
     """B independent episodes of one scene, held as arrays.
 
     Attributes:
-        robot: ``(B, 9)`` world robot state (see ``mibe_lab.frames``).
+        robot: ``(B, 9)`` world robot state (see ``mibe_lab.state``).
         humans: ``(B, N, 5)`` world human states.
         human_goals: ``(B, N, 2)`` current human goals.
         steps: ``(B,)`` steps taken in the current episode.

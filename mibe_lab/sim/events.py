@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-from mibe_lab.frames import array_module, check_state
+from mibe_lab.state import array_module, check_state
 
 
 class StepEvents(NamedTuple):

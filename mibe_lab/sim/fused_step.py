@@ -26,7 +26,7 @@ from numba import config as numba_config
 from numba import njit
 
 from mibe_lab.sim import orca
-from mibe_lab.sim.orca import _orca_kernel
+from mibe_lab.sim.orca import orca_kernel
 
 
 def _drop_stale_cache(folders: set[Path] | None = None) -> None:
@@ -135,7 +135,7 @@ def advance(
             pref[b, i, 0], pref[b, i, 1] = f32(dx * scale), f32(dy * scale)
     out = np.empty((n_b, n_h, 2), f32)
     used = np.empty((n_b, n_h), np.bool_)
-    _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq, cap, inv_th, inv_dt, out, used, mask.shape[1])
+    orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq, cap, inv_th, inv_dt, out, used, mask.shape[1])
     for b in range(n_b):
         next_robot[b, :] = robot[b, :]
         next_humans[b, :, :] = humans[b, :, :]

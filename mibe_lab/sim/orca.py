@@ -357,7 +357,7 @@ def _orca_line(pix, piy, vix, viy, ri, pjx, pjy, vjx, vjy, rj, inv_th, inv_dt):
 
 
 @njit(cache=True)
-def _orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt, out, used_lp3, n_compute):
+def orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt, out, used_lp3, n_compute):
     """New velocities of the present agents ``0..n_compute-1`` into ``out`` (zeros elsewhere).
 
     No input checks. Every agent decides from the old states alone, so computing a prefix of the
@@ -519,7 +519,7 @@ def _run(pos, vel, pref, rad, vmax, mask, constants, agents=None):
     n_b, n_a = mask.shape
     out = np.empty((n_b, n_a, 2), np.float32)
     used = np.empty((n_b, n_a), np.bool_)
-    _orca_kernel(pos, vel, pref, rad, vmax, mask, *constants, out, used, n_a if agents is None else agents)
+    orca_kernel(pos, vel, pref, rad, vmax, mask, *constants, out, used, n_a if agents is None else agents)
     return out, used
 
 

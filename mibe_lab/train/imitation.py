@@ -9,9 +9,10 @@ discrete action (robot-centric frame) nearest to ORCA's continuous velocity.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+import torch
 
 from mibe_lab.config import ExperimentConfig
 from mibe_lab.evaluate import PHASE_SEEDS, SEED_STRIDE
@@ -19,6 +20,7 @@ from mibe_lab.policies.orca import OrcaPolicy
 from mibe_lab.rollout import rollout
 from mibe_lab.sim.actions import NUM_ACTIONS, robot_frame_velocities
 from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.train.losses import window_features
 
 DEMO_SAFETY_SPACE = 0.15
 DEMO_SEED_OFFSET = 90_000
@@ -90,3 +92,56 @@ def collect_demonstrations(config: ExperimentConfig, episodes: int, batch_size: 
         raise ValueError("the ORCA demonstrator produced no successful or colliding episode")
     fields = [np.concatenate([p[i] for p in parts]) for i in range(8)]
     return Demonstrations(*(f.astype(np.float32) if f.dtype == np.float64 else f for f in fields))
+
+
+def warm_start(trainer: Any) -> dict[str, float]:
+    """Imitation warm start of a ``Trainer``: regress V (or Q of the demonstrated action) onto ORCA returns.
+
+    The demonstrations also seed the replay buffer and train the state predictor; the target
+    network then copies the warmed-up one.
+    """
+    c = trainer.config
+    demos = collect_demonstrations(c, c.train.imitation_episodes)
+    robot, humans = window_features(demos.robot[:, None], demos.humans[:, None])
+    ret = torch.as_tensor(demos.ret)
+    action = torch.as_tensor(demos.action)
+    steps = len(ret)
+    first = last = float("nan")
+    for epoch in range(c.train.imitation_epochs):
+        order = torch.as_tensor(trainer.rng.permutation(steps))
+        total = 0.0
+        for start in range(0, steps, c.train.batch_size):
+            idx = order[start : start + c.train.batch_size]
+            if trainer.is_q:
+                q, _ = trainer.net.q_values(robot[idx], humans[idx])
+                pred = q[:, 0].gather(1, action[idx, None])[:, 0]
+            else:
+                pred = trainer.net.value(robot[idx], humans[idx])[:, 0]
+            loss = torch.nn.functional.mse_loss(pred, ret[idx])
+            trainer.optimizer.zero_grad()
+            loss.backward()
+            trainer.optimizer.step()
+            total += float(loss.detach()) * len(idx)
+        last = total / steps
+        first = last if epoch == 0 else first
+    # demonstrations also seed the replay buffer (CrowdNav keeps its imitation memory)
+    if trainer.history == 1:
+        trainer.replay.add(
+            np.stack([demos.robot, demos.next_robot], 1),
+            np.stack([demos.humans, demos.next_humans], 1),
+            demos.action,
+            demos.reward,
+            demos.terminal,
+        )
+    if trainer.predictor is not None:
+        for start in range(0, steps, c.train.batch_size):
+            sl = slice(start, start + c.train.batch_size)
+            p_loss = trainer.predictor.loss(
+                torch.as_tensor(demos.humans[sl]), torch.as_tensor(demos.next_humans[sl])
+            )
+            trainer.predictor_optimizer.zero_grad()
+            p_loss.backward()
+            trainer.predictor_optimizer.step()
+    trainer.target.load_state_dict(trainer.net.state_dict())
+    trainer.counters["imitation_done"] = 1
+    return {"demo_steps": steps, "first_epoch_loss": first, "last_epoch_loss": last}

@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from mibe_lab import settings
 from mibe_lab.config import (
     LEARNED_METHODS,
     Q_METHODS,
@@ -32,8 +33,10 @@ from mibe_lab.config import (
     PlanConfig,
     RewardConfig,
     TrainConfig,
+    apply_overrides,
     scenario_config,
 )
+from mibe_lab.naming import ablation_name
 
 __all__ = ["LEARNED_METHODS", "Q_METHODS", "VALUE_METHODS"]  # the names, defined in config
 REWARD_OF = {
@@ -52,43 +55,6 @@ PLAN_OF = {
 }
 
 
-ABLATIONS: dict[str, tuple[bool, str]] = {
-    "mibe_plain_position": (False, "mibe_position"),
-    "mibe_plain": (False, "mibe"),
-    "mibe_position": (True, "mibe_position"),
-    "mibe": (True, "mibe"),
-}
-"""The paper's ablation networks (Tables 3-4), by shipped name: ``(net.multi_interaction,
-reward.kind)``. With planning on or off at evaluation they give all 8 Network / Reward / Action
-combinations; ``mibe`` itself is the full method."""
-
-
-def shipped_base(name: str) -> str:
-    """A shipped checkpoint name without its seed suffix (``mibe_seed2`` -> ``mibe``)."""
-    return name.split("_seed")[0]
-
-
-def method_of(name: str) -> str:
-    """The method a shipped checkpoint name belongs to.
-
-    Ablation networks and seed copies of MIBE-DRL are ``mibe``; ``sg_dqn_seed1`` is ``sg_dqn``; a
-    method's own name is itself.
-    """
-    base = shipped_base(name)
-    return "mibe" if base in ABLATIONS else base
-
-
-def ablation_name(multi_interaction: bool, reward_kind: str) -> str:
-    """The shipped name of the ablation network with these switches."""
-    for name, switches in ABLATIONS.items():
-        if switches == (multi_interaction, reward_kind):
-            return name
-    raise ValueError(
-        f"no ablation network has multi_interaction={multi_interaction!r}, "
-        f"reward_kind={reward_kind!r}; allowed: {list(ABLATIONS.values())}"
-    )
-
-
 def uses_imitation(method: str) -> bool:
     """Whether the method's authors warm-started it by imitating ORCA."""
     return IMITATION[method]
@@ -105,7 +71,7 @@ def default_config(
 ) -> ExperimentConfig:
     """The default experiment for ``method`` on ``scenario``; ``train_overrides`` edit TrainConfig.
 
-    ``multi_interaction`` and ``reward_kind`` are MIBE's ablation switches (``ABLATIONS``); other
+    ``multi_interaction`` and ``reward_kind`` are MIBE's ablation switches (``naming.ABLATIONS``); other
     methods keep their own network and reward and reject them.
     """
     if method not in LEARNED_METHODS:
@@ -147,9 +113,6 @@ def run_config(
     ``default_config`` with the ``budget`` fields of TrainConfig (over the fast-mode budget
     ``settings.FAST_TRAIN`` when ``MIBE_LAB_FAST`` is on), then the ``--set`` items.
     """
-    from mibe_lab import settings
-    from mibe_lab.config import apply_overrides
-
     budget = dict(budget or {})
     if settings.FAST:
         budget = {**settings.FAST_TRAIN, **budget}

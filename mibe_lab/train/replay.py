@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mibe_lab.frames import HUMAN_DIM, ROBOT_DIM
+from mibe_lab.state import HUMAN_DIM, ROBOT_DIM
 
 
 class Batch(NamedTuple):

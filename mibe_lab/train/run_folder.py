@@ -12,6 +12,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from mibe_lab import __version__
 from mibe_lab.config import ExperimentConfig
 
 TRAIN_FIELDS = ("episode", "env_steps", "updates", "outcome", "time", "return", "loss", "epsilon", "wall_s")
@@ -110,6 +111,4 @@ def append_row(path: Path, fields: tuple[str, ...], row: dict[str, Any]) -> None
 
 def package_version() -> str:
     """The installed package's version (recorded in every run's ``config.json``)."""
-    from mibe_lab import __version__
-
     return __version__

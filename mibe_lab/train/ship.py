@@ -14,6 +14,7 @@ from pathlib import Path
 
 from mibe_lab import settings
 from mibe_lab.checkpoint import export_checkpoint
+from mibe_lab.naming import checkpoints_dir
 
 
 def copy_log(src: Path, dst: Path, every: int = 1) -> None:
@@ -46,7 +47,7 @@ def ship_run(
     run, data = Path(run), Path(data_dir or settings.DATA_DIR)
     if not (run / checkpoint).exists():
         raise ValueError(f"{run} has no {checkpoint}; train it first (mibe-lab train --out {run})")
-    folder = data / "checkpoints" / scene
+    folder = checkpoints_dir(scene, data)
     folder.mkdir(parents=True, exist_ok=True)
     target = export_checkpoint(run / checkpoint, folder / f"{method}.pt")
     if (run / "config.json").exists():

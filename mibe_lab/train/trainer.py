@@ -37,19 +37,20 @@ from mibe_lab.checkpoint import (
     CheckpointError,
     checkpoint_config,
     git_commit,
+    improves,
     load_checkpoint,
     load_state,
     save_checkpoint,
 )
-from mibe_lab.config import ExperimentConfig, PlanConfig, improves
+from mibe_lab.config import ExperimentConfig, PlanConfig
 from mibe_lab.evaluate import PHASE_SEEDS, SEED_STRIDE, compute_metrics, run_episodes
 from mibe_lab.nets import make_network
 from mibe_lab.nets.state_predictor import StatePredictor
 from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
 from mibe_lab.rollout import rollout
 from mibe_lab.sim.crowd import CrowdSim
-from mibe_lab.train.imitation import DEMO_SEED_OFFSET, collect_demonstrations
-from mibe_lab.train.losses import predictor_loss, td_loss, window_features
+from mibe_lab.train.imitation import DEMO_SEED_OFFSET, warm_start
+from mibe_lab.train.losses import predictor_loss, td_loss
 from mibe_lab.train.methods import uses_imitation
 from mibe_lab.train.replay import Batch, HistoryTracker, ReplayBuffer
 from mibe_lab.train.run_folder import (
@@ -185,52 +186,8 @@ class Trainer:
 
     # ----------------------------------------------------------------------------- imitation
     def imitate(self) -> dict[str, float]:
-        """Imitation warm start: regress V (or Q of the demonstrated action) onto ORCA returns."""
-        c = self.config
-        demos = collect_demonstrations(c, c.train.imitation_episodes)
-        robot, humans = window_features(demos.robot[:, None], demos.humans[:, None])
-        ret = torch.as_tensor(demos.ret)
-        action = torch.as_tensor(demos.action)
-        steps = len(ret)
-        first = last = float("nan")
-        for epoch in range(c.train.imitation_epochs):
-            order = torch.as_tensor(self.rng.permutation(steps))
-            total = 0.0
-            for start in range(0, steps, c.train.batch_size):
-                idx = order[start : start + c.train.batch_size]
-                if self.is_q:
-                    q, _ = self.net.q_values(robot[idx], humans[idx])
-                    pred = q[:, 0].gather(1, action[idx, None])[:, 0]
-                else:
-                    pred = self.net.value(robot[idx], humans[idx])[:, 0]
-                loss = torch.nn.functional.mse_loss(pred, ret[idx])
-                self.optimizer.zero_grad()
-                loss.backward()
-                self.optimizer.step()
-                total += float(loss.detach()) * len(idx)
-            last = total / steps
-            first = last if epoch == 0 else first
-        # demonstrations also seed the replay buffer (CrowdNav keeps its imitation memory)
-        if self.history == 1:
-            self.replay.add(
-                np.stack([demos.robot, demos.next_robot], 1),
-                np.stack([demos.humans, demos.next_humans], 1),
-                demos.action,
-                demos.reward,
-                demos.terminal,
-            )
-        if self.predictor is not None:
-            for start in range(0, steps, c.train.batch_size):
-                sl = slice(start, start + c.train.batch_size)
-                p_loss = self.predictor.loss(
-                    torch.as_tensor(demos.humans[sl]), torch.as_tensor(demos.next_humans[sl])
-                )
-                self.predictor_optimizer.zero_grad()
-                p_loss.backward()
-                self.predictor_optimizer.step()
-        self.target.load_state_dict(self.net.state_dict())
-        self.counters["imitation_done"] = 1
-        return {"demo_steps": steps, "first_epoch_loss": first, "last_epoch_loss": last}
+        """Imitation warm start (``train.imitation.warm_start``)."""
+        return warm_start(self)
 
     # ----------------------------------------------------------------------------- training
     def _new_seeds(self, count: int) -> np.ndarray:

@@ -10,7 +10,7 @@ the view once per change and, with a ``caption``, prints a line of its numbers b
 The topic modules build their explorers on it: ``orca_plot`` (notebook 01), ``apf_plot`` (02),
 ``reward_plot`` (03), ``grid_plot`` (04), ``attention_plot`` (06), ``planning_plot`` (08) and
 ``results_plot`` (12); notebook 13 calls it directly. ``draw_scene`` is the scene they share:
-one episode's world state, ``robot`` ``(9,)`` and ``humans`` ``(N, 5)`` (``frames`` layouts, m and
+one episode's world state, ``robot`` ``(9,)`` and ``humans`` ``(N, 5)`` (``state`` layouts, m and
 m/s). Figures are ``matplotlib.figure.Figure`` objects, not pyplot ones, so nothing is shown twice
 in a notebook and nothing stays open in tests.
 """

@@ -10,8 +10,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Wedge
 
-from mibe_lab.frames import goal_heading, robot_centric
 from mibe_lab.inductive_bias.angular_grid import angular_grid
+from mibe_lab.state import goal_heading, robot_centric
 from mibe_lab.viz.explorer import draw_scene, slider, slider_explorer
 from mibe_lab.viz.trajectories import human_color
 

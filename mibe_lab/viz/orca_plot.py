@@ -17,7 +17,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import ipywidgets as widgets
 import numpy as np
 from matplotlib import patheffects
 from matplotlib.axes import Axes
@@ -26,7 +25,6 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
 from mibe_lab.sim import orca
-from mibe_lab.viz.explorer import slider_explorer
 from mibe_lab.viz.trajectories import human_color
 
 AGENT_COLOR = "black"  # the deciding agent and its velocities; neighbours get tab10 colours
@@ -59,9 +57,10 @@ def clip_polygon(vertices: np.ndarray, point: np.ndarray, direction: np.ndarray)
     return np.array(kept, float).reshape(-1, 2)
 
 
-def _check_scene(
+def check_scene(
     positions: Any, velocities: Any, radii: Any, agent: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``positions``, ``velocities``, ``radii`` as float arrays, checked against each other and ``agent``."""
     pos, vel, rad = (np.asarray(a, float) for a in (positions, velocities, radii))
     if pos.ndim != 2 or pos.shape[1] != 2 or vel.shape != pos.shape or rad.shape != pos.shape[:1]:
         raise ValueError(
@@ -98,7 +97,7 @@ def orca_decision(
         ``velocity (2,)``, ``pref_velocity (2,)``, ``new_velocity (2,)`` (m/s), ``max_speed`` and
         ``feasible`` (False when no velocity satisfies every line and linearProgram3 decided).
     """
-    pos, vel, rad = _check_scene(positions, velocities, radii, agent)
+    pos, vel, rad = check_scene(positions, velocities, radii, agent)
     pref = vel[agent] if pref_velocity is None else np.asarray(pref_velocity, float)
     lines = orca.orca_half_planes(pos, vel, rad, agent, **orca_kwargs)
     prefs = vel.copy()  # only the agent's own preference enters its decision
@@ -322,7 +321,7 @@ def plot_half_planes(
         ``orca_decision``'s dict plus ``figure``, ``ax``, ``scene_ax`` and ``permitted`` ``(M, 2)``,
         the drawn polygon of permitted velocities (empty when infeasible).
     """
-    pos, vel, rad = _check_scene(positions, velocities, radii, agent)
+    pos, vel, rad = check_scene(positions, velocities, radii, agent)
     decision = orca_decision(pos, vel, rad, agent, pref_velocity, max_speed, **orca_kwargs)
     colors = _colors(len(pos), agent, colors)
     labels = [str(k) for k in range(len(pos))] if labels is None else list(labels)
@@ -361,91 +360,3 @@ def plot_half_planes(
         )
         scene_ax.set_title("the scene (arrows: velocity x 1 s)", fontsize=10)
     return {**decision, "figure": ax.figure, "ax": ax, "scene_ax": scene_ax, "permitted": permitted}
-
-
-def orca_view(
-    positions: Any,
-    velocities: Any,
-    radii: Any,
-    agent: int,
-    *,
-    x: float | None = None,
-    y: float | None = None,
-    heading: float | None = None,
-    speed: float | None = None,
-    pref_velocity: Any = None,
-    max_speed: float = 1.0,
-    **plot_kwargs: Any,
-) -> tuple[Figure, dict[str, Any]]:
-    """The explorer's update: move / re-aim ``agent``, then draw its half-planes and the scene.
-
-    Args:
-        positions: ``(N, 2)`` agent centres, m.
-        velocities: ``(N, 2)`` current velocities, m/s.
-        radii: ``(N,)`` agent radii, m.
-        agent: the agent to move and whose decision is drawn.
-        x: its new x position, m (default: unchanged).
-        y: its new y position, m (default: unchanged).
-        heading: direction of its current velocity, degrees (default: unchanged).
-        speed: magnitude of its current velocity, m/s (default: unchanged).
-        pref_velocity: ``(2,)`` its preferred velocity, m/s (default: its current one).
-        max_speed: its speed limit, m/s.
-        **plot_kwargs: passed to ``plot_half_planes`` (colours, labels, extents, ORCA settings).
-
-    Returns:
-        The figure and ``plot_half_planes``' dict (with ``positions``/``velocities`` as drawn).
-    """
-    pos, vel, rad = _check_scene(positions, velocities, radii, agent)
-    pos, vel = pos.copy(), vel.copy()
-    pos[agent] = (pos[agent, 0] if x is None else x, pos[agent, 1] if y is None else y)
-    old_heading = np.degrees(np.arctan2(vel[agent, 1], vel[agent, 0]))
-    heading = old_heading if heading is None else heading
-    speed = float(np.linalg.norm(vel[agent])) if speed is None else speed
-    vel[agent] = speed * np.array([np.cos(np.radians(heading)), np.sin(np.radians(heading))])
-    drawn = plot_half_planes(pos, vel, rad, agent, pref_velocity, max_speed, show_scene=True, **plot_kwargs)
-    return drawn["figure"], {**drawn, "positions": pos, "velocities": vel}
-
-
-def orca_explorer(
-    positions: Any,
-    velocities: Any,
-    radii: Any,
-    agent: int,
-    *,
-    pref_velocity: Any = None,
-    max_speed: float = 1.0,
-    extent: float = 5.0,
-    **plot_kwargs: Any,
-) -> widgets.VBox:
-    """Sliders over the agent's position, heading and speed around ``orca_view``."""
-    pos, vel, _ = _check_scene(positions, velocities, radii, agent)
-
-    def slider(low: float, high: float, value: float, step: float, label: str) -> Any:
-        return widgets.FloatSlider(
-            value=float(np.clip(value, low, high)),
-            min=low,
-            max=high,
-            step=step,
-            description=label,
-            continuous_update=False,
-        )
-
-    controls = {
-        "x": slider(-extent, extent, pos[agent, 0], 0.05, "x (m)"),
-        "y": slider(-extent, extent, pos[agent, 1], 0.05, "y (m)"),
-        "heading": slider(
-            -180.0, 180.0, np.degrees(np.arctan2(vel[agent, 1], vel[agent, 0])), 5.0, "heading (deg)"
-        ),
-        "speed": slider(0.0, 2.0 * max_speed, np.linalg.norm(vel[agent]), 0.05, "speed (m/s)"),
-    }
-    return slider_explorer(
-        orca_view,
-        controls,
-        positions=positions,
-        velocities=velocities,
-        radii=radii,
-        agent=agent,
-        pref_velocity=pref_velocity,
-        max_speed=max_speed,
-        **plot_kwargs,
-    )

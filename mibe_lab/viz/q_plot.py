@@ -13,7 +13,7 @@ from matplotlib.axes import Axes
 from matplotlib.colors import Normalize
 
 from mibe_lab.sim.actions import NUM_HEADINGS, NUM_SPEEDS, speeds
-from mibe_lab.viz.tree_plot import _TEXT_HALO, PATH_COLOR, VALUE_CMAP, _check_ax
+from mibe_lab.viz.tree_plot import PATH_COLOR, TEXT_HALO, VALUE_CMAP, check_ax
 
 
 def q_grid(q: Any) -> tuple[float, np.ndarray]:
@@ -61,7 +61,7 @@ def plot_q_polar(
         The polar axes; the heat map is ``ax.collections[0]`` with rows = stop then the 5 speeds.
     """
     stop, grid = q_grid(q)
-    ax = _check_ax(ax, (4.5, 4.5), polar=True)
+    ax = check_ax(ax, (4.5, 4.5), polar=True)
     ax.set_theta_zero_location("N")
     theta = np.linspace(-np.pi / NUM_HEADINGS, 2 * np.pi - np.pi / NUM_HEADINGS, NUM_HEADINGS + 1)
     rings = np.arange(NUM_SPEEDS + 2, dtype=float)
@@ -78,7 +78,7 @@ def plot_q_polar(
     )
     ax.set_yticks(rings[1:-1] + 0.5, [f"{s:.2f}" for s in speeds(v_pref)], fontsize=6)
     for label in ax.get_yticklabels():
-        label.set_path_effects(_TEXT_HALO)
+        label.set_path_effects(TEXT_HALO)
     ax.set_rlabel_position(-180 / NUM_HEADINGS)  # on a cell border, between two headings
     ax.set_xticks(
         np.radians(np.arange(0, 360, 45)),

@@ -1,6 +1,6 @@
 """Figures of the result tables (notebooks 09-12) and the Network / Reward / Action explorer.
 
-Rows are the dicts of ``mibe_lab.results.read_table`` (or ``compute_metrics``): rates with
+Rows are the dicts of ``mibe_lab.results.files.read_table`` (or ``compute_metrics``): rates with
 ``<key>_ci`` intervals, ``nav_time`` with ``nav_time_ci``. As every explorer (``viz.explorer``), it is a
 plain view function (``ablation_view``: switches in, ``(figure, numbers)`` out) under a row of
 ``ipywidgets``; the episode it draws is simulated live from the shipped checkpoint.
@@ -15,8 +15,11 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from mibe_lab.config import scenario_config
-from mibe_lab.train.methods import ABLATIONS, ablation_name
+from mibe_lab.evaluate import run_case
+from mibe_lab.naming import ABLATIONS, ablation_name, checkpoint_path
+from mibe_lab.policies import make_policy
 from mibe_lab.viz.explorer import slider_explorer
+from mibe_lab.viz.trajectories import episode_case, plot_trajectory
 
 METRIC_LABELS = {
     "success_rate": "success rate",
@@ -95,11 +98,6 @@ def ablation_view(
     Raises:
         FileNotFoundError: if that ablation network is not shipped for ``scene``.
     """
-    from mibe_lab.evaluate import run_case
-    from mibe_lab.policies import make_policy
-    from mibe_lab.results import checkpoint_path
-    from mibe_lab.viz.trajectories import episode_case, plot_trajectory
-
     if case < 0:
         raise ValueError(f"case={case!r}; must be >= 0")
     name = ablation_name(network, "mibe" if reward else "mibe_position")

@@ -30,7 +30,7 @@ from matplotlib.patches import Circle
 ROBOT_COLOR = "black"
 GOAL_COLOR = "tab:red"
 TurningPoints = Iterable[tuple[int, int, float, float]]
-_TEXT_HALO = [patheffects.withStroke(linewidth=2.5, foreground="white")]
+TEXT_HALO = [patheffects.withStroke(linewidth=2.5, foreground="white")]
 
 
 def check_paths(robot_path: Any, human_path: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -189,7 +189,7 @@ def plot_trajectory(
                 color=color,
                 fontsize=7,
                 zorder=5,
-                path_effects=_TEXT_HALO,
+                path_effects=TEXT_HALO,
             )
         ax.plot(*xy[0], ls="", marker="p", ms=9, color=color, mec="white", mew=0.6, zorder=4)
     for _, human, x, y in points:

@@ -35,7 +35,7 @@ from mibe_lab.viz.trajectories import GOAL_COLOR, ROBOT_COLOR, human_color
 
 PATH_COLOR = GOAL_COLOR  # the chosen path, and the chosen action in the Q map
 VALUE_CMAP = "viridis"
-_TEXT_HALO = [patheffects.withStroke(linewidth=2.0, foreground="white")]
+TEXT_HALO = [patheffects.withStroke(linewidth=2.0, foreground="white")]
 MAX_EDGE_LABELS = 16
 """Levels with more edges than this label only the chosen path's edge (the rest would overlap)."""
 
@@ -102,7 +102,8 @@ def _node_positions(sizes: list[int]) -> list[np.ndarray]:
     ]
 
 
-def _check_ax(ax: Axes | None, figsize: tuple[float, float], polar: bool = False) -> Axes:
+def check_ax(ax: Axes | None, figsize: tuple[float, float], polar: bool = False) -> Axes:
+    """``ax``, or a new one of ``figsize`` (polar if asked), for the plotting functions."""
     if ax is None:
         fig = Figure(figsize=figsize, layout="constrained")
         return fig.add_subplot(projection="polar" if polar else None)
@@ -131,7 +132,7 @@ def plot_tree(
         episode: no bootstrap) a scatter with gid ``"terminal_nodes"``.
     """
     levels = _levels(plan_result, env_index)
-    ax = _check_ax(ax, (8, 5))
+    ax = check_ax(ax, (8, 5))
     positions = _node_positions([len(level["q"]) for level in levels])
     path = chosen_path(plan_result, env_index)
     v_pref = float(levels[0]["robot"][0, 7])
@@ -234,7 +235,7 @@ def plot_tree_in_space(
         gid ``"predicted l"`` for level ``l >= 1``.
     """
     levels = _levels(plan_result, env_index)
-    ax = _check_ax(ax, (5, 5))
+    ax = check_ax(ax, (5, 5))
     robot, humans = levels[0]["robot"][0], levels[0]["humans"]
     draw_scene(ax, robot, humans)
     ax.patches[-1].set_facecolor((0.25, 0.25, 0.25, 0.3))  # the robot's disc: keep the nodes visible

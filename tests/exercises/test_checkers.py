@@ -7,7 +7,7 @@ import torch
 
 from mibe_lab import exercises
 from mibe_lab.exercises import solutions as S
-from mibe_lab.exercises._checks import NOT_IMPLEMENTED
+from mibe_lab.exercises.checks import NOT_IMPLEMENTED
 
 
 def _wald(k, n):  # the interval the Wilson interval replaces

@@ -1,4 +1,4 @@
-"""Hand-made scenes shared by the inductive-bias tests (states in the layout of mibe_lab.frames).
+"""Hand-made scenes shared by the inductive-bias tests (states in the layout of mibe_lab.state).
 
 The helpers reach the tests through the session fixture ``scenes`` (pytest runs with
 ``--import-mode=importlib``, so test modules cannot import a sibling module).

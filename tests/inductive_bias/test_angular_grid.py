@@ -6,8 +6,8 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mibe_lab.frames import robot_centric, to_world
 from mibe_lab.inductive_bias.angular_grid import angular_grid, append_angular_grid, sector_index
+from mibe_lab.state import robot_centric, to_world
 
 U, R = 12, 3.0
 SECTOR = 2 * math.pi / U

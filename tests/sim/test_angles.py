@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mibe_lab.frames import heading_wrap_margin
 from mibe_lab.sim.actions import NUM_SPEEDS, robot_frame_velocities, speeds
 from mibe_lab.sim.angles import atan2
+from mibe_lab.state import heading_wrap_margin
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 

@@ -1,4 +1,4 @@
-"""The Ray backend (mibe_lab.cluster) against the local pool, on a local Ray with 2 CPUs."""
+"""The Ray backend (mibe_lab.train.cluster) against the local pool, on a local Ray with 2 CPUs."""
 
 import os
 import signal
@@ -18,10 +18,12 @@ ray = pytest.importorskip(
     reason="the Ray backend's tests need the cluster extra: pip install -e '.[cluster]' (make test does)",
 )
 
-from mibe_lab import cluster, settings  # noqa: E402 -- after the skip: cluster imports ray
-from mibe_lab.reproduce import run_jobs  # noqa: E402
-from mibe_lab.results import Job  # noqa: E402
-from mibe_lab.retrain import DONE, RunSpec, retrain  # noqa: E402
+from mibe_lab import settings  # noqa: E402 -- after the skip: cluster imports ray
+from mibe_lab.cli import main  # noqa: E402
+from mibe_lab.results.files import Job  # noqa: E402
+from mibe_lab.results.reproduce import run_jobs  # noqa: E402
+from mibe_lab.train import cluster  # noqa: E402
+from mibe_lab.train.plan import DONE, RunSpec, retrain  # noqa: E402
 
 PLAN = (
     RunSpec("general_dense", "cadrl", 20),
@@ -96,7 +98,7 @@ def test_unreachable_address_is_a_clear_error_not_a_hang(tmp_path, command):
     args = (
         ["-m", "mibe_lab.cli", "reproduce", "--retrain", "--out", str(tmp_path / "out")]
         if command == "cli"
-        else ["-m", "mibe_lab.retrain"]
+        else ["-m", "mibe_lab.cli", "retrain"]
     )
     start = time.perf_counter()
     out = subprocess.run(
@@ -125,13 +127,16 @@ def test_silent_addresses_fail_within_the_timeouts():
 
 
 def test_plan_on_ray_ships_the_local_pool_checkpoints(local_ray, reference, tmp_path, capsys):
-    paths = retrain(tmp_path / "runs", plan=PLAN, data_dir=tmp_path / "data", backend="ray")
+    paths = retrain(tmp_path / "runs", plan=PLAN, data_dir=tmp_path / "data", backend=cluster.ray_backend())
     assert paths == [shipped(tmp_path / "data", spec) for spec in PLAN]
     for spec in PLAN:
         assert_same_weights(shipped(tmp_path / "data", spec), shipped(reference, spec))
     out = capsys.readouterr().out
     assert "done general_dense_sarl_seed1_s1: 20 episodes in" in out and f"-> {paths[2]}" in out
-    assert retrain(tmp_path / "runs", plan=PLAN, data_dir=tmp_path / "data", backend="ray") == paths
+    assert (
+        retrain(tmp_path / "runs", plan=PLAN, data_dir=tmp_path / "data", backend=cluster.ray_backend())
+        == paths
+    )
     assert capsys.readouterr().out.count("already shipped") == 3
 
 
@@ -186,7 +191,7 @@ def test_killed_worker_is_retried_from_last_checkpoint(local_ray, reference, tmp
 
 def _retrain_or_error(runs: Path, data: Path):
     try:
-        return retrain(runs, plan=PLAN, data_dir=data, backend="ray")
+        return retrain(runs, plan=PLAN, data_dir=data, backend=cluster.ray_backend())
     except BaseException as error:  # reported by the test thread
         return error
 
@@ -194,14 +199,17 @@ def _retrain_or_error(runs: Path, data: Path):
 def test_evaluations_on_ray_match_local(local_ray):
     jobs = [Job("general_dense", "orca"), Job("general_dense", "cadrl")]
     here = run_jobs(jobs, episodes=3, n_procs=1, progress=False)
-    there = run_jobs(jobs, episodes=3, n_procs=2, progress=False, backend="ray")
+    there = run_jobs(jobs, episodes=3, n_procs=2, progress=False, mapper=cluster.ray_mapper(None, 2))
     for job in jobs:
         np.testing.assert_array_equal(here[job][0].outcome, there[job][0].outcome)
         np.testing.assert_array_equal(here[job][0].time, there[job][0].time)
 
 
 def test_core_package_does_not_import_ray():
-    code = "import sys, mibe_lab.cli, mibe_lab.reproduce, mibe_lab.retrain; print('ray' in sys.modules)"
+    code = (
+        "import sys, mibe_lab.cli, mibe_lab.results.reproduce, mibe_lab.train.plan; "
+        "print('ray' in sys.modules)"
+    )
     assert (
         subprocess.run(
             [sys.executable, "-c", code], capture_output=True, text=True, check=True
@@ -219,9 +227,8 @@ def test_a_resumed_run_keeps_its_stored_config():
 
 
 def test_backend_arguments_are_checked(tmp_path):
-    with pytest.raises(ValueError, match="backend='slurm'; allowed"):
-        retrain(tmp_path, plan=PLAN, backend="slurm")
-    with pytest.raises(ValueError, match="needs backend='ray'"):
-        retrain(tmp_path, plan=PLAN, address="auto")
+    assert main(["retrain", "--runs", str(tmp_path), "--address", "auto"]) == 2
+    assert main(["reproduce", "--out", str(tmp_path), "--address", "auto"]) == 2
+    assert not any(tmp_path.iterdir())
     with pytest.raises(ValueError, match="listed twice"):
         cluster.retrain_on_ray([PLAN[0], PLAN[0]], tmp_path)

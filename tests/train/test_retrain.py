@@ -4,8 +4,9 @@ from pathlib import Path
 import pytest
 
 from mibe_lab.config import REWARD_KINDS
-from mibe_lab.retrain import DONE, PLAN, PROTOCOL_EPISODES, RunSpec, _shipped_checkpoint, run_one, select
-from mibe_lab.train.methods import ABLATIONS, ablation_name, default_config
+from mibe_lab.naming import ABLATIONS, ablation_name
+from mibe_lab.train.methods import default_config
+from mibe_lab.train.plan import DONE, PLAN, PROTOCOL_EPISODES, RunSpec, run_one, select, shipped_checkpoint
 
 
 def test_ablation_switches_reach_the_config():
@@ -109,24 +110,24 @@ def test_run_one_trains_ships_and_then_skips(tmp_path, monkeypatch):
         return dataclasses.replace(config, train=dataclasses.replace(config.train, lr=5e-4))
 
     monkeypatch.setattr(methods, "default_config", changed)
-    assert _shipped_checkpoint(spec, data) is None
+    assert shipped_checkpoint(spec, data) is None
     # the run folder's marker no longer counts either: a clear error names the field, and the
     # user's folder is left as it is (regression: a stale marker skipped the run silently)
     with pytest.raises(ValueError, match=r"another recipe.*train\.lr"):
         run_one(spec, tmp_path / "runs", log=lambda m: None, data_dir=data)
     assert (spec.folder(tmp_path / "runs") / DONE).exists()
     monkeypatch.setattr(methods, "default_config", real)
-    assert _shipped_checkpoint(spec, data) == target
+    assert shipped_checkpoint(spec, data) == target
     # an entry of another budget is not the shipped one
-    assert _shipped_checkpoint(RunSpec("general_dense", "mibe_plain_position", 40), data) is None
+    assert shipped_checkpoint(RunSpec("general_dense", "mibe_plain_position", 40), data) is None
     # nor is a checkpoint shipped before the plan stamped its entries
     old = data / "checkpoints/general_dense/mibe_plain_position.json"
     old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items() if k != "plan_entry"}))
-    assert _shipped_checkpoint(spec, data) is None
+    assert shipped_checkpoint(spec, data) is None
 
 
 def test_method_of_shipped_names():
-    from mibe_lab.train.methods import method_of, shipped_base
+    from mibe_lab.naming import method_of, shipped_base
 
     assert [method_of(n) for n in ("mibe_plain_position", "mibe_seed2", "sg_dqn_seed1", "sarl")] == [
         "mibe",
@@ -139,7 +140,8 @@ def test_method_of_shipped_names():
 
 def test_the_plan_ships_into_the_data_root(tmp_path, monkeypatch):
     """The plan ships into settings.DATA_DIR (data/, or MIBE_LAB_DATA's root), which the tables read."""
-    from mibe_lab import retrain, settings
+    from mibe_lab import settings
+    from mibe_lab.train import plan as retrain
 
     monkeypatch.setattr(settings, "DATA_DIR", tmp_path / "mine")
     spec = RunSpec("general_dense", "sarl", 30)
@@ -153,13 +155,13 @@ def test_the_plan_ships_into_the_data_root(tmp_path, monkeypatch):
     )
     assert seen == []  # the default data root is DATA_DIR: found there, nothing ran
     target = tmp_path / "mine/checkpoints/general_dense/sarl.pt"
-    assert _shipped_checkpoint(spec, None) is None
+    assert shipped_checkpoint(spec, None) is None
     target.parent.mkdir(parents=True)
     target.write_bytes(b"")
     target.with_suffix(".json").write_text(
         json.dumps({**spec.config().to_dict(), "plan_entry": retrain.plan_stamp(spec)})
     )
-    assert _shipped_checkpoint(spec, None) == target
+    assert shipped_checkpoint(spec, None) == target
 
 
 def test_data_root_from_the_environment(tmp_path):
@@ -178,7 +180,7 @@ def test_data_root_from_the_environment(tmp_path):
 
 
 def test_status_says_where_each_run_stands(tmp_path, capsys):
-    from mibe_lab.retrain import print_status, status
+    from mibe_lab.train.status import print_status, status
 
     runs = tmp_path / "runs"
     plan = (

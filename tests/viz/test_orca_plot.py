@@ -7,13 +7,8 @@ import pytest  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from mibe_lab.sim.orca import orca_half_planes, orca_velocities  # noqa: E402
-from mibe_lab.viz.orca_plot import (  # noqa: E402
-    clip_polygon,
-    orca_decision,
-    orca_explorer,
-    orca_view,
-    plot_half_planes,
-)
+from mibe_lab.viz.orca_explorer import orca_explorer, orca_view
+from mibe_lab.viz.orca_plot import clip_polygon, orca_decision, plot_half_planes
 
 # Agent 0 heads right at 1 m/s; agent 1 comes towards it, agent 2 crosses from below, agent 3 is
 # out of range (neighbor_dist 10 m).

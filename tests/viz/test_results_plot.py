@@ -3,8 +3,8 @@ import pytest
 from mibe_lab import settings
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import compute_metrics, run_episodes
+from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import make_policy
-from mibe_lab.results import checkpoint_path
 from mibe_lab.viz.results_plot import ablation_explorer, ablation_view, plot_metric_bars
 
 HAVE_MIBE = checkpoint_path("general_dense", "mibe").exists()

@@ -12,7 +12,6 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from mibe_lab.config import NetConfig, RewardConfig, scenario_config  # noqa: E402
 from mibe_lab.evaluate import run_episodes  # noqa: E402
-from mibe_lab.frames import robot_centric  # noqa: E402
 from mibe_lab.inductive_bias.angular_grid import angular_grid  # noqa: E402
 from mibe_lab.inductive_bias.apf import direction_reward, resultant_force  # noqa: E402
 from mibe_lab.inductive_bias.graph_attention import GraphAttention  # noqa: E402
@@ -21,7 +20,16 @@ from mibe_lab.nets.base import featurize  # noqa: E402
 from mibe_lab.policies import make_policy  # noqa: E402
 from mibe_lab.sim.crowd import CrowdSim  # noqa: E402
 from mibe_lab.sim.events import step_events  # noqa: E402
-from mibe_lab.viz import widgets as W  # noqa: E402
+from mibe_lab.state import robot_centric  # noqa: E402
+from mibe_lab.viz.apf_plot import apf_explorer, apf_view, force_field, heading_rewards  # noqa: E402
+from mibe_lab.viz.attention_plot import attention_explorer, attention_view  # noqa: E402
+from mibe_lab.viz.grid_plot import angular_grid_explorer, angular_grid_view  # noqa: E402
+from mibe_lab.viz.reward_plot import (  # noqa: E402
+    REWARD_KINDS_SHOWN,
+    episode_reward_terms,
+    reward_explorer,
+    reward_view,
+)
 
 CONFIG = scenario_config("general_dense")
 DT = CONFIG.time_step
@@ -44,7 +52,7 @@ def records():
 def test_force_field_matches_resultant_force_at_each_point(scene):
     robot, humans = scene
     config = RewardConfig(delta=0.7, phi=1.3, d_huma=2.0)
-    xs, ys, field = W.force_field(config, robot, humans, extent=4.0, points=7)
+    xs, ys, field = force_field(config, robot, humans, extent=4.0, points=7)
     assert field.shape == (7, 7, 2)
     moved = robot.copy()
     moved[:2] = xs[5], ys[2]
@@ -55,7 +63,7 @@ def test_force_field_matches_resultant_force_at_each_point(scene):
 def test_heading_rewards_are_eq17_of_each_heading(scene):
     robot, humans = scene
     config = RewardConfig(zeta=0.3)
-    headings, rewards = W.heading_rewards(config, robot, humans)
+    headings, rewards = heading_rewards(config, robot, humans)
     assert headings.shape == rewards.shape == (16,)
     j = 5
     after = robot.copy()
@@ -67,7 +75,7 @@ def test_heading_rewards_are_eq17_of_each_heading(scene):
 
 def test_apf_view_numbers_at_moved_robot(scene):
     robot, humans = scene
-    fig, drawn = W.apf_view(robot, humans, delta=2.0, phi=0.5, d_huma=2.5, zeta=0.2, x=1.0, y=-1.0)
+    fig, drawn = apf_view(robot, humans, delta=2.0, phi=0.5, d_huma=2.5, zeta=0.2, x=1.0, y=-1.0)
     assert isinstance(fig, Figure) and len(fig.axes) == 3  # field, colour bar, polar bars
     moved = robot.copy()
     moved[:2] = 1.0, -1.0
@@ -75,7 +83,7 @@ def test_apf_view_numbers_at_moved_robot(scene):
     np.testing.assert_allclose(drawn["force"], force)
     assert drawn["theta_resu"] == pytest.approx(np.arctan2(force[1], force[0]))
     config = RewardConfig(delta=2.0, phi=0.5, d_huma=2.5, zeta=0.2)
-    np.testing.assert_allclose(drawn["rewards"], W.heading_rewards(config, moved, humans)[1])
+    np.testing.assert_allclose(drawn["rewards"], heading_rewards(config, moved, humans)[1])
     # the heading closest to the expected direction is the best one
     gap = np.abs(np.angle(np.exp(1j * (drawn["headings"] - drawn["theta_resu"]))))
     assert np.argmax(drawn["rewards"]) == np.argmin(gap)
@@ -85,7 +93,7 @@ def test_episode_reward_terms_match_reward_terms_step_by_step(records):
     i = 0
     robot_path, human_path = records.robot_path[i], records.human_path[i]
     config = RewardConfig()
-    terms = W.episode_reward_terms(config, robot_path, human_path, DT)
+    terms = episode_reward_terms(config, robot_path, human_path, DT)
     assert set(terms) == set(TERMS) and len(terms["total"]) == len(robot_path) - 1
     k = 3
     before, after = slice(k, k + 1), slice(k + 1, k + 2)
@@ -99,7 +107,7 @@ def test_episode_reward_terms_match_reward_terms_step_by_step(records):
 
 def test_recomputed_events_agree_with_the_simulator(records):
     for i, outcome in enumerate(records.outcome):
-        terms = W.episode_reward_terms(RewardConfig(), records.robot_path[i], records.human_path[i], DT)
+        terms = episode_reward_terms(RewardConfig(), records.robot_path[i], records.human_path[i], DT)
         collided = terms["collision"] < 0
         assert collided.any() == (outcome == "collision")
         if outcome == "collision":
@@ -108,11 +116,11 @@ def test_recomputed_events_agree_with_the_simulator(records):
 
 def test_reward_view_returns_per_kind(records):
     i = int(np.flatnonzero(records.outcome == "success")[0])
-    fig, drawn = W.reward_view(records, episode=i, zeta=0.2, tau=-0.5, dt=DT)
+    fig, drawn = reward_view(records, episode=i, zeta=0.2, tau=-0.5, dt=DT)
     assert isinstance(fig, Figure)
     base = RewardConfig(zeta=0.2, tau=-0.5)
-    for kind in W.REWARD_KINDS_SHOWN:
-        terms = W.episode_reward_terms(
+    for kind in REWARD_KINDS_SHOWN:
+        terms = episode_reward_terms(
             dataclasses.replace(base, kind=kind), records.robot_path[i], records.human_path[i], DT
         )
         assert drawn["returns"][kind] == pytest.approx(terms["total"].sum())
@@ -121,7 +129,7 @@ def test_reward_view_returns_per_kind(records):
 
 def test_angular_grid_view_is_the_robot_centric_grid(scene):
     robot, humans = scene
-    fig, drawn = W.angular_grid_view(robot, humans, human=3, sectors=8, radius=2.5)
+    fig, drawn = angular_grid_view(robot, humans, human=3, sectors=8, radius=2.5)
     assert isinstance(fig, Figure)
     positions = robot_centric(robot[None], humans[None])[1][..., :2]
     np.testing.assert_allclose(drawn["grid"], angular_grid(positions, sectors=8, radius=2.5)[0, 3])
@@ -144,7 +152,7 @@ def _gat_attention():
 def test_attention_view_draws_the_robot_row(scene):
     robot, humans = scene
     attention = _gat_attention()
-    fig, drawn = W.attention_view(attention, robot, humans, x=1.0, y=0.0)
+    fig, drawn = attention_view(attention, robot, humans, x=1.0, y=0.0)
     moved = robot.copy()
     moved[:2] = 1.0, 0.0
     np.testing.assert_allclose(drawn["weights"], attention(moved[None], humans[None]))
@@ -157,10 +165,10 @@ def test_attention_view_draws_the_robot_row(scene):
 def test_explorers_build_and_update_without_a_browser(scene, records):
     robot, humans = scene
     built = [
-        W.apf_explorer(robot, humans),
-        W.reward_explorer(records, DT),
-        W.angular_grid_explorer(robot, humans),
-        W.attention_explorer(_gat_attention(), robot, humans),
+        apf_explorer(robot, humans),
+        reward_explorer(records, DT),
+        angular_grid_explorer(robot, humans),
+        attention_explorer(_gat_attention(), robot, humans),
     ]
     for box in built:
         assert isinstance(box, widgets.VBox)

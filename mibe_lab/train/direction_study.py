@@ -14,7 +14,7 @@ campaign's recipe, everything else the package default that every shipped MIBE-D
   direction is nearly the goal direction, so ``progress`` alone nearly repeats eq. 18's progress
   reward; only a field that bends makes "progress along the field" mean "go around".
 
-The protocol is the recipe study's (``mibe_lab.recipe_study``): each run trains ``EPISODES``
+The protocol is the recipe study's (``mibe_lab.train.recipe_study``): each run trains ``EPISODES``
 episodes, picks ``best.pt`` on its own validation crowds (offset = its seed) with tree search, and
 is scored on the ``recipe_study.HELD_OUT`` held-out validation crowds (offset
 ``recipe_study.HELD_OUT_OFFSET``), which no run chose on. The ranking rule, fixed before any run:
@@ -27,7 +27,7 @@ pooled held-out success, then shorter mean navigation time (``recipe_study.rank`
   held-out crowds, among those of stage 2. It trains with the campaign's protocol under its own
   method name (``extension_name``), never replacing ``mibe``.
 
-Test crowds are never touched. ``python -m mibe_lab.direction_study [--jobs 2]`` trains what is
+Test crowds are never touched. ``python -m mibe_lab.train.direction_study [--jobs 2]`` trains what is
 missing (resumable; stage 2 starts once stage 1 is shipped), ships each run's logs and score into
 ``data/direction_study/<run>/`` and rewrites ``data/results/direction_study.md``; ``--report`` only
 rewrites the report.
@@ -45,8 +45,9 @@ from typing import Any
 import numpy as np
 
 from mibe_lab import settings
-from mibe_lab.recipe_study import HELD_OUT, HELD_OUT_OFFSET, rank, ship_score, summarize
-from mibe_lab.retrain import RunSpec, retrain
+from mibe_lab.naming import run_name, shipped_base
+from mibe_lab.train.plan import RunSpec, retrain
+from mibe_lab.train.recipe_study import HELD_OUT, HELD_OUT_OFFSET, rank, score_run, ship_score, summarize
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "paper": {},
@@ -71,14 +72,14 @@ def variant_spec(variant: str, scene: str = "general_dense", seed: int = 0) -> R
     """The study run of ``variant`` on ``scene`` with training seed ``seed``."""
     if variant not in VARIANTS:
         raise ValueError(f"unknown direction variant {variant!r}; allowed: {list(VARIANTS)}")
-    name = f"mibe_dir_{variant}" if seed == 0 else f"mibe_dir_{variant}_seed{seed}"
+    name = run_name(f"mibe_dir_{variant}", seed)
     overrides = tuple(f"{k}={json.dumps(v)}" for k, v in VARIANTS[variant].items())
     return RunSpec(scene, name, EPISODES, seed, overrides, learner="mibe")
 
 
 def variant_of(spec_name: str) -> str:
     """``mibe_dir_unit+progress_seed1`` -> ``unit+progress``."""
-    return spec_name.removeprefix("mibe_dir_").split("_seed")[0]
+    return shipped_base(spec_name).removeprefix("mibe_dir_")
 
 
 STAGE_ONE: tuple[RunSpec, ...] = tuple(variant_spec(v, "general_dense", s) for s in SEEDS for v in VARIANTS)
@@ -119,8 +120,6 @@ def extension_name(variant: str) -> str:
 
 def finish_run(spec: RunSpec, folder: Path, data_dir: Path | None = None) -> Path:
     """Score a finished study run (with its behaviour) and ship it into ``data/direction_study``."""
-    from mibe_lab.recipe_study import score_run
-
     data = Path(data_dir or settings.DATA_DIR)
     score = score_run(folder, spec.scene, moves=True)
     target = ship_score(spec, folder, data / FOLDER / folder.name, variant_of(spec.name), score)
@@ -230,7 +229,7 @@ def write_report(data_dir: Path | None = None) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mibe_lab.direction_study [--jobs N] [--report]``."""
+    """``python -m mibe_lab.train.direction_study [--jobs N] [--report]``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=RUNS)
     parser.add_argument("--jobs", type=int, default=2)

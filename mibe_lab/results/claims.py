@@ -1,7 +1,7 @@
 """Do the paper's claims hold in our reproduction? Each claim checked against the result tables.
 
 ``claims(folder)`` reads the tables and per-episode outcomes that ``make reproduce`` writes and
-returns one ``Claim`` per published statement (``mibe_lab.published``): what was published, what we
+returns one ``Claim`` per published statement (``mibe_lab.results.published``): what was published, what we
 measured with a 95% interval, and a verdict:
 
 * for a published value: ``consistent`` when our interval contains it, else ``differs (ours
@@ -37,28 +37,24 @@ from pathlib import Path
 import numpy as np
 
 from mibe_lab.config import METHODS
-from mibe_lab.published import (
+from mibe_lab.results.files import (
+    ABLATION_TABLES,
+    CUMULATIVE,
+    FIGURE_CASE,
+    TABLE_NAMES,
+    read_episodes,
+    read_table,
+    results_dir,
+)
+from mibe_lab.results.pairing import Paired, paired, pooled, seed_count, seed_runs
+from mibe_lab.results.published import (
     ABLATION_TIME_GAINS_S,
     CASE_TIMES_S,
     FASTER_THAN_BEST_BASELINE_S,
     MIBE_GENERAL_DENSE,
     SARL_TABLE_CROWDNAV,
 )
-from mibe_lab.results import (
-    ABLATION_TABLES,
-    CUMULATIVE,
-    FIGURE_CASE,
-    SEEDS,
-    TABLE_NAMES,
-    Job,
-    read_episodes,
-    read_table,
-    results_dir,
-    run_name,
-)
-
-BOOTSTRAP = 2000
-"""Bootstrap resamples."""
+from mibe_lab.stats import bootstrap
 
 
 @dataclass(frozen=True)
@@ -73,16 +69,6 @@ class Claim:
 
 def _times(episodes: dict, label: str) -> np.ndarray:
     return np.array([e["time"] for e in episodes[label] if e["outcome"] == "success"])
-
-
-def bootstrap(stat, *samples: np.ndarray, seed: int = 0) -> tuple[float, float]:
-    """95% percentile interval of ``stat(*samples)`` resampling each sample independently."""
-    if any(len(s) == 0 for s in samples):
-        return float("nan"), float("nan")
-    rng = np.random.default_rng(seed)
-    draws = [stat(*(s[rng.integers(0, len(s), len(s))] for s in samples)) for _ in range(BOOTSTRAP)]
-    lo, hi = np.percentile(draws, [2.5, 97.5])
-    return float(lo), float(hi)
 
 
 def _order_verdict(low: float, high: float) -> str:
@@ -109,180 +95,6 @@ def _fmt(value: float, interval: tuple[float, float], digits: int = 3) -> str:
     return f"{value:.{digits}f} [{interval[0]:.{digits}f}, {interval[1]:.{digits}f}]"
 
 
-# ----------------------------------------------------------------------------- paired comparisons
-def paired_bootstrap(
-    diffs: Sequence[np.ndarray], seed: int = 0, draws: int = BOOTSTRAP
-) -> tuple[float, tuple[float, float]]:
-    """Mean paired difference over all pairs and its 95% hierarchical bootstrap interval.
-
-    ``diffs[k]`` holds the differences A - B of training seed k, one per test crowd (seed k of A
-    against seed k of B on that crowd). Each draw picks as many seeds as there are, with
-    replacement, then within every drawn seed as many of its pairs as it has, with replacement; the
-    statistic is the mean over all drawn pairs. The interval so carries the spread between training
-    seeds as well as between crowds; with one seed it is a bootstrap over crowds. Seeds without a
-    pair are left out; with none, nan.
-    """
-    groups = [np.asarray(d, dtype=float) for d in diffs if len(d)]
-    if not groups:
-        return float("nan"), (float("nan"), float("nan"))
-    sizes = np.array([len(g) for g in groups])
-    padded = np.zeros((len(groups), sizes.max()))
-    for i, g in enumerate(groups):
-        padded[i, : len(g)] = g
-    rng = np.random.default_rng(seed)
-    picked = rng.integers(0, len(groups), (draws, len(groups)))
-    n = sizes[picked]
-    crowd = (rng.random((draws, len(groups), sizes.max())) * n[..., None]).astype(np.int64)
-    used = np.arange(sizes.max()) < n[..., None]
-    stat = (padded[picked[..., None], crowd] * used).sum(axis=(1, 2)) / n.sum(axis=1)
-    lo, hi = np.percentile(stat, [2.5, 97.5])
-    return float(np.concatenate(groups).mean()), (float(lo), float(hi))
-
-
-def seed_runs(episodes: dict, scene: str, name: str, planning: bool | None = None) -> dict[int, str]:
-    """Training seed -> row label in ``episodes`` of ``name``'s runs (``<name>_seed<k>``).
-
-    ORCA is not trained: its one row stands for every seed.
-    """
-    if name == "orca":
-        return dict.fromkeys((0, *SEEDS), "orca") if "orca" in episodes else {}
-    labels = {k: Job(scene, run_name(name, k), planning).label for k in (0, *SEEDS)}
-    return {k: label for k, label in labels.items() if label in episodes}
-
-
-def paired_differences(
-    episodes: dict, runs_a: dict[int, str], runs_b: dict[int, str], metric: str
-) -> dict[int, np.ndarray]:
-    """Per training seed that both have, the differences A - B on each test crowd both met.
-
-    ``metric``: ``"success"`` (1 for a success, else 0: every crowd) or ``"time"`` (navigation
-    time: only the crowds where both runs succeeded). Crowds are matched by their seed.
-    """
-    if metric not in ("success", "time"):
-        raise ValueError(f"metric={metric!r}; allowed: 'success', 'time'")
-    out = {}
-    for k in sorted(runs_a.keys() & runs_b.keys()):
-        a = {e["seed"]: e for e in episodes[runs_a[k]]}
-        b = {e["seed"]: e for e in episodes[runs_b[k]]}
-        crowds = sorted(a.keys() & b.keys())
-        if metric == "success":
-            d = [float(a[c]["outcome"] == "success") - float(b[c]["outcome"] == "success") for c in crowds]
-        else:
-            both = [c for c in crowds if a[c]["outcome"] == b[c]["outcome"] == "success"]
-            d = [a[c]["time"] - b[c]["time"] for c in both]
-        out[k] = np.array(d, dtype=float)
-    return out
-
-
-T_975 = (
-    *(12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228),
-    *(2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086),
-    *(2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042),
-)
-"""Student's t 97.5% quantiles for 1-30 degrees of freedom (three decimals)."""
-
-
-def t_975(df: int) -> float:
-    """Student's t 97.5% quantile for ``df`` >= 1 degrees of freedom.
-
-    The table ``T_975`` up to 30; beyond it the Cornish-Fisher expansion around the normal quantile
-    (within 0.001 of the exact value from 30 degrees of freedom on).
-    """
-    if df < 1:
-        raise ValueError(f"df={df}; allowed: an integer >= 1")
-    if df <= len(T_975):
-        return T_975[df - 1]
-    z = 1.959964
-    return z + (z**3 + z) / (4 * df) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * df**2)
-
-
-def seed_interval(diffs: Sequence[np.ndarray]) -> tuple[float, float]:
-    """95% t interval of the mean over training seeds of each seed's mean paired difference.
-
-    The training seeds are the independent units of a comparison between methods: each seed's mean
-    over its crowds is one observation, and the interval has k - 1 degrees of freedom for k seeds
-    with pairs. nan with fewer than two.
-    """
-    return mean_interval([float(np.mean(d)) for d in diffs if len(d)])[1]
-
-
-def mean_interval(values: Sequence[float]) -> tuple[float, tuple[float, float]]:
-    """Mean of independent ``values`` and its 95% t interval (k - 1 degrees of freedom).
-
-    The interval is nan with fewer than two values; nan values are refused.
-    """
-    x = np.asarray(values, dtype=float)
-    if np.isnan(x).any():
-        raise ValueError(f"values {list(values)} hold nan; allowed: finite numbers")
-    if len(x) < 2:
-        return (float(x.mean()) if len(x) else float("nan")), (float("nan"), float("nan"))
-    half = t_975(len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
-    return float(x.mean()), (float(x.mean() - half), float(x.mean() + half))
-
-
-def seeds_to_resolve(gap: float, sd: float, limit: int = 1000) -> int | None:
-    """Training seeds that resolve a true difference ``gap`` when seeds' mean differences spread by ``sd``.
-
-    The smallest k >= 2 whose ``seed_interval`` half-width, t(k - 1) * sd / sqrt(k), is below
-    ``|gap|``: with that many seeds an interval centred on the true gap excludes 0 (a planning
-    figure, not a power calculation). None when no k up to ``limit`` does (``gap`` 0 among them).
-
-    Raises:
-        ValueError: ``gap`` not finite, ``sd`` negative or not finite, or ``limit`` < 2.
-    """
-    if not np.isfinite(gap):
-        raise ValueError(f"gap={gap!r}; must be a finite number")
-    if not (np.isfinite(sd) and sd >= 0):
-        raise ValueError(f"sd={sd!r}; must be a finite number >= 0")
-    if limit < 2:
-        raise ValueError(f"limit={limit!r}; must be >= 2")
-    for k in range(2, limit + 1):
-        if t_975(k - 1) * sd / np.sqrt(k) < abs(gap):
-            return k
-    return None
-
-
-@dataclass(frozen=True)
-class Paired:
-    """A paired comparison: estimate, 95% interval, seeds and pairs it used."""
-
-    estimate: float
-    interval: tuple[float, float]
-    seeds: int
-    pairs: int
-
-    def text(self, digits: int = 3, signed: bool = False) -> str:
-        """``estimate [lo, hi] (k seeds, n pairs)``."""
-        value = f"{self.estimate:+.{digits}f}" if signed else f"{self.estimate:.{digits}f}"
-        lo, hi = self.interval
-        return f"{value} [{lo:.{digits}f}, {hi:.{digits}f}] ({_seeds(self.seeds)}, {self.pairs} pairs)"
-
-
-def _seeds(k: int) -> str:
-    return f"{k} seed" if k == 1 else f"{k} seeds"
-
-
-def paired_interval(diffs: Sequence[np.ndarray], draws: int = BOOTSTRAP) -> tuple[float, tuple[float, float]]:
-    """``paired_bootstrap``'s estimate and interval, widened to cover ``seed_interval`` as well.
-
-    With one seed that is the bootstrap over crowds; with two or more the t interval over the
-    seeds' means keeps a comparison of few seeds from claiming more than they show.
-    """
-    estimate, (lo, hi) = paired_bootstrap(diffs, draws=draws)
-    t_lo, t_hi = seed_interval(diffs)
-    if not np.isnan(t_lo):
-        lo, hi = min(lo, t_lo), max(hi, t_hi)
-    return estimate, (lo, hi)
-
-
-def paired(episodes: dict, runs_a: dict[int, str], runs_b: dict[int, str], metric: str) -> Paired:
-    """``paired_differences`` of A - B with ``paired_interval``'s estimate and interval."""
-    diffs = list(paired_differences(episodes, runs_a, runs_b, metric).values())
-    estimate, interval = paired_interval(diffs)
-    used = [d for d in diffs if len(d)]
-    return Paired(estimate, interval, len(used), sum(len(d) for d in used))
-
-
 def _against_all(results: dict[str, Paired], shift: float = 0.0) -> str:
     """Verdict for "A beats every B by more than ``shift``" from the intervals of A - B per B.
 
@@ -295,14 +107,6 @@ def _against_all(results: dict[str, Paired], shift: float = 0.0) -> str:
     if "does not hold" in verdicts:
         return "does not hold"
     return "not resolved"
-
-
-def _pooled(episodes: dict, runs: dict[int, str]) -> tuple[float, float]:
-    """Success rate and mean navigation time over every episode of ``runs`` (each run once)."""
-    eps = [e for label in dict.fromkeys(runs.values()) for e in episodes[label]]
-    times = [e["time"] for e in eps if e["outcome"] == "success"]
-    success = len(times) / len(eps) if eps else float("nan")
-    return success, (float(np.mean(times)) if times else float("nan"))
 
 
 def _ranking(table: dict, episodes: dict, scene: str) -> list[Claim]:
@@ -323,19 +127,19 @@ def _ranking(table: dict, episodes: dict, scene: str) -> list[Claim]:
     if partial and verdict == "holds":  # first among some methods is not first among all
         verdict = "not resolved"
     seeds = min(p.seeds for p in versus.values())
-    success, _ = _pooled(episodes, mine)
+    success, _ = pooled(episodes, mine)
     out.append(
         Claim(
             f"{scene}: MIBE-DRL has the highest success rate (paired on the same crowds and seeds)",
             "MIBE-DRL first",
-            f"MIBE {success:.3f} over {_seeds(len(mine))}; MIBE minus "
+            f"MIBE {success:.3f} over {seed_count(len(mine))}; MIBE minus "
             + "; ".join(f"{m} {p.text(signed=True)}" for m, p in versus.items())
             + partial,
             _provisional(verdict, seeds),
         )
     )
-    pooled = {m: _pooled(episodes, seed_runs(episodes, scene, m)) for m in table}
-    order = sorted(table, key=lambda m: (-pooled[m][0], pooled[m][1]))
+    rates = {m: pooled(episodes, seed_runs(episodes, scene, m)) for m in table}
+    order = sorted(table, key=lambda m: (-rates[m][0], rates[m][1]))
     if order[0] == "mibe":
         first = verdict
     else:
@@ -456,7 +260,7 @@ def _ablation_claims(folder: Path) -> list[Claim]:
             out.append(
                 Claim(
                     f"{scene}: {after} shortens navigation time (s), {before} minus {after} paired on "
-                    f"the crowds where both succeeded ({_seeds(gain.seeds)}, {gain.pairs} pairs)",
+                    f"the crowds where both succeeded ({seed_count(gain.seeds)}, {gain.pairs} pairs)",
                     f"{gains[after]}",
                     _fmt(gain.estimate, gain.interval, 2),
                     _provisional(sign, gain.seeds),

@@ -6,8 +6,8 @@ MIBE-DRL for the same number of episodes on the same training crowds (seeds 0 an
 memory it is tested with*, and is then scored on ``HELD_OUT`` validation crowds that no run chose on
 (``val`` phase, offset ``HELD_OUT_OFFSET``). Test crowds are never touched.
 
-``python -m mibe_lab.recipe_study [--jobs 2] [--only RUN ...]`` trains what is missing (resumable,
-like ``mibe_lab.retrain``), scores each finished run, ships its logs and score into
+``python -m mibe_lab.train.recipe_study [--jobs 2] [--only RUN ...]`` trains what is missing (resumable,
+like ``mibe_lab.train.plan``), scores each finished run, ships its logs and score into
 ``data/recipe_study/<run>/`` and rewrites ``data/results/recipe_study.md``;
 ``--report`` only rewrites the report from what is shipped.
 """
@@ -25,7 +25,12 @@ from typing import Any
 import numpy as np
 
 from mibe_lab import settings
-from mibe_lab.retrain import RunSpec, retrain
+from mibe_lab.config import scenario_config
+from mibe_lab.evaluate import behaviour, compute_metrics, run_episodes
+from mibe_lab.naming import run_name, shipped_base
+from mibe_lab.policies import make_policy
+from mibe_lab.stats import wilson_interval
+from mibe_lab.train.plan import RunSpec, retrain
 from mibe_lab.train.run_folder import last_complete_row
 from mibe_lab.train.ship import copy_log
 
@@ -86,7 +91,7 @@ def variant_spec(
         raise ValueError(f"unknown variant {variant!r}; allowed: {list(VARIANTS)}")
     return RunSpec(
         scene,
-        f"mibe_{variant}" if seed == 0 else f"mibe_{variant}_seed{seed}",
+        run_name(f"mibe_{variant}", seed),
         episodes,
         seed,
         recipe_overrides(VARIANTS[variant]),
@@ -126,7 +131,7 @@ PLAN: tuple[RunSpec, ...] = (
 
 def variant_of(spec_name: str) -> str:
     """``mibe_centre_seed1`` -> ``centre``."""
-    return spec_name.removeprefix("mibe_").split("_seed")[0]
+    return shipped_base(spec_name).removeprefix("mibe_")
 
 
 def score_run(folder: Path, scene: str, episodes: int = HELD_OUT, *, moves: bool = False) -> dict[str, Any]:
@@ -135,11 +140,7 @@ def score_run(folder: Path, scene: str, episodes: int = HELD_OUT, *, moves: bool
     ``moves=True`` records the paths and adds ``evaluate.behaviour`` (speed, slow steps, path ratio)
     and each episode's minimum separation.
     """
-    from mibe_lab.config import scenario_config
-    from mibe_lab.evaluate import behaviour, compute_metrics, run_episodes
-    from mibe_lab.policies.loading import policy_from_checkpoint
-
-    policy = policy_from_checkpoint(folder / "best.pt", scenario_config(scene))
+    policy = make_policy("mibe", scenario_config(scene), checkpoint=folder / "best.pt")
     records = run_episodes(
         policy, scenario_config(scene), episodes, phase="val", seed=HELD_OUT_OFFSET, record=moves
     )
@@ -201,8 +202,6 @@ def best_val_success(path: Path) -> float:
 
 
 def _wilson(k: int, n: int) -> tuple[float, float]:
-    from mibe_lab.evaluate import wilson_interval
-
     return wilson_interval(k, n)
 
 
@@ -310,7 +309,7 @@ def write_report(data_dir: Path | None = None) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mibe_lab.recipe_study [--jobs N] [--only RUN ...] [--report]``."""
+    """``python -m mibe_lab.train.recipe_study [--jobs N] [--only RUN ...] [--report]``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=RUNS)
     parser.add_argument("--jobs", type=int, default=2)

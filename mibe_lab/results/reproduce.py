@@ -10,14 +10,14 @@ Every row meets the same fixed test episodes (``mibe_lab.evaluate.PHASE_SEEDS``)
 * ``table1_seeds_general_dense``, ``table2_seeds_dense``, ``table3_seeds_ablation_general_dense``,
   ``table4_seeds_ablation_dense``: the rows of Tables 1-4 over every shipped training seed
   (``<name>_seed<k>.pt`` beside seed 0): mean ± sd per metric, pooled rates with Wilson intervals,
-  each run's budget (``mibe_lab.tables.seed_summary``);
+  each run's budget (``mibe_lab.results.tables.seed_summary``);
 * ``table_crowdnav_classic``: ORCA and the ``general_dense`` checkpoints acting where humans stop at
   their goals (the SARL paper's invisible-robot setting; the models are not retrained there).
 
 Also per-episode outcomes ``episodes_<scene>.csv`` (every row), ``metrics_<scene>.json`` and the
 figures ``fig7_general_dense.png``, ``fig8_dense.png`` (one test case, every method),
 ``fig9_ablation.png`` (the same case without / with every inductive bias, both scenes) and
-``fig_crowdnav_classic.png``, and ``claims.md`` (``mibe_lab.comparison``). Evaluations run
+``fig_crowdnav_classic.png``, and ``claims.md`` (``mibe_lab.results.claims``). Evaluations run
 ``jobs`` processes side by side; each is deterministic, so the tables do not depend on ``jobs``.
 """
 
@@ -25,18 +25,24 @@ from __future__ import annotations
 
 import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+import matplotlib
+from tqdm.auto import tqdm
+
 from mibe_lab import settings
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import EpisodeRecords, compute_metrics, run_episodes, save_metrics
+from mibe_lab.naming import is_seed_copy, shipped_base
 from mibe_lab.policies import make_policy
-from mibe_lab.results import (
+from mibe_lab.policies.shield import Shielded
+from mibe_lab.results.claims import claims_markdown
+from mibe_lab.results.files import (
     FIGURE_CASE,
     FIGURE_NAMES,
     SCENES,
@@ -48,12 +54,14 @@ from mibe_lab.results import (
     run_budget,
     seed_names,
 )
-from mibe_lab.stored import checkpoint_sha, journal, stored_evaluations, with_drawn_paths
-from mibe_lab.tables import rewrite_tables, save_figure, write_episodes, write_scene_tables
-from mibe_lab.train.methods import shipped_base
+from mibe_lab.results.stored import checkpoint_sha, journal, stored_evaluations, with_drawn_paths
+from mibe_lab.results.tables import rewrite_tables, save_figure, write_episodes, write_scene_tables
+from mibe_lab.viz.trajectories import episode_case, plot_comparison
 
 __all__ = ["BATCH", "Job", "evaluate_job", "plan_jobs", "reproduce", "rewrite_tables", "run_jobs"]
 
+Mapper = Callable[[Callable[..., Any], Sequence[tuple]], Iterator[Any]]
+"""``mapper(fn, calls)``: ``fn(*args)`` for every ``args`` of ``calls``, yielded as they finish."""
 JOURNAL = "unfinished"
 """Sub-folder of a results folder that keeps each finished evaluation of a run in progress (in the
 results' own layout), so that an interrupted ``reproduce`` resumes instead of starting over; removed
@@ -74,18 +82,13 @@ def plan_jobs(scene: str, shield: bool = False) -> list[Job]:
     return list(dict.fromkeys(jobs))
 
 
-def is_seed_copy(job: Job) -> bool:
-    """An extra training seed's row (``<name>_seed<k>``): the seed tables' evaluations."""
-    return "_seed" in job.name
-
-
 def evaluate_job(
     job: Job, episodes: int, keep_paths: bool = False
 ) -> tuple[Job, EpisodeRecords, dict[str, Any]]:
     """Run ``job``'s test episodes.
 
     The records keep the trajectory of ``FIGURE_CASE`` only (every trajectory and per-step margin
-    with ``keep_paths``: ``mibe_lab.portability``).
+    with ``keep_paths``: ``mibe_lab.results.portability``).
     """
     import torch
 
@@ -99,8 +102,6 @@ def evaluate_job(
             kwargs["planning"] = job.planning
     policy = make_policy(job.method, config, **kwargs)
     if job.shield:
-        from mibe_lab.policies.shield import Shielded
-
         policy = Shielded(policy, config)
     records = run_episodes(policy, config, episodes, record=True, batch_size=BATCH)
     metrics = compute_metrics(records)
@@ -141,23 +142,17 @@ def run_jobs(
     episodes: int,
     n_procs: int,
     progress: bool = True,
-    backend: str = "local",
-    address: str | None = None,
+    mapper: Mapper | None = None,
     on_done: Callable[[Job, EpisodeRecords, dict[str, Any]], None] | None = None,
 ) -> dict[Job, tuple[EpisodeRecords, dict]]:
     """Evaluate ``jobs`` (``n_procs`` processes; 1 runs here), reusing equivalent evaluations.
 
     A progress bar counts the evaluations (with its ETA) and prints one line per finished one;
     ``on_done(job, records, metrics)`` is called as each one finishes (``reproduce`` journals it).
-    ``backend="ray"`` makes each evaluation a Ray task (``mibe_lab.cluster``) on the cluster at
-    ``address``, or on a local Ray with ``n_procs`` CPUs when ``address`` is None.
+    ``mapper(evaluate_job, [(job, episodes), ...])`` runs the evaluations elsewhere and yields
+    their results as they finish (``mibe_lab.train.cluster.ray_mapper``: one Ray task each); by
+    default they run in ``n_procs`` local processes.
     """
-    from tqdm.auto import tqdm
-
-    if backend not in ("local", "ray"):
-        raise ValueError(f"backend={backend!r}; allowed: ('local', 'ray')")
-    if address is not None and backend != "ray":
-        raise ValueError(f"address={address!r} needs backend='ray' (got {backend!r})")
     unique = [j for j in jobs if same_as(j) not in jobs]
     bar = tqdm(total=len(unique), desc="evaluations", unit="eval", disable=not progress, dynamic_ncols=True)
 
@@ -177,12 +172,8 @@ def run_jobs(
         unique,
         key=lambda j: (j.planning is False, j.method not in ("mibe", "sg_dqn", "rgl"), j.scene != "dense"),
     )
-    if backend == "ray":
-        from mibe_lab.cluster import map_unordered
-
-        for result in map_unordered(
-            evaluate_job, [(j, episodes) for j in order], address=address, num_cpus=n_procs
-        ):
+    if mapper is not None:
+        for result in mapper(evaluate_job, [(j, episodes) for j in order]):
             done.append(result)
             report(result[0], result[2])
     elif n_procs <= 1:
@@ -221,8 +212,7 @@ def reproduce(
     episodes: int = 500,
     scenes: tuple[str, ...] = SCENES,
     jobs: int = 1,
-    backend: str = "local",
-    address: str | None = None,
+    mapper: Mapper | None = None,
     shield: bool = False,
     all_seeds: bool = False,
     stored: Path | None = None,
@@ -230,7 +220,7 @@ def reproduce(
 ) -> dict:
     """Evaluate every shipped checkpoint on ``scenes``; print and write the tables and figures.
 
-    The extra training seeds' rows (``is_seed_copy``) are taken from ``stored`` (default
+    The extra training seeds' rows (``naming.is_seed_copy``) are taken from ``stored`` (default
     ``data/results``) where it holds them for the same weights and episodes (``stored_evaluations``),
     so that the main job stays quick as seeds accumulate; ``all_seeds=True`` evaluates every one.
     Every seed-0 row is evaluated (``tests/test_reproduce.py`` checks them against the shipped
@@ -250,12 +240,7 @@ def reproduce(
     Returns ``{scene: {row: metrics}}`` for the main tables and ``{"<scene>/ablation": ...}``
     for the ablation tables.
     """
-    import matplotlib
-
     matplotlib.use("Agg")
-
-    from mibe_lab.viz.trajectories import episode_case, plot_comparison
-
     unknown = [s for s in scenes if s not in SCENES]
     if unknown:
         raise ValueError(f"unknown scenes {unknown}; allowed: {SCENES}")
@@ -264,7 +249,7 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     all_jobs = [job for scene in scenes for job in plan_jobs(scene, shield)]
     start = time.perf_counter()
-    candidates = all_jobs if only_new else [j for j in all_jobs if is_seed_copy(j)]
+    candidates = all_jobs if only_new else [j for j in all_jobs if is_seed_copy(j.name)]
     reused = {} if all_seeds else stored_evaluations(candidates, episodes, Path(stored or results_dir()))
     if reused:
         kind = "checkpoint" if only_new else "extra-seed"
@@ -290,14 +275,13 @@ def reproduce(
         [j for j in all_jobs if j not in reused],
         episodes,
         jobs,
-        backend=backend,
-        address=address,
+        mapper=mapper,
         on_done=journal(journal_dir, resumed),
     )
     drawn = [j for j in _figure_jobs(scenes) if j in reused]
     if drawn:
         print(f"the first batch of {len(drawn)} reused rows, for the figures:")
-        first = run_jobs(drawn, min(BATCH, episodes), jobs, backend=backend, address=address)
+        first = run_jobs(drawn, min(BATCH, episodes), jobs, mapper=mapper)
         reused.update(with_drawn_paths(reused, first))
     results.update(reused)
     for job, (_, metrics) in results.items():
@@ -335,11 +319,9 @@ def reproduce(
         fig.suptitle(f"test case {FIGURE_CASE}: without (left) and with (right) the inductive biases")
         save_figure(fig, out / "fig9_ablation.png")
     if "general_dense" in scenes:
-        from mibe_lab.comparison import claims_markdown
-
         text = claims_markdown(out)
         (out / "claims.md").write_text(text + "\n")
-        print(f"\nthe paper's claims against these tables (mibe_lab.comparison)\n{text}")
+        print(f"\nthe paper's claims against these tables (mibe_lab.results.claims)\n{text}")
     shutil.rmtree(journal_dir, ignore_errors=True)
     print(
         f"\n{len(results) - len(reused)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "

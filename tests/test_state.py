@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from mibe_lab.frames import array_module, check_state
+from mibe_lab.state import array_module, check_state
 
 
 def test_array_module_names_the_owner():

@@ -1,9 +1,10 @@
 """The retrain plan and the evaluations as Ray tasks: for work that outgrows one machine.
 
-``mibe-lab reproduce --retrain --backend ray [--address ADDRESS]`` (or ``python -m mibe_lab.retrain
---backend ray``) runs every run of the plan as one Ray task with one CPU; the evaluations of
-``mibe-lab reproduce --backend ray`` go the same way (``map_unordered``). Without an address a local
-Ray starts on this machine; ``auto``, ``HOST:PORT`` or ``ray://HOST:PORT`` join a running cluster.
+``mibe-lab retrain --backend ray [--address ADDRESS]`` (or ``mibe-lab reproduce --retrain --backend
+ray``) runs every run of the plan as one Ray task with one CPU (``ray_backend``, the plan's
+backend); the evaluations of ``mibe-lab reproduce --backend ray`` go the same way (``ray_mapper``).
+Without an address a local Ray starts on this machine; ``auto``, ``HOST:PORT`` or
+``ray://HOST:PORT`` join a running cluster.
 
 Faults, the reason to use an engine:
 
@@ -16,7 +17,7 @@ Faults, the reason to use an engine:
 
 Every node needs the package installed at the same path and the run folder (``--runs``) on a
 filesystem that the driver and every node share. Importing this module needs Ray (the ``cluster``
-extra); the rest of the package never imports it.
+extra); only the command line imports it, and hands it to the plan and to the evaluations.
 """
 
 from __future__ import annotations
@@ -37,7 +38,17 @@ try:
 except ImportError as error:  # the core package runs without it
     raise ImportError("the ray backend needs the cluster extra: pip install -e '.[cluster]'") from error
 
-from mibe_lab.retrain import RunSpec, _ship, _shipped_checkpoint, already_shipped, ship, train_run
+from mibe_lab.train.plan import (
+    Backend,
+    FindShipped,
+    Finish,
+    RunSpec,
+    already_shipped,
+    ship,
+    ship_checkpoint,
+    shipped_checkpoint,
+    train_run,
+)
 
 MAX_RETRIES = 3
 """Times Ray reruns a task whose worker died (killed, out of memory, node lost)."""
@@ -169,11 +180,11 @@ def retrain_on_ray(
     todo: Sequence[RunSpec],
     runs: Path,
     data_dir: Path | None = None,
-    finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
+    finish: Finish = ship_checkpoint,
     address: str | None = None,
     num_cpus: int | None = None,
     progress: bool = True,
-    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint,
+    find_shipped: FindShipped = shipped_checkpoint,
 ) -> list[Path]:
     """Train the runs ``todo`` as Ray tasks and ``finish`` each on the driver as it returns.
 
@@ -234,6 +245,42 @@ def retrain_on_ray(
     if failures:
         raise RuntimeError(f"{len(failures)} run(s) failed: {failures}; rerun to resume them")
     return [shipped[spec] for spec in todo if spec in shipped]
+
+
+def ray_backend(address: str | None = None) -> Backend:
+    """A ``train.plan.Backend`` that trains each run as a Ray task (``retrain_on_ray``).
+
+    On the cluster at ``address``, or on a local Ray with the plan's ``jobs`` CPUs when None.
+    """
+
+    def backend(
+        todo: list[RunSpec],
+        runs: Path,
+        jobs: int,
+        data_dir: Path | None,
+        finish: Finish,
+        find_shipped: FindShipped,
+    ) -> list[Path]:
+        return retrain_on_ray(
+            todo,
+            runs,
+            data_dir=data_dir,
+            finish=finish,
+            address=address,
+            num_cpus=jobs,
+            find_shipped=find_shipped,
+        )
+
+    return backend
+
+
+def ray_mapper(address: str | None = None, num_cpus: int | None = None) -> Callable:
+    """``map_unordered`` bound to a cluster: the ``mapper`` of ``results.reproduce.run_jobs``."""
+
+    def mapper(fn: Callable[..., Any], calls: Sequence[tuple]) -> Iterator[Any]:
+        return map_unordered(fn, calls, address=address, num_cpus=num_cpus)
+
+    return mapper
 
 
 def map_unordered(

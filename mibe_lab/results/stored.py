@@ -5,7 +5,7 @@ evaluation as its rows of ``episodes_<scene>.csv`` and ``metrics_<scene>.json``;
 weights evaluated (``checkpoint_sha``). ``stored_evaluations`` reads back those of the checkpoints
 shipped now, ``journal`` keeps each finished evaluation of a run in progress in that layout, and
 ``with_drawn_paths`` re-attaches the drawn episode's path to a reused row from a re-run first batch
-that must repeat it. Evaluations are deterministic (``mibe_lab.reproduce.BATCH``), so a stored row
+that must repeat it. Evaluations are deterministic (``mibe_lab.results.reproduce.BATCH``), so a stored row
 of the same weights and episodes is what a re-run would write.
 """
 
@@ -23,8 +23,8 @@ import numpy as np
 
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import EpisodeRecords, save_metrics
-from mibe_lab.results import Job
-from mibe_lab.tables import stored_outcomes, write_episodes
+from mibe_lab.results.files import Job
+from mibe_lab.results.tables import stored_outcomes, write_episodes
 
 __all__ = ["checkpoint_sha", "journal", "stored_evaluations", "with_drawn_paths"]
 

@@ -1,6 +1,6 @@
 """Retrain every shipped checkpoint under the equal-experience protocol: the plan, run side by side.
 
-``mibe-lab reproduce --retrain`` (or ``python -m mibe_lab.retrain``) works through ``PLAN``: each
+``mibe-lab retrain`` (or ``mibe-lab reproduce --retrain``) works through ``PLAN``: each
 run trains into ``runs/retrain/<scene>_<name>_s<seed>`` for a stated number of *episodes* (the same
 for every method, ``PROTOCOL_EPISODES``) with the package's one update ratio
 (``TrainConfig.updates_per_step`` over ``num_envs``), then ships its best validation checkpoint as
@@ -8,17 +8,18 @@ for every method, ``PROTOCOL_EPISODES``) with the package's one update ratio
 this plan's, so the tables never mix two protocols; ``MIBE_LAB_DATA`` ships a campaign of your own
 into another data root). Runs go
 ``jobs`` at a time (one torch thread each; on a 2-core laptop use 2). Interrupt it whenever: a rerun
-resumes each unfinished run from its ``last.pt`` and skips runs marked done. ``--backend ray`` runs
-them as Ray tasks instead, on a cluster or a local Ray (``mibe_lab.cluster``; the ``cluster``
-extra), with the same resume rules.
+resumes each unfinished run from its ``last.pt`` and skips runs marked done. Where the runs go is
+the ``backend`` argument: ``local_pool`` (this machine), or ``mibe_lab.train.cluster.ray_backend``
+(``--backend ray``: Ray tasks on a cluster or a local Ray, the ``cluster`` extra) with the same
+resume rules. This module never imports the Ray backend; the backend imports the plan.
 
-Names: a method (``cadrl`` ... ``mibe``), an ablation network (``train.methods.ABLATIONS``), or a
-seed copy ``<name>_seed<k>``.
+Names (``mibe_lab.naming``): a method (``cadrl`` ... ``mibe``), an ablation network
+(``naming.ABLATIONS``), or a seed copy ``<name>_seed<k>``.
 """
 
 from __future__ import annotations
 
-import argparse
+import json
 import subprocess
 import sys
 import time
@@ -26,20 +27,19 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 from mibe_lab import settings
 from mibe_lab.config import ExperimentConfig
-from mibe_lab.train.methods import ABLATIONS, LEARNED_METHODS, method_of, run_config, shipped_base
-from mibe_lab.train.run_folder import last_complete_row, resumed_config
+from mibe_lab.naming import ABLATIONS, SEEDS, checkpoint_path, method_of, run_name, shipped_base
+from mibe_lab.train.methods import LEARNED_METHODS, run_config
+from mibe_lab.train.run_folder import resumed_config
+from mibe_lab.train.ship import ship_run
 
 DONE = "shipped.txt"
 """Marker written into a run folder once its checkpoint is shipped."""
 PROTOCOL_EPISODES = 10_000
 """Training episodes of every run of the plan (the CrowdNav family's number)."""
-SEEDS = (0, 1, 2)
-"""Training seeds of every method and ablation network."""
-BACKENDS = ("local", "ray")
-"""Where runs go: a pool of subprocesses on this machine, or Ray tasks (the ``cluster`` extra)."""
 
 
 @dataclass(frozen=True)
@@ -116,13 +116,8 @@ class RunSpec:
         return runs / f"{self.scene}_{self.name}_s{self.seed}"
 
 
-def shipped_name(name: str, seed: int) -> str:
-    """The name a run ships under: ``name`` for seed 0, ``name_seed<k>`` otherwise."""
-    return name if seed == 0 else f"{name}_seed{seed}"
-
-
 PLAN: tuple[RunSpec, ...] = tuple(
-    RunSpec(scene, shipped_name(name, seed), PROTOCOL_EPISODES, seed)
+    RunSpec(scene, run_name(name, seed), PROTOCOL_EPISODES, seed)
     for seed in SEEDS
     for scene in ("general_dense", "dense")
     for name in (*LEARNED_METHODS, *(a for a in ABLATIONS if a != "mibe"))
@@ -143,12 +138,8 @@ def plan_stamp(spec: RunSpec) -> dict:
     return {"episodes": spec.episodes, "seed": spec.seed, "overrides": list(spec.overrides)}
 
 
-def _ship(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
+def ship_checkpoint(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
     """Ship ``folder`` into ``data_dir`` (default ``settings.DATA_DIR``), stamped with its plan entry."""
-    import json
-
-    from mibe_lab.train.ship import ship_run
-
     target = ship_run(folder, spec.scene, spec.name, data_dir=data_dir or settings.DATA_DIR)
     meta = target.with_suffix(".json")
     stamped = {**json.loads(meta.read_text()), PLAN_KEY: plan_stamp(spec)}
@@ -158,7 +149,7 @@ def _ship(spec: RunSpec, folder: Path, data_dir: Path | None) -> Path:
     return target
 
 
-def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
+def shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
     """The checkpoint this plan entry shipped into ``data_dir`` (default ``settings.DATA_DIR``), if any.
 
     Run folders are local; ``data/`` is what a checkout keeps, so a new checkout skips what an
@@ -168,9 +159,7 @@ def _shipped_checkpoint(spec: RunSpec, data_dir: Path | None) -> Path | None:
     """
     import json
 
-    from mibe_lab import settings
-
-    path = Path(data_dir or settings.DATA_DIR) / "checkpoints" / spec.scene / f"{spec.name}.pt"
+    path = checkpoint_path(spec.scene, spec.name, data_dir)
     meta = path.with_suffix(".json")
     if not (path.exists() and meta.exists()):
         return None
@@ -190,7 +179,7 @@ def already_shipped(
     spec: RunSpec,
     runs: Path,
     data_dir: Path | None,
-    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint,
+    find_shipped: Callable[[RunSpec, Path | None], Path | None] = shipped_checkpoint,
 ) -> Path | None:
     """Where ``spec`` was shipped: its run folder's marker, else ``find_shipped`` (in ``data/``).
 
@@ -210,8 +199,6 @@ def already_shipped(
 
 def _check_recipe(spec: RunSpec, folder: Path) -> None:
     """Raise ``ValueError`` if the run in ``folder`` was trained with another config than ``spec``'s."""
-    import json
-
     stored_path = folder / "config.json"
     if not stored_path.exists():
         return
@@ -258,7 +245,7 @@ def ship(
     spec: RunSpec,
     runs: Path,
     data_dir: Path | None = None,
-    finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
+    finish: Callable[[RunSpec, Path, Path | None], Path] = ship_checkpoint,
 ) -> Path:
     """``finish`` a trained run (default: ship it into ``data_dir``), then mark it ``DONE``."""
     folder = spec.folder(runs)
@@ -272,8 +259,8 @@ def run_one(
     runs: Path,
     log=print,
     data_dir: Path | None = None,
-    finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
-    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint,
+    finish: Callable[[RunSpec, Path, Path | None], Path] = ship_checkpoint,
+    find_shipped: Callable[[RunSpec, Path | None], Path | None] = shipped_checkpoint,
 ) -> Path:
     """Train (or resume) ``spec``, then ``finish`` it (default: ship it into ``data_dir``).
 
@@ -302,100 +289,45 @@ def select(plan: tuple[RunSpec, ...], runs: Path, only: list[str] | None) -> lis
     return [by_name[name] for name in only]
 
 
-def status(
-    plan: tuple[RunSpec, ...] = PLAN,
-    runs: Path = Path("runs/retrain"),
-    data_dir: Path | None = None,
-    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint,
-) -> list[dict[str, object]]:
-    """Where each run of ``plan`` stands, one dict per run, in plan order.
+Finish = Callable[[RunSpec, Path, Path | None], Path]
+"""``finish(spec, run_folder, data_dir)``: what happens to a trained run (default: ship it)."""
+FindShipped = Callable[[RunSpec, Path | None], Path | None]
+"""``find_shipped(spec, data_dir)``: where an earlier checkout shipped a run, or None."""
 
-    ``state`` is ``shipped`` (done for today's recipe), ``partial`` (a run folder with episodes
-    logged: the next ``retrain`` resumes it), ``other recipe`` (a folder trained with another
-    config, which ``retrain`` refuses to touch) or ``pending``; ``episodes`` is how many it has
-    logged (the whole budget once shipped) and ``wall_min`` its logged wall time.
+
+class Backend(Protocol):
+    """Where a plan's runs go: ``backend(todo, runs, jobs, data_dir, finish, find_shipped)``.
+
+    It trains (or resumes) every run of ``todo`` not yet shipped, ``finish``-es each, and returns
+    the shipped paths in ``todo``'s order. ``local_pool`` is this machine; ``mibe_lab.train.cluster.
+    ray_backend`` makes one for a Ray cluster.
     """
-    rows: list[dict[str, object]] = []
-    for spec in plan:
-        folder = spec.folder(runs)
-        row: dict[str, object] = {"run": folder.name, "episodes": 0, "of": spec.episodes, "wall_min": None}
-        try:
-            shipped = already_shipped(spec, runs, data_dir, find_shipped)
-        except ValueError:
-            shipped, row["state"] = None, "other recipe"
-        if shipped is not None:
-            row.update(state="shipped", episodes=spec.episodes, checkpoint=str(shipped))
-        episodes, wall_s = _logged(folder / "train_log.csv")
-        if shipped is None:
-            row["episodes"] = episodes
-        row["wall_min"] = None if wall_s is None else wall_s / 60
-        row.setdefault("state", "partial" if row["episodes"] else "pending")
-        rows.append(row)
-    return rows
+
+    def __call__(
+        self,
+        todo: list[RunSpec],
+        runs: Path,
+        jobs: int,
+        data_dir: Path | None,
+        finish: Finish,
+        find_shipped: FindShipped,
+    ) -> list[Path]:
+        """Train and finish ``todo``; the shipped paths in its order."""
 
 
-def _logged(log: Path) -> tuple[int, float | None]:
-    """Episodes and wall seconds of the last complete row of a training log (``(0, None)`` if none)."""
-    row = last_complete_row(log)
-    if row is None:
-        return 0, None
-    try:
-        wall = row.get("wall_s")
-        return int(float(row["episode"])), (None if wall is None else float(wall))
-    except (KeyError, ValueError):
-        return 0, None
-
-
-def print_status(rows: list[dict[str, object]]) -> None:
-    """``status`` as a table, with a count per state."""
-    for row in rows:
-        wall = "" if row["wall_min"] is None else f"{row['wall_min']:6.1f} min"
-        print(f"{row['run']:45} {row['state']:12} {row['episodes']:>6}/{row['of']:<6} {wall}")
-    counts = {
-        state: sum(r["state"] == state for r in rows) for state in dict.fromkeys(r["state"] for r in rows)
-    }
-    print(", ".join(f"{n} {state}" for state, n in counts.items()) + f" of {len(rows)} runs")
-
-
-def retrain(
-    runs: Path = Path("runs/retrain"),
-    jobs: int = 2,
-    plan: tuple[RunSpec, ...] = PLAN,
-    only: list[str] | None = None,
-    data_dir: Path | None = None,
-    finish: Callable[[RunSpec, Path, Path | None], Path] = _ship,
-    backend: str = "local",
-    address: str | None = None,
-    find_shipped: Callable[[RunSpec, Path | None], Path | None] = _shipped_checkpoint,
+def local_pool(
+    todo: list[RunSpec],
+    runs: Path,
+    jobs: int,
+    data_dir: Path | None,
+    finish: Finish,
+    find_shipped: FindShipped,
 ) -> list[Path]:
-    """Run ``plan`` (or the named runs of it, in that order), ``jobs`` at a time.
+    """The default backend: ``jobs`` subprocesses side by side on this machine.
 
-    ``backend="ray"`` runs each as a Ray task instead (``mibe_lab.cluster.retrain_on_ray``): on the
-    cluster at ``address``, or on a local Ray with ``jobs`` CPUs when ``address`` is None.
+    Raises:
+        RuntimeError: some runs failed (the others are shipped); a rerun resumes them.
     """
-    if jobs < 1:
-        raise ValueError(f"jobs={jobs!r}; must be >= 1")
-    if backend not in BACKENDS:
-        raise ValueError(f"backend={backend!r}; allowed: {BACKENDS}")
-    if address is not None and backend != "ray":
-        raise ValueError(f"address={address!r} needs backend='ray' (got {backend!r})")
-    if address is not None:  # a wrong address is an error even when every run has shipped
-        from mibe_lab.cluster import check_address
-
-        check_address(address)
-    todo = select(plan, runs, only)
-    if backend == "ray":
-        from mibe_lab.cluster import retrain_on_ray
-
-        return retrain_on_ray(
-            todo,
-            runs,
-            data_dir=data_dir,
-            finish=finish,
-            address=address,
-            num_cpus=jobs,
-            find_shipped=find_shipped,
-        )
     failures: list[str] = []
 
     def one(spec: RunSpec) -> Path | None:
@@ -420,51 +352,18 @@ def retrain(
     return [p for p in done if p is not None]
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``python -m mibe_lab.retrain [--runs DIR] [--jobs N] [--only RUN ...] [--backend ray]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=Path, default=Path("runs/retrain"))
-    parser.add_argument(
-        "--jobs",
-        type=int,
-        default=2,
-        help="runs side by side (with --backend ray and no --address: Ray's CPUs)",
-    )
-    parser.add_argument(
-        "--only",
-        nargs="+",
-        default=None,
-        help="run folder names to run, in this order (default: the whole plan)",
-    )
-    parser.add_argument(
-        "--backend",
-        choices=BACKENDS,
-        default="local",
-        help="local: subprocesses on this machine; ray: one Ray task per run",
-    )
-    parser.add_argument(
-        "--address",
-        default=None,
-        help="with --backend ray: the cluster (auto, HOST:PORT or ray://HOST:PORT); "
-        "default: start a local Ray",
-    )
-    parser.add_argument(
-        "--status", action="store_true", help="print where each run of the plan stands and exit"
-    )
-    args = parser.parse_args(argv)
-    if args.address is not None and args.backend != "ray":
-        parser.error(f"--address {args.address} needs --backend ray")
-    try:
-        settings.DATA_DIR  # noqa: B018 -- a wrong MIBE_LAB_DATA is an error, not an empty status
-        if args.status:
-            print_status(status(tuple(select(PLAN, args.runs, args.only)), args.runs))
-            return 0
-        retrain(args.runs, args.jobs, only=args.only, backend=args.backend, address=args.address)
-    except (ConnectionError, ValueError) as error:
-        print(f"retrain: error: {error}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def retrain(
+    runs: Path = Path("runs/retrain"),
+    jobs: int = 2,
+    plan: tuple[RunSpec, ...] = PLAN,
+    only: list[str] | None = None,
+    data_dir: Path | None = None,
+    finish: Finish = ship_checkpoint,
+    find_shipped: FindShipped = shipped_checkpoint,
+    backend: Backend = local_pool,
+) -> list[Path]:
+    """Run ``plan`` (or the named runs of it, in that order), ``jobs`` at a time, on ``backend``."""
+    if jobs < 1:
+        raise ValueError(f"jobs={jobs!r}; must be >= 1")
+    todo = select(plan, runs, only)
+    return backend(todo, runs, jobs, data_dir, finish, find_shipped)

@@ -1,7 +1,7 @@
 """Writing the result tables: CSV and Markdown per table, per-episode outcomes, seed summaries.
 
 ``write_scene_tables`` turns one scene's metrics (keyed by ``Job.label``) into its main, seed,
-shield and ablation tables (names in ``mibe_lab.results``); ``rewrite_tables`` rebuilds every table
+shield and ablation tables (names in ``mibe_lab.results.files``); ``rewrite_tables`` rebuilds every table
 of a results folder from its stored ``metrics_<scene>.json`` without evaluating anything.
 
 Tables 1-4 give one row per method or ablation row, from its seed-0 run; their seed tables
@@ -18,8 +18,10 @@ import statistics
 from pathlib import Path
 from typing import Any
 
-from mibe_lab.evaluate import EpisodeRecords, format_table, save_metrics, wilson_interval
-from mibe_lab.results import (
+from mibe_lab.evaluate import EpisodeRecords, format_table, save_metrics
+from mibe_lab.naming import ABLATIONS
+from mibe_lab.results.claims import claims_markdown
+from mibe_lab.results.files import (
     ABLATION_FIELDS,
     ABLATION_SEED_TABLES,
     ABLATION_TABLES,
@@ -42,7 +44,7 @@ from mibe_lab.results import (
     run_budget,
     seed_names,
 )
-from mibe_lab.train.methods import ABLATIONS
+from mibe_lab.stats import wilson_interval
 
 
 def write_table(
@@ -359,6 +361,4 @@ def rewrite_tables(folder: Path, scenes: tuple[str, ...] | None = None) -> None:
         write_scene_tables(folder, scene, metrics, int(next(iter(metrics.values()))["episodes"]))
         save_metrics(metrics, path)
     if "general_dense" in scenes:
-        from mibe_lab.comparison import claims_markdown
-
         (folder / "claims.md").write_text(claims_markdown(folder) + "\n")

@@ -13,7 +13,7 @@ Floating-point results depend on the CPU in their last bits. Where those bits en
   this package's networks the values are otherwise bit-identical. Such a difference changes an
   action only where the choice was nearly a tie: two values within rounding of each other at an
   ``argmax`` or at the cut of the tree search's top-w, or a heading feature on its wrap at +-pi
-  (``tree_search.decision_margin``, ``frames.heading_wrap_margin``). Each decision records how near
+  (``tree_search.decision_margin``, ``state.heading_wrap_margin``). Each decision records how near
   it came (``Decision.margin``); ``NEAR_TIE`` is the line below which it may go either way.
 * **numba** compiles for the host CPU, without fast-math: no operation is fused or reordered, so
   ``NUMBA_CPU_NAME`` changes no result.
@@ -38,8 +38,9 @@ from typing import Any
 import numpy as np
 
 from mibe_lab.evaluate import EpisodeRecords
-from mibe_lab.reproduce import BATCH, evaluate_job, is_seed_copy, plan_jobs, same_as
-from mibe_lab.results import SCENES, Job, read_episodes, results_dir
+from mibe_lab.naming import is_seed_copy
+from mibe_lab.results.files import SCENES, Job, read_episodes, results_dir
+from mibe_lab.results.reproduce import BATCH, evaluate_job, plan_jobs, same_as
 
 NEAR_TIE = 1e-5
 """A decision whose margin is below this (value units, or rad for a heading wrap) is a near-tie.
@@ -111,7 +112,7 @@ def first_batch_jobs(scene: str) -> list[Job]:
     for job in plan_jobs(scene, shield=scene != "crowdnav_classic"):
         if same_as(job) is not None:
             continue
-        if is_seed_copy(job):
+        if is_seed_copy(job.name):
             if copy_seen:
                 continue
             copy_seen = True
@@ -169,7 +170,9 @@ def check_paths(scene: str, folder: Path | None = None) -> tuple[int, list[Parti
     folder = Path(folder or results_dir())
     path = folder / f"paths_{scene}.npz"
     if not path.exists():
-        raise FileNotFoundError(f"no stored paths {path}; `mibe_lab.portability.write_paths` writes them")
+        raise FileNotFoundError(
+            f"no stored paths {path}; `mibe_lab.results.portability.write_paths` writes them"
+        )
     stored = np.load(path)
     rows = read_episodes(scene, folder)
     compared, partings = 0, []
@@ -300,7 +303,7 @@ def format_report(report: dict[str, Any], here: dict[str, str], stored: dict[str
         f"shipped by:   {', '.join(f'{k} {stored.get(k)}' for k in EXACT_KEYS) if stored else 'unknown'}",
         "the same bits: every row should repeat exactly"
         if exact
-        else "other bits: rows may move where a decision was a near-tie (mibe_lab.portability)",
+        else "other bits: rows may move where a decision was a near-tie (mibe_lab.results.portability)",
     ]
     for scene, r in report.items():
         lines.append(

@@ -1,10 +1,10 @@
 """The shipped results: what each file is called and holds, and reading it back.
 
 Names and layouts (``TABLE_NAMES``, ``CSV_FIELDS``, ``CUMULATIVE``, ``Job`` ...) live here, so that
-the writer (``mibe_lab.reproduce``), the claims (``mibe_lab.comparison``) and the notebooks agree
+the writer (``mibe_lab.results.reproduce``), the claims (``mibe_lab.results.claims``) and the notebooks agree
 without importing each other.
 
-``make reproduce`` writes ``data/results`` (see ``mibe_lab.reproduce``) and ``mibe-lab ship`` writes
+``make reproduce`` writes ``data/results`` (see ``mibe_lab.results.reproduce``) and ``mibe-lab ship`` writes
 ``data/checkpoints/<scene>/<name>{.pt,.json,_train_log.csv,_val_log.csv}``. The notebooks and
 ``comparison.md`` read them through these functions, so that the numbers they show are the stored
 ones, parsed one way.
@@ -21,8 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from mibe_lab import settings
-from mibe_lab.config import LEGACY, METHODS, SCENARIOS, improves
-from mibe_lab.train.methods import ABLATIONS, method_of
+from mibe_lab.checkpoint import improves
+from mibe_lab.config import LEGACY, METHODS, SCENARIOS
+from mibe_lab.naming import ABLATIONS, SEEDS, checkpoint_path, method_of, run_name, shipped_file
 
 SCENES = SCENARIOS
 """The scenes ``make reproduce`` evaluates: every preset."""
@@ -89,8 +90,6 @@ FIGURE_NAMES = {
 }
 TRANSFER_FROM = {"crowdnav_classic": "general_dense"}
 """Scenes without checkpoints of their own evaluate those of another scene."""
-SEEDS = (1, 2)
-"""Extra training seeds (``<name>_seed<k>``) the seed tables look for beside seed 0."""
 CUMULATIVE = {
     ("mibe_plain_position", False): "baseline",
     ("mibe_position", False): "+Network",
@@ -254,22 +253,11 @@ def read_episodes(scene: str, folder: str | Path | None = None) -> dict[str, lis
     return out
 
 
-def checkpoint_path(scene: str, name: str) -> Path:
-    """``data/checkpoints/<scene>/<name>.pt``."""
-    return settings.DATA_DIR / "checkpoints" / scene / f"{name}.pt"
-
-
-def shipped_names(scene: str) -> list[str]:
-    """Every checkpoint shipped for ``scene`` (methods, ablation networks, seed copies), sorted."""
-    folder = settings.DATA_DIR / "checkpoints" / scene
-    return sorted(p.stem for p in folder.glob("*.pt")) if folder.exists() else []
-
-
 def training_log(scene: str, name: str, which: str = "val") -> list[dict[str, str]]:
     """The shipped ``train`` or ``val`` log of checkpoint ``name`` (empty when not shipped)."""
     if which not in ("train", "val"):
         raise ValueError(f"which={which!r}; allowed: 'train', 'val'")
-    path = settings.DATA_DIR / "checkpoints" / scene / f"{name}_{which}_log.csv"
+    path = shipped_file(scene, name, which)
     if not path.exists():
         return []
     with path.open() as handle:
@@ -284,7 +272,7 @@ def training_summary(scene: str, name: str) -> dict[str, Any]:
     train, val = training_log(scene, name, "train"), training_log(scene, name, "val")
     if not train or not val:
         raise FileNotFoundError(f"no shipped training logs for {scene}/{name}")
-    config = json.loads((settings.DATA_DIR / "checkpoints" / scene / f"{name}.json").read_text())
+    config = json.loads(shipped_file(scene, name, "config").read_text())
     rule = config["train"].get("checkpoint_select", LEGACY["train"]["checkpoint_select"])
     best, best_success, best_time = val[0], -math.inf, math.inf
     for row in val:  # the validation best.pt holds, by the run's own rule
@@ -351,18 +339,10 @@ def available_methods(scene: str) -> list[str]:
     return ["orca"] + [m for m in METHODS if m != "orca" and checkpoint_path(source, m).exists()]
 
 
-def run_name(name: str, seed: int) -> str:
-    """The shipped name of ``name``'s training seed ``seed``: ``name`` itself for seed 0."""
-    return name if seed == 0 else f"{name}_seed{seed}"
-
-
-def seed_of(name: str) -> int:
-    """The training seed of a shipped name (``mibe`` 0, ``mibe_seed2`` 2; ORCA, untrained, 0)."""
-    return int(name.split("_seed")[1]) if "_seed" in name else 0
-
-
 def _with_seeds(scene: str, name: str) -> list[str]:
-    return [name] + [run_name(name, k) for k in SEEDS if checkpoint_path(scene, run_name(name, k)).exists()]
+    return [name] + [
+        run_name(name, k) for k in SEEDS[1:] if checkpoint_path(scene, run_name(name, k)).exists()
+    ]
 
 
 def seed_names(scene: str) -> dict[str, list[str]]:

@@ -1,0 +1,1 @@
+"""Turning shipped checkpoints into numbers: result files, tables, claims and the reproduce job."""
