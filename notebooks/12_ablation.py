@@ -24,7 +24,7 @@
 # | **Action** | tree search over $Q$, $w = 2$, $d = 5$ (eq. 25) | greedy $\arg\max_a Q$ ($d = 1$) | `plan.enabled` |
 #
 # Network and Reward change what is trained, so they need four trained models per scene
-# (`train.methods.ABLATIONS`: `mibe_plain_position`, `mibe_plain`, `mibe_position`, `mibe`); Action
+# (`naming.ABLATIONS`: `mibe_plain_position`, `mibe_plain`, `mibe_position`, `mibe`); Action
 # changes only how a trained model acts, so each model is evaluated both ways: all 8 combinations.
 # The paper's cumulative rows are *baseline* (all off), *+Network*, *+Reward* (Network and Reward)
 # and *+Action* (everything: MIBE-DRL).

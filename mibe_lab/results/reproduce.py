@@ -5,7 +5,7 @@ Every row meets the same fixed test episodes (``mibe_lab.evaluate.PHASE_SEEDS``)
 * ``table1_general_dense`` / ``table2_dense``: ORCA and each learned method with a shipped
   checkpoint ``data/checkpoints/<scene>/<method>.pt`` (Tables 1-2);
 * ``table3_ablation_general_dense`` / ``table4_ablation_dense``: the ablation networks
-  (``train.methods.ABLATIONS``), each with tree search off and on: the 8 Network / Reward / Action
+  (``naming.ABLATIONS``), each with tree search off and on: the 8 Network / Reward / Action
   combinations (Tables 3-4);
 * ``table1_seeds_general_dense``, ``table2_seeds_dense``, ``table3_seeds_ablation_general_dense``,
   ``table4_seeds_ablation_dense``: the rows of Tables 1-4 over every shipped training seed
