@@ -13,7 +13,6 @@ the minimum separation; discomfort frequency = steps closer than ``d_safe`` over
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,7 +23,7 @@ from mibe_lab.config import NUM_ROOT_SEEDS, PHASE_SEEDS, SEED_STRIDE, EnvConfig
 from mibe_lab.policies.base import Policy, decision_margins
 from mibe_lab.rollout import rollout
 from mibe_lab.sim.crowd import CrowdSim
-from mibe_lab.stats import wilson_interval
+from mibe_lab.stats import normal_interval, wilson_interval
 
 METRIC_KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std", "safe_rate")
 
@@ -168,13 +167,10 @@ def compute_metrics(records: EpisodeRecords) -> dict[str, Any]:
     for k, c in counts.items():
         metrics[f"{k}_rate"] = c / n
         metrics[f"{k}_rate_ci"] = wilson_interval(c, n)
-    metrics["nav_time"] = float(times.mean()) if len(times) else float("nan")
+    mean, interval = normal_interval(times)
+    metrics["nav_time"] = mean
     metrics["nav_time_std"] = float(times.std()) if len(times) else float("nan")
-    if len(times) > 1:
-        half = 1.959964 * times.std(ddof=1) / math.sqrt(len(times))
-        metrics["nav_time_ci"] = (metrics["nav_time"] - half, metrics["nav_time"] + half)
-    else:
-        metrics["nav_time_ci"] = (float("nan"), float("nan"))
+    metrics["nav_time_ci"] = interval
     metrics["safe_rate"] = 1 - unsafe / total_steps if total_steps else float("nan")
     metrics["safe_rate_ci"] = wilson_interval(total_steps - unsafe, total_steps)
     metrics["discomfort_frequency"] = unsafe / total_steps if total_steps else float("nan")

@@ -1,6 +1,8 @@
 """Every interval the package reports, in one place: rates, means, bootstraps and seeds.
 
 * ``wilson_interval``: a rate over independent trials (success over test crowds);
+* ``normal_interval``: the normal-approximation interval of a mean over many independent values
+  (navigation time over test crowds);
 * ``mean_interval``, ``t_975``: the t interval of a mean over a few independent values (training
   seeds' means);
 * ``bootstrap``: a percentile interval of any statistic of independent samples;
@@ -31,6 +33,23 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
     centre = (p + z * z / (2 * trials)) / denom
     half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
     return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+Z_975 = 1.959964
+"""The standard normal 97.5% quantile."""
+
+
+def normal_interval(values: Sequence[float] | np.ndarray) -> tuple[float, tuple[float, float]]:
+    """Mean of independent ``values`` and its 95% normal interval, ``mean -+ Z_975 s / sqrt(n)``.
+
+    nan (and a nan interval) with no values; a nan interval with one.
+    """
+    x = np.asarray(values, dtype=float)
+    if len(x) < 2:
+        return (float(x.mean()) if len(x) else float("nan")), (float("nan"), float("nan"))
+    mean = float(x.mean())
+    half = Z_975 * x.std(ddof=1) / math.sqrt(len(x))
+    return mean, (mean - half, mean + half)
 
 
 def bootstrap(stat, *samples: np.ndarray, seed: int = 0) -> tuple[float, float]:

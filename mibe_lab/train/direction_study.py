@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import threading
 from pathlib import Path
 from typing import Any
@@ -46,6 +45,7 @@ import numpy as np
 
 from mibe_lab import settings
 from mibe_lab.naming import run_name, shipped_base
+from mibe_lab.stats import normal_interval
 from mibe_lab.train.plan import RunSpec, retrain
 from mibe_lab.train.recipe_study import HELD_OUT, HELD_OUT_OFFSET, rank, score_run, ship_score, summarize
 
@@ -143,14 +143,6 @@ def load_scores(data_dir: Path | None = None) -> dict[tuple[str, str], list[dict
     return {k: sorted(v, key=lambda s: s["seed"]) for k, v in groups.items()}
 
 
-def _mean_ci(values: np.ndarray) -> tuple[float, float, float]:
-    """Mean and normal 95% interval of independent per-episode values."""
-    if len(values) < 2:
-        return float("nan"), float("nan"), float("nan")
-    mean, half = float(values.mean()), 1.959964 * float(values.std(ddof=1)) / math.sqrt(len(values))
-    return mean, mean - half, mean + half
-
-
 def report(data_dir: Path | None = None) -> str:
     """The Markdown report of every shipped score, best variant first per scene."""
     groups = load_scores(data_dir)
@@ -189,7 +181,7 @@ def report(data_dir: Path | None = None) -> str:
             m, runs = summary[v], groups[(scene, v)]
             lo, hi = m["success_ci"]
             tlo, thi = m["nav_time_ci"]
-            dmean, dlo, dhi = _mean_ci(np.concatenate([np.asarray(r["min_separations"]) for r in runs]))
+            dmean, (dlo, dhi) = normal_interval(np.concatenate([r["min_separations"] for r in runs]))
             lines.append(
                 f"| {i} | {v} | {m['runs']} | {m['success']:.3f} [{lo:.3f}, {hi:.3f}] | "
                 f"{m['nav_time']:.2f} [{tlo:.2f}, {thi:.2f}] | {m['collision']:.3f} | "

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import threading
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,7 @@ from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import behaviour, compute_metrics, run_episodes
 from mibe_lab.naming import run_name, shipped_base
 from mibe_lab.policies import make_policy
-from mibe_lab.stats import wilson_interval
+from mibe_lab.stats import normal_interval, wilson_interval
 from mibe_lab.train.plan import RunSpec, retrain
 from mibe_lab.train.run_folder import last_complete_row
 from mibe_lab.train.ship import copy_log
@@ -201,10 +200,6 @@ def best_val_success(path: Path) -> float:
         return max(float(r["success_rate"]) for r in csv.DictReader(handle))
 
 
-def _wilson(k: int, n: int) -> tuple[float, float]:
-    return wilson_interval(k, n)
-
-
 def summarize(scores: list[dict[str, Any]]) -> dict[str, Any]:
     """Pool a variant's runs: success with a Wilson interval, navigation time with a 95% interval."""
     outcomes = np.concatenate([np.asarray(s["outcomes"]) for s in scores])
@@ -212,17 +207,15 @@ def summarize(scores: list[dict[str, Any]]) -> dict[str, Any]:
     ok = outcomes == "success"
     n, k = len(outcomes), int(ok.sum())
     t = times[ok]
-    half = 1.959964 * t.std(ddof=1) / math.sqrt(len(t)) if len(t) > 1 else float("nan")
+    nav_time, nav_time_ci = normal_interval(t)
     return {
         "runs": len(scores),
         "episodes": n,
         "success": k / n,
-        "success_ci": _wilson(k, n),
+        "success_ci": wilson_interval(k, n),
         "collision": float((outcomes == "collision").mean()),
-        "nav_time": float(t.mean()) if len(t) else float("nan"),
-        "nav_time_ci": (float(t.mean()) - half, float(t.mean()) + half)
-        if len(t) > 1
-        else (float("nan"), float("nan")),
+        "nav_time": nav_time,
+        "nav_time_ci": nav_time_ci,
         "safe_rate": float(np.mean([s["safe_rate"] for s in scores])),
         "per_seed_success": [s["success_rate"] for s in scores],
         "per_seed_time": [s["nav_time"] for s in scores],
