@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import threading
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +46,15 @@ from mibe_lab import settings
 from mibe_lab.naming import run_name, shipped_base
 from mibe_lab.stats import normal_interval
 from mibe_lab.train.plan import RunSpec, retrain
-from mibe_lab.train.recipe_study import HELD_OUT, HELD_OUT_OFFSET, rank, score_run, ship_score, summarize
+from mibe_lab.train.recipe_study import (
+    HELD_OUT,
+    HELD_OUT_OFFSET,
+    rank,
+    score_run,
+    ship_score,
+    summarize,
+    write_study_report,
+)
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "paper": {},
@@ -212,12 +219,7 @@ def report(data_dir: Path | None = None) -> str:
 
 def write_report(data_dir: Path | None = None) -> Path:
     """Rewrite ``data/results/direction_study.md`` atomically."""
-    path = Path(data_dir or settings.DATA_DIR) / "results" / "direction_study.md"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".md.{threading.get_ident()}.tmp")  # runs finish in several threads
-    tmp.write_text(report(data_dir))
-    tmp.replace(path)
-    return path
+    return write_study_report("direction_study.md", report(data_dir), data_dir)
 
 
 def main(argv: list[str] | None = None) -> int:

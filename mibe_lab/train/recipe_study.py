@@ -293,10 +293,15 @@ def report(data_dir: Path | None = None, plan: tuple[RunSpec, ...] = PLAN) -> st
 
 def write_report(data_dir: Path | None = None) -> Path:
     """Rewrite ``data/results/recipe_study.md`` atomically."""
-    path = Path(data_dir or settings.DATA_DIR) / "results" / "recipe_study.md"
+    return write_study_report("recipe_study.md", report(data_dir), data_dir)
+
+
+def write_study_report(name: str, text: str, data_dir: Path | None = None) -> Path:
+    """Write a study's report ``data/results/<name>`` atomically (runs finish in several threads)."""
+    path = Path(data_dir or settings.DATA_DIR) / "results" / name
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".md.{threading.get_ident()}.tmp")  # runs finish in several threads
-    tmp.write_text(report(data_dir))
+    tmp = path.with_suffix(f".md.{threading.get_ident()}.tmp")
+    tmp.write_text(text)
     tmp.replace(path)
     return path
 
