@@ -107,7 +107,7 @@ if not gif.exists():  # written once; delete the file to draw it again
 print(f"ORCA, test case {case}: {gif.relative_to(settings.DATA_DIR.parent)}")
 
 # %% [markdown]
-# ![ORCA driving the robot through test case 0, animated](../data/figures/00_orca_episode.gif)
+# ![ORCA driving the robot through the test case printed above, animated](../data/figures/00_orca_episode.gif)
 
 # %% [markdown]
 # ## Evaluating ORCA

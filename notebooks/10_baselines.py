@@ -26,7 +26,7 @@
 # | LSTM-RL | LSTM over the humans sorted by distance (far to near) | CrowdNav | one-step lookahead on $V$ |
 # | SARL | each human's pairwise feature judged against the crowd's mean, attention pooling | CrowdNav | one-step lookahead on $V$ |
 # | RGL | graph convolution over a learned relation matrix of robot and humans | CrowdNav | $Q$ + tree search, $w=2$, $d=2$ |
-# | SG-DQN | two-layer graph attention with residuals, dueling $Q$ head | SG-D3QN: success 0.25, progress, discomfort | $Q$ + tree search, $w=2$, $d=2$ |
+# | SG-DQN | two-layer graph attention with residuals, dueling $Q$ head | SG-D3QN: success 0.25, progress, discomfort | $Q$ + tree search, $w=10$, $d=2$ |
 # | MIBE-DRL | APG + GRU + GAT (multi-interaction) | eq. 24: APF direction + position | $Q$ + tree search, $w=2$, $d=5$ |
 #
 # **One-step lookahead** (CrowdNav): for each action, propagate the robot and the humans (at their
