@@ -3,11 +3,13 @@
 Episodes are seeded per phase (``PHASE_SEEDS``) so every method meets the same crowds: episode ``i``
 of phase ``p`` with seed offset ``S`` uses seed ``PHASE_SEEDS[p] + S * SEED_STRIDE + i``.
 
-Metrics (design.md): success / collision / timeout rates with 95% Wilson intervals; navigation time =
+Metrics: success / collision / timeout rates with 95% Wilson intervals; navigation time =
 mean over successes, its std (the paper's "Stan. devi."); safety rate = steps where every human is
-farther than ``d_safe`` (closest approach during the step) over all steps; the mean over episodes of
-the minimum separation; discomfort frequency = steps closer than ``d_safe`` over all steps (CrowdNav's
-"frequency of being in danger", the complement of the safety rate).
+farther than ``d_safe`` (closest approach during the step) over all steps, its interval clustered
+by episode (``stats.cluster_ratio_interval``: steps of one episode are not independent); the mean
+over episodes of the minimum separation; discomfort frequency = steps closer than ``d_safe`` over
+all steps (CrowdNav's "frequency of being in danger", the complement of the safety rate). Each
+episode's behaviour (``mibe_lab.behaviour``) is computed from its trajectory.
 """
 
 from __future__ import annotations
@@ -19,11 +21,12 @@ from typing import Any
 
 import numpy as np
 
+from mibe_lab import behaviour as moves
 from mibe_lab.config import NUM_ROOT_SEEDS, PHASE_SEEDS, SEED_STRIDE, EnvConfig
 from mibe_lab.policies.base import Policy, decision_margins
 from mibe_lab.rollout import rollout
 from mibe_lab.sim.crowd import CrowdSim
-from mibe_lab.stats import normal_interval, wilson_interval
+from mibe_lab.stats import cluster_ratio_interval, normal_interval, wilson_interval
 
 METRIC_KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std", "safe_rate")
 
@@ -64,6 +67,9 @@ class EpisodeRecords:
     """``(E,)`` the nearest tie among the episode's decisions (``policies.base.decision_margins``):
     an episode whose every choice won by more than the CPUs' rounding differences takes the same
     path on every CPU (``mibe_lab.results.portability.NEAR_TIE``). Not stored with the results."""
+    behaviour: dict[str, np.ndarray] | None = None
+    """Per episode, how the robot moved: one ``(E,)`` array per ``mibe_lab.behaviour.COLUMNS``
+    entry (always computed by ``run_episodes``; None for records built without trajectories)."""
     robot_path: list[np.ndarray] = field(default_factory=list)
     """Per episode ``(T + 1, 9)`` robot states (when recorded)."""
     human_path: list[np.ndarray] = field(default_factory=list)
@@ -96,6 +102,7 @@ def run_episodes(
     }
     return EpisodeRecords(
         **cat,
+        behaviour={k: np.concatenate([p.behaviour[k] for p in parts]) for k in moves.COLUMNS},
         robot_path=sum((p.robot_path for p in parts), []),
         human_path=sum((p.human_path for p in parts), []),
         turning_points=sum((p.turning_points for p in parts), []),
@@ -133,9 +140,9 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
         min_sep = np.where(live, np.minimum(min_sep, events.min_separation), min_sep)
         for name in ("collision", "success", "timeout"):
             outcome[getattr(events, name)] = name
+        robots.append(sim.robot.copy())
+        humans.append(sim.humans.copy())
         if record:
-            robots.append(sim.robot.copy())
-            humans.append(sim.humans.copy())
             margins.append(margin)
     rec = EpisodeRecords(
         seeds=np.asarray(seeds),
@@ -146,10 +153,12 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
         min_separation=min_sep,
         min_margin=min_margin,
     )
+    r, h = np.stack(robots, 1), np.stack(humans, 1)
+    robot_path = [r[i, : sim.steps[i] + 1] for i in range(b)]
+    human_path = [h[i, : sim.steps[i] + 1] for i in range(b)]
+    rec.behaviour = moves.batch_behaviour(robot_path, human_path, config.time_step)
     if record:
-        r, h = np.stack(robots, 1), np.stack(humans, 1)
-        rec.robot_path = [r[i, : sim.steps[i] + 1] for i in range(b)]
-        rec.human_path = [h[i, : sim.steps[i] + 1] for i in range(b)]
+        rec.robot_path, rec.human_path = robot_path, human_path
         rec.turning_points = [list(tp) for tp in sim.turning_points]
         m = np.stack(margins, 1) if margins else np.zeros((b, 0))
         rec.margins = [m[i, : sim.steps[i]] for i in range(b)]
@@ -172,38 +181,21 @@ def compute_metrics(records: EpisodeRecords) -> dict[str, Any]:
     metrics["nav_time_std"] = float(times.std()) if len(times) else float("nan")
     metrics["nav_time_ci"] = interval
     metrics["safe_rate"] = 1 - unsafe / total_steps if total_steps else float("nan")
-    metrics["safe_rate_ci"] = wilson_interval(total_steps - unsafe, total_steps)
+    metrics["safe_rate_ci"] = cluster_ratio_interval(records.steps - records.unsafe_steps, records.steps)[1]
     metrics["discomfort_frequency"] = unsafe / total_steps if total_steps else float("nan")
     metrics["min_separation"] = float(np.mean(records.min_separation))
     metrics["total_steps"] = total_steps
     return metrics
 
 
-SLOW_SPEED = 0.3
-"""Robot speeds below this (m/s) count as slow steps in ``behaviour``: creeping or waiting."""
+def behaviour(records: EpisodeRecords) -> dict[str, float]:
+    """How the robot moved over an evaluation: ``mibe_lab.behaviour.summary`` of its episodes.
 
-
-def behaviour(records: EpisodeRecords, slow_speed: float = SLOW_SPEED) -> dict[str, float]:
-    """How the robot moved, from recorded paths (``run_episodes(..., record=True)``).
-
-    Returns:
-        ``mean_speed``: mean over all steps of the executed speed, m/s; ``slow_fraction``: share of
-        steps slower than ``slow_speed``; ``path_ratio``: mean over successful episodes of the path
-        length over the straight start-goal distance (1 = straight).
+    ``mean_speed``, ``slow_fraction``, ``path_ratio`` and the rest of ``behaviour.COLUMNS``.
     """
-    if not records.robot_path:
-        raise ValueError("records hold no paths; evaluate with record=True")
-    speeds = np.concatenate([np.hypot(p[1:, 2], p[1:, 3]) for p in records.robot_path])
-    ratios = [
-        float(np.hypot(*np.diff(p[:, 0:2], axis=0).T).sum() / np.hypot(*(p[0, 5:7] - p[0, 0:2])))
-        for p, o in zip(records.robot_path, records.outcome, strict=True)
-        if o == "success"
-    ]
-    return {
-        "mean_speed": float(speeds.mean()) if len(speeds) else float("nan"),
-        "slow_fraction": float((speeds < slow_speed).mean()) if len(speeds) else float("nan"),
-        "path_ratio": float(np.mean(ratios)) if ratios else float("nan"),
-    }
+    if records.behaviour is None:
+        raise ValueError("records hold no behaviour columns; evaluate them with run_episodes")
+    return moves.summary(records.behaviour, records.steps, records.outcome == "success")
 
 
 def format_table(

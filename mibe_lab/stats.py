@@ -3,6 +3,8 @@
 * ``wilson_interval``: a rate over independent trials (success over test crowds);
 * ``normal_interval``: the normal-approximation interval of a mean over many independent values
   (navigation time over test crowds);
+* ``cluster_ratio_interval``: a rate over steps that are correlated within episodes (the safety
+  rate), its interval clustered by episode;
 * ``mean_interval``, ``t_975``: the t interval of a mean over a few independent values (training
   seeds' means);
 * ``bootstrap``: a percentile interval of any statistic of independent samples;
@@ -52,6 +54,35 @@ def normal_interval(values: Sequence[float] | np.ndarray) -> tuple[float, tuple[
     return mean, (mean - half, mean + half)
 
 
+def cluster_ratio_interval(
+    hits: Sequence[float] | np.ndarray, totals: Sequence[float] | np.ndarray
+) -> tuple[float, tuple[float, float]]:
+    """The pooled rate ``sum(hits) / sum(totals)`` over clusters and its 95% interval clustered by cluster.
+
+    Steps of one episode are not independent (a robot near a human stays near for several steps),
+    so a Wilson interval over all steps is far too narrow. This is the ratio estimator's
+    normal interval with the cluster-robust (linearised) standard error,
+    ``sqrt(sum_i (h_i - r n_i)^2 / (E (E - 1))) / mean(n)`` over ``E`` clusters, clipped to [0, 1];
+    with equal cluster sizes it is ``normal_interval`` of the clusters' own rates. nan with no
+    steps; a nan interval with fewer than two clusters.
+
+    Raises:
+        ValueError: the two disagree in length, or some ``hits`` exceed their ``totals`` or are negative.
+    """
+    h, n = np.asarray(hits, dtype=float), np.asarray(totals, dtype=float)
+    if h.shape != n.shape or h.ndim != 1:
+        raise ValueError(f"hits and totals have shapes {h.shape} and {n.shape}; need equal 1-d shapes")
+    if (h < 0).any() or (h > n).any():
+        raise ValueError("every cluster needs 0 <= hits <= totals")
+    if n.sum() <= 0:
+        return float("nan"), (float("nan"), float("nan"))
+    rate = float(h.sum() / n.sum())
+    if len(n) < 2:
+        return rate, (float("nan"), float("nan"))
+    se = math.sqrt(float(((h - rate * n) ** 2).sum()) / (len(n) * (len(n) - 1))) / float(n.mean())
+    return rate, (max(rate - Z_975 * se, 0.0), min(rate + Z_975 * se, 1.0))
+
+
 def bootstrap(stat, *samples: np.ndarray, seed: int = 0) -> tuple[float, float]:
     """95% percentile interval of ``stat(*samples)`` resampling each sample independently."""
     if any(len(s) == 0 for s in samples):
@@ -63,9 +94,9 @@ def bootstrap(stat, *samples: np.ndarray, seed: int = 0) -> tuple[float, float]:
 
 
 def paired_bootstrap(
-    diffs: Sequence[np.ndarray], seed: int = 0, draws: int = BOOTSTRAP
+    diffs: Sequence[np.ndarray], seed: int = 0, draws: int = BOOTSTRAP, level: float = 0.95
 ) -> tuple[float, tuple[float, float]]:
-    """Mean paired difference over all pairs and its 95% hierarchical bootstrap interval.
+    """Mean paired difference over all pairs and its hierarchical bootstrap interval at ``level``.
 
     ``diffs[k]`` holds the differences A - B of training seed k, one per test crowd (seed k of A
     against seed k of B on that crowd). Each draw picks as many seeds as there are, with
@@ -87,7 +118,8 @@ def paired_bootstrap(
     crowd = (rng.random((draws, len(groups), sizes.max())) * n[..., None]).astype(np.int64)
     used = np.arange(sizes.max()) < n[..., None]
     stat = (padded[picked[..., None], crowd] * used).sum(axis=(1, 2)) / n.sum(axis=1)
-    lo, hi = np.percentile(stat, [2.5, 97.5])
+    tail = 100 * (1 - level) / 2
+    lo, hi = np.percentile(stat, [tail, 100 - tail])
     return float(np.concatenate(groups).mean()), (float(lo), float(hi))
 
 
@@ -113,18 +145,54 @@ def t_975(df: int) -> float:
     return z + (z**3 + z) / (4 * df) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * df**2)
 
 
-def seed_interval(diffs: Sequence[np.ndarray]) -> tuple[float, float]:
-    """95% t interval of the mean over training seeds of each seed's mean paired difference.
+def t_quantile(p: float, df: int) -> float:
+    """Student's t quantile: the ``t`` with ``P(T <= t) = p`` for ``df`` >= 1 degrees of freedom.
+
+    Exact for 1 and 2 degrees of freedom; otherwise the distribution function, integrated by
+    Simpson's rule on a fine grid, is inverted by bisection (within 1e-6 of the tables). What the
+    family-level intervals need (``results.claims``: Bonferroni's ``1 - 0.05 / (2 m)`` quantiles).
+
+    Raises:
+        ValueError: ``p`` outside (0, 1) or ``df`` < 1.
+    """
+    if not 0 < p < 1:
+        raise ValueError(f"p={p!r}; allowed: 0 < p < 1")
+    if df < 1:
+        raise ValueError(f"df={df!r}; allowed: an integer >= 1")
+    if p < 0.5:
+        return -t_quantile(1 - p, df)
+    if df == 1:
+        return math.tan(math.pi * (p - 0.5))
+    if df == 2:
+        return (2 * p - 1) / math.sqrt(2 * p * (1 - p))
+    log_c = math.lgamma((df + 1) / 2) - math.lgamma(df / 2) - 0.5 * math.log(df * math.pi)
+
+    def cdf(t: float) -> float:
+        x = np.linspace(0.0, t, 4001)
+        f = np.exp(log_c - (df + 1) / 2 * np.log1p(x * x / df))
+        return 0.5 + (t / 12000) * float(f[0] + f[-1] + 4 * f[1:-1:2].sum() + 2 * f[2:-1:2].sum())
+
+    lo, hi = 0.0, 1.0
+    while cdf(hi) < p:
+        lo, hi = hi, 2 * hi
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if cdf(mid) < p else (lo, mid)
+    return (lo + hi) / 2
+
+
+def seed_interval(diffs: Sequence[np.ndarray], level: float = 0.95) -> tuple[float, float]:
+    """``level`` t interval of the mean over training seeds of each seed's mean paired difference.
 
     The training seeds are the independent units of a comparison between methods: each seed's mean
     over its crowds is one observation, and the interval has k - 1 degrees of freedom for k seeds
     with pairs. nan with fewer than two.
     """
-    return mean_interval([float(np.mean(d)) for d in diffs if len(d)])[1]
+    return mean_interval([float(np.mean(d)) for d in diffs if len(d)], level)[1]
 
 
-def mean_interval(values: Sequence[float]) -> tuple[float, tuple[float, float]]:
-    """Mean of independent ``values`` and its 95% t interval (k - 1 degrees of freedom).
+def mean_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, tuple[float, float]]:
+    """Mean of independent ``values`` and its t interval at ``level`` (k - 1 degrees of freedom).
 
     The interval is nan with fewer than two values; nan values are refused.
     """
@@ -133,7 +201,8 @@ def mean_interval(values: Sequence[float]) -> tuple[float, tuple[float, float]]:
         raise ValueError(f"values {list(values)} hold nan; allowed: finite numbers")
     if len(x) < 2:
         return (float(x.mean()) if len(x) else float("nan")), (float("nan"), float("nan"))
-    half = t_975(len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
+    t = t_975(len(x) - 1) if level == 0.95 else t_quantile(1 - (1 - level) / 2, len(x) - 1)
+    half = t * x.std(ddof=1) / np.sqrt(len(x))
     return float(x.mean()), (float(x.mean() - half), float(x.mean() + half))
 
 
@@ -159,14 +228,18 @@ def seeds_to_resolve(gap: float, sd: float, limit: int = 1000) -> int | None:
     return None
 
 
-def paired_interval(diffs: Sequence[np.ndarray], draws: int = BOOTSTRAP) -> tuple[float, tuple[float, float]]:
+def paired_interval(
+    diffs: Sequence[np.ndarray], draws: int = BOOTSTRAP, level: float = 0.95
+) -> tuple[float, tuple[float, float]]:
     """``paired_bootstrap``'s estimate and interval, widened to cover ``seed_interval`` as well.
+
+    Both at ``level``: 0.95, or ``1 - 0.05 / m`` for one of a family of ``m`` comparisons.
 
     With one seed that is the bootstrap over crowds; with two or more the t interval over the
     seeds' means keeps a comparison of few seeds from claiming more than they show.
     """
-    estimate, (lo, hi) = paired_bootstrap(diffs, draws=draws)
-    t_lo, t_hi = seed_interval(diffs)
+    estimate, (lo, hi) = paired_bootstrap(diffs, draws=draws, level=level)
+    t_lo, t_hi = seed_interval(diffs, level)
     if not np.isnan(t_lo):
         lo, hi = min(lo, t_lo), max(hi, t_hi)
     return estimate, (lo, hi)

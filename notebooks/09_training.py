@@ -56,7 +56,6 @@
 
 # %%
 # %matplotlib inline
-import math
 import tempfile
 from pathlib import Path
 
@@ -65,8 +64,7 @@ import torch
 
 from mibe_lab import settings
 from mibe_lab.naming import shipped_names
-from mibe_lab.results.files import late_trend, training_log, training_summary
-from mibe_lab.stats import mean_interval
+from mibe_lab.results.files import training_log, training_summary
 from mibe_lab.train import methods
 from mibe_lab.train.methods import LEARNED_METHODS, default_config
 from mibe_lab.train.trainer import Trainer
@@ -230,34 +228,38 @@ Markdown(report())
 # ## Did 10,000 episodes suffice?
 # A method that is still improving when its budget ends would gain from longer training, and an
 # equal budget would then favour whichever method learns fastest. `results.late_trend` asks each
-# shipped run, on its validation crowds only: how did the mean of its last 5 validations
-# (episodes 7,500-10,000) differ from the 5 before (5,000-7,000)? A run still learning shows a
+# shipped run, on its validation crowds only: how did the mean of its last 5 validations differ
+# from the 5 before? The cell prints which episodes those are. A run still learning shows a
 # positive success change and a negative time change. The runs are the independent units, so the
-# mean change over a scene's runs gets a t interval (`comparison.mean_interval`). A run with fewer
-# than 10 validations (a short run of your own) is left out.
+# mean change over a scene's runs gets a t interval (`results.reading.late_trends`, with
+# `stats.mean_interval`). A run with fewer than 10 validations (a short run of your own) is left out.
+# The cell also prints the mean success of the last 5 validations: where it sits near 1, success
+# has no room left to rise, and only the time can show a plateau.
 
 # %%
+# NBVAL_CHECK_OUTPUT
+from mibe_lab.results.reading import late_trends
+
 for scene in scenes:
-    names = shipped_names(scene)
-    trends = [late_trend(scene, n, k=5) for n in names if len(training_log(scene, n)) >= 10]
-    print(f"{scene}: {len(trends)} of {len(names)} runs have 10 validations")
+    names = [n for n in shipped_names(scene) if len(training_log(scene, n)) >= 10]
+    t = late_trends(scene)
+    print(f"{scene}: {t['runs']} of {len(shipped_names(scene))} runs have 10 validations; for "
+          f"{t['runs_with_these_windows']} of them the last 5 are episodes {t['last'][0]:,}-{t['last'][1]:,} "
+          f"and the 5 before {t['before'][0]:,}-{t['before'][1]:,}")
     for key, unit in (("success_change", ""), ("time_change", " s")):
-        values = [t[key] for t in trends if math.isfinite(t[key])]
-        if len(values) > 1:
-            mean, (low, high) = mean_interval(values)
-            print(f"  {key:15s} {mean:+.3f} [{low:+.3f}, {high:+.3f}]{unit}"
-                  f"   runs from {min(values):+.3f} to {max(values):+.3f}")
+        mean, (low, high) = t[key]
+        print(f"  {key:15s} {mean:+.3f} [{low:+.3f}, {high:+.3f}]{unit}")
+    last = [float(r["success_rate"]) for n in names for r in training_log(scene, n)[-5:]]
+    print(f"  mean validation success of the last 5 validations: {sum(last) / len(last):.3f}")
 
 # %% [markdown]
-# **What it says.** Over the shipped runs, validation is flat at the end on general_dense: the
-# interval of the mean success change sits within about ±0.02 of 0, and the time change contains 0.
-# On dense it drifts slightly the wrong way (success no higher and the time a little longer in the
-# last 2,500 episodes than in the 2,500 before), and dense CADRL's best validation is its first,
-# right after imitating ORCA, on seeds 0 and 1 (its last on seed 2). So 10,000 episodes reach the plateau of this recipe:
-# training longer would not by itself separate the methods, and what the shipped weights are is
-# decided by the best-validation rule. The runs of an earlier protocol, stopped by a wall-time budget, were the opposite case (many
-# stopped before their tenth validation, still rising); they are why every run now trains the same
-# number of episodes.
+# **What it says.** Read the printed intervals: where the success change and the time change both
+# contain 0, validation is flat at the end of the runs, and training longer at this recipe would not
+# by itself separate the methods. Where the last validations' mean success is near 1 (general_dense),
+# success cannot show a plateau at all, and only the time speaks. What the shipped weights are is
+# then decided by the best-validation rule. The runs of an earlier protocol, stopped by a wall-time
+# budget, were the opposite case (many stopped before their tenth validation, still rising); they are
+# why every run now trains the same number of episodes.
 
 # %% [markdown]
 # ## Summary

@@ -41,10 +41,11 @@ from IPython.display import Markdown, display
 
 from mibe_lab import settings
 from mibe_lab.evaluate import format_table
-from mibe_lab.results.claims import claims, claims_markdown, verdict_summary
+from mibe_lab.results.claims import claims, claims_markdown
 from mibe_lab.results.files import read_episodes, read_table, results_dir
 from mibe_lab.results.reproduce import BATCH, evaluate_job, plan_jobs
 from mibe_lab.results.tables import stored_outcomes
+from mibe_lab.results.verdicts import verdict_summary
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.results_plot import plot_metric_bars
 
@@ -154,10 +155,11 @@ for job in [j for j in plan_jobs("general_dense") if j.planning is None and "_se
 display(Markdown(claims_markdown()))
 
 # %% [markdown]
-# The same claims sorted by verdict (`comparison.verdict_summary`): what holds, what does not, and
-# what the seeds shipped cannot decide yet. The t quantile is 4.3 with three seeds and 12.7 with two,
-# so a paired interval over two seeds is wide whenever they disagree, and one over three is about a
-# third as wide.
+# The same claims sorted by verdict (`results.verdicts.verdict_summary`), by the written rules of
+# `mibe_lab.results.verdicts`. A claim over a family ("MIBE-DRL first" against six methods) judges
+# each comparison at level $1 - 0.05/m$ (Bonferroni), so that all $m$ hold together at 95%; both
+# intervals are shown. The t quantile is 4.3 with three seeds and 12.7 with two, so a paired interval
+# over two seeds is wide whenever they disagree.
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -168,30 +170,16 @@ display(Markdown(verdict_summary(claims())))
 # With k training seeds the interval of a paired comparison is at least the t interval over the k
 # seeds' mean differences: half-width $t_{0.975}(k-1)\,s/\sqrt{k}$, where $s$ is the standard
 # deviation of those means across seeds. A true gap $g$ is resolved once the half-width is below
-# $|g|$ (`comparison.seeds_to_resolve`). Below, $s$ is measured on MIBE-DRL minus SG-DQN (navigation
-# time on the crowds both solved) in each scene, over every seed both have shipped, then applied
-# to the paper's gains.
+# $|g|$ (`stats.seeds_to_resolve`). Each claim has its own $s$: the spread of *its* comparison's
+# seed means. Below, each paired claim's gap (the published size, or else our estimate) at its own
+# spread.
 
 # %%
-import numpy as np
-
-from mibe_lab.results.pairing import paired_differences, seed_runs
-from mibe_lab.stats import seeds_to_resolve
-
-spread = {}
-for scene in ("general_dense", "dense"):
-    episodes = read_episodes(scene)
-    diffs = paired_differences(episodes, seed_runs(episodes, scene, "mibe"),
-                               seed_runs(episodes, scene, "sg_dqn"), "time")
-    means = np.array([d.mean() for d in diffs.values()])
-    spread[scene] = means.std(ddof=1) if len(means) > 1 else float("nan")
-    print(f"{scene:13s} per-seed mean difference (s): {np.round(means, 2)} -> spread s = {spread[scene]:.2f} s")
-s = float(np.nanmax(list(spread.values())))
-print(f"the larger spread, s = {s:.2f} s:")
-for claim, gap in (("+Network, general_dense", 0.693), ("+Network, dense", 0.875),
-                   ("+Reward, dense", 0.194), ("+Action, dense", 0.788), ("a 2.5 s gap", 2.5)):
-    k = seeds_to_resolve(gap, s) if np.isfinite(s) else None
-    print(f"{claim:26s} {gap:5.3f} s: {'more than 1000' if k is None else k} seeds")
+# NBVAL_CHECK_OUTPUT
+for claim in claims():
+    for (name, raw, _), (_, gap, k) in zip(claim.comparisons, claim.seeds_needed, strict=True):
+        print(f"{claim.claim.split(' (')[0][:58]:58s} {name:20s} s = {raw.seed_sd:6.3f}  "
+              f"gap {gap:+7.3f}: {'more than 1000' if k is None else k} seeds")
 
 # %% [markdown]
 # ## Summary
@@ -202,20 +190,18 @@ for claim, gap in (("+Network, general_dense", 0.693), ("+Network, dense", 0.875
 #   reproduces them episode by episode.
 # * The training seeds show how far one run can move a method; a gap between two methods smaller
 #   than that spread is not a finding.
-# * Sorted by verdict, the paper's ranking claims are not resolved on general_dense and do not hold
-#   on dense, where SG-D3QN is significantly more successful than MIBE-DRL over three seeds; the
-#   claimed speed lead does not hold: the opposite is significant for most baselines
-#   (`data/results/comparison.md` has the reading).
+# * Sorted by verdict, the claims above say which of the paper's statements our seeds decide, by
+#   rules written before the numbers (`mibe_lab.results.verdicts`); `data/results/comparison.md` has
+#   the reading.
 # * `mibe_lab.results.claims` checks the paper's claims with intervals; `data/results/comparison.md`
 #   discusses where we differ.
-# * At the spread between seeds measured here, sub-second gains need many more seeds than three:
-#   more seeds are the first thing that would separate the methods (notebook 09 shows that longer
-#   training at this recipe would not: validation success does not rise over the last 5,000 episodes).
+# * Each claim needs as many seeds as its own spread between seeds demands: the table above prints
+#   them (notebook 09 shows what longer training at this recipe does).
 #
 # ## Exercises
-# 1. **A per-episode safety rate.** The safety rate's interval is narrow because it counts steps, and
-#    steps of one episode are not independent. Write `episode_safety(min_separation, d_safe)`: the
-#    fraction of episodes whose closest approach stays farther than $d_{safe}$, with its Wilson
+# 1. **A per-episode safety rate.** The safety rate counts steps, and steps of one episode are not
+#    independent (the tables cluster its interval by episode). Another view counts episodes. Write
+#    `episode_safety(min_separation, d_safe)`: the fraction of episodes whose closest approach stays farther than $d_{safe}$, with its Wilson
 #    interval, as `(rate, low, high)`. `check_episode_safety` checks it; then apply it to
 #    `read_episodes` (`min_separation`) and compare with the tables' step-based rate.
 # 2. Evaluate one checkpoint with a different planning depth: `mibe-lab evaluate --method mibe

@@ -140,7 +140,7 @@ for scene in ("general_dense", "dense"):
 # NBVAL_CHECK_OUTPUT
 fig, numbers = ablation_view("general_dense", network=False, reward=False, action=False, case=0, table=table3)
 print({k: numbers[k] for k in ("name", "planning", "outcome", "time")})
-print("its table row: success", numbers["row"]["success_rate"], "| nav. time", numbers["row"]["nav_time"])
+print(f"its table row: success {numbers['row']['success_rate']:.3f} | nav. time {numbers['row']['nav_time']:.2f} s")
 
 # %%
 display(fig)
@@ -150,14 +150,36 @@ ablation_explorer("general_dense", table=table3)
 
 # %% [markdown]
 # ## Why the direction reward slows the robot
-# The learner maximises the discounted return $\sum_k \bar\gamma^k r_k$. Split by term under the
-# paper's reward (eq. 24, `rewards.discounted_terms`), along test episodes driven by different
-# policies: the direction term (eq. 17, at most $\zeta = 0.1$ per step) is as large as everything the
-# position reward pays (progress $\vartheta \cdot 0.25$ m $= 0.025$ per step at full speed, plus
-# $\varsigma = 1$ once, discounted). A policy that follows the APF force keeps the direction penalty
-# small, and the APF force points *away* from nearby humans: the reward pays for wide, slow detours.
-# The two plain-GAT rows differ only in the reward, so their gap in navigation time is the direction
-# reward's doing.
+# The learner maximises the discounted return $\sum_k \bar\gamma^k r_k$. Eq. 17 charges the angle
+# between the robot's motion and the APF resultant force (eq. 16), up to $\zeta = 0.1$ per step,
+# *whatever the speed*: the whole progress reward of a full-speed step is
+# $\vartheta \cdot 0.25$ m $= 0.025$. With the paper's constants the goal's attraction
+# ($\delta d_g$, about 8 at the start of a route) dwarfs a human's repulsion at 1 m (about 0.67), so
+# the force points almost straight at the goal. A sidestep around a person costs as much as a step
+# of progress pays, while creeping along the force costs nothing. So the learner waits on the line
+# to the goal instead of going around. The behaviour tables of every shipped run show it (mean ± sd
+# over the three seeds, all 500 test crowds, `data/results/behaviour_<scene>.md`): compare MIBE-DRL
+# with the same network trained with the position reward alone, and the plain GAT with and without
+# the direction reward.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+from mibe_lab.results.files import results_dir
+from mibe_lab.results.reading import diagnosis_table, direction_table
+
+display(Markdown(diagnosis_table(results_dir(), "general_dense")))
+display(Markdown(direction_table(results_dir())))
+
+# %% [markdown]
+# Where along the route the time goes: the mean speed by the share of the route covered, on the
+# general dense test crowds that both seed-0 policies solved (`python -m mibe_lab.results.generated
+# --figure` draws it):
+#
+# ![speed along the route](../data/results/fig_speed_along_route.png)
+#
+# The same split by reward term, on a few test episodes driven by different policies
+# (`rewards.discounted_terms`): a policy that follows the APF force keeps the direction penalty
+# small whatever its speed.
 
 # %%
 import numpy as np
@@ -209,11 +231,11 @@ for label, name, planning in (("ORCA", "orca", None), ("SG-DQN (its own reward)"
 #   acting both ways, give all 8 combinations and the paper's cumulative rows.
 # * A component's effect is the difference of two rows that differ only in it, read with the
 #   intervals; Action compares one model with itself, Network and Reward also carry training noise.
-# * The direction reward is as large as everything the position reward pays, and it pays for
-#   following the APF force around people: it makes the plain GAT safer and slower. On the
-#   multi-interaction network its effect depends on the seed: on dense it shortens the greedy time
-#   on two seeds of three and lengthens it on the third, so the paper's +Reward step is not
-#   resolved (Table 4 over seeds).
+# * Eq. 17 charges the heading whatever the speed, and with the paper's constants the APF force
+#   barely bends around people: the direction reward teaches the robot to wait on the line to the
+#   goal rather than to go around. The behaviour tables show it as lower speed, more slow steps and
+#   less turning; the paired table shows what it costs in time on each seed, greedy and with tree
+#   search.
 #
 # ## Exercises
 # 1. **The discounted return.** Write `discounted_return(rewards, gamma_bar)`:

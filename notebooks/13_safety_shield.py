@@ -150,14 +150,15 @@ for steps in (1, 4):
 
 # %% [markdown]
 # ### Worst-case reachable sets in a real crowd
-# A dense validation crowd (case 111) shortly before MIBE-DRL hits someone, at its last decision that
-# a one-step check accepts and a four-step check rejects: what fraction of the robot's reachable disc
+# A dense validation crowd (case 111, where the shield was designed, with checkpoints since retired;
+# the cell prints how the shipped MIBE-DRL ends there), at its last decision that a one-step check
+# accepts and a four-step check rejects: what fraction of the robot's reachable disc
 # lies outside every human's worst-case disc (radius $r_0 + r_i + v_{max} t$) as $t$ grows? Sampled on
 # a grid.
 
 # %%
 mibe_dense = make_policy("mibe", DENSE, checkpoint=checkpoint_path("dense", "mibe"))
-CASE = 111  # a validation crowd where the plain policy and a one-step shield collide (below)
+CASE = 111  # the validation crowd the shield was designed on (the cells print what happens there now)
 plain_case = run_case(mibe_dense, DENSE, CASE, phase="val")
 path_r, path_h = plain_case.robot_path[0], plain_case.human_path[0]
 
@@ -235,8 +236,9 @@ plt.show()
 # %% [markdown]
 # ## Where one step of foresight fails
 # Dense validation case 111 again, driven by MIBE-DRL alone, behind a one-step shield and behind the
-# default four-step shield. The one-step shield accepts the approach and is cornered later (its
-# `stats` show the fallback decisions); the four-step shield turns away in time.
+# default four-step shield. Each line prints how the episode ends and how often the shield stepped in
+# (`stats`: the contact test and the fallback, the widest gap, are the decisions where no candidate
+# kept $d_{safe}$): a one-step shield can accept an approach that leaves no way out a second later.
 
 # %%
 cases = {f"MIBE ({plain_case.outcome[0]})": episode_case(plain_case, 0)}
@@ -282,42 +284,14 @@ slider_explorer(shield_view, controls)
 # margins $\{0, 0.05, 0.1\}$ m, take the setting with the fewest validation collisions summed over
 # MIBE-DRL and SG-DQN in both scenes, among those whose success rate is not lower and whose
 # navigation time is at most 0.5 s longer than unshielded in each; ties to the shorter horizon and
-# the smaller margin. Test crowds play no part. Measured on the first 200 validation crowds of each
-# scene (seeds 1,000,000-1,000,199) with the checkpoints shipped when the default was chosen, which
-# were trained under an earlier protocol (a wall-time budget per run; the shipped checkpoints now all
-# train 10,000 episodes, and the live sweep below uses them); each cell is collision / success /
-# change in navigation time / fraction of decisions overridden:
+# the smaller margin. Test crowds play no part. The default ($H = 4$ steps, margin 0) was chosen by
+# this rule on the first 200 validation crowds of each scene with checkpoints that the campaign has
+# since retired (they trained for a wall-time budget); that sweep is not repeated here, and its
+# numbers describe those checkpoints, not the shipped ones. The shield tables
+# (`data/results/table_shield_<scene>.md`) show the default on the shipped checkpoints' test crowds.
 #
-# | H (steps) | margin (m) | g.dense MIBE | g.dense SG-DQN | dense MIBE | dense SG-DQN | collisions (of 800) |
-# |---|---|---|---|---|---|---|
-# | off | - | 0.5% / 99.5% / 12.84 s | 0.5% / 99.5% / 12.83 s | 20.5% / 79.5% / 15.05 s | 4.5% / 95.5% / 13.08 s | 52 |
-# | 1 | 0 | 0.0% / 100.0% / +0.02 s / 0% | 0.5% / 99.5% / +0.01 s / 0% | 2.0% / 98.0% / +0.65 s / 3% | 2.0% / 98.0% / -0.07 s / 2% | 9 |
-# | 1 | 0.05 | 0.0% / 100.0% / +0.04 s / 1% | 1.0% / 99.0% / -0.05 s / 1% | 1.5% / 98.5% / +0.69 s / 4% | 1.5% / 98.5% / +0.21 s / 5% | 8 |
-# | 1 | 0.1 | 0.0% / 100.0% / +0.05 s / 1% | 0.5% / 99.5% / -0.00 s / 1% | 1.5% / 98.5% / +0.84 s / 5% | 0.5% / 99.5% / +0.48 s / 8% | 5 |
-# | 2 | 0 | 0.0% / 100.0% / +0.03 s / 1% | 0.5% / 99.5% / -0.04 s / 1% | 0.5% / 99.5% / +0.58 s / 4% | 1.5% / 98.5% / +0.12 s / 6% | 5 |
-# | 2 | 0.05 | 0.0% / 100.0% / +0.04 s / 1% | 0.5% / 99.5% / -0.03 s / 2% | 1.0% / 99.0% / +0.71 s / 5% | 1.0% / 99.0% / +0.22 s / 8% | 5 |
-# | 2 | 0.1 | 0.0% / 99.5% / +0.05 s / 2% | 0.5% / 99.5% / -0.01 s / 3% | 1.0% / 99.0% / +1.01 s / 7% | 2.0% / 98.0% / +0.31 s / 13% | 7 |
-# | **4** | **0** | 0.0% / 100.0% / +0.04 s / 3% | 0.0% / 100.0% / -0.07 s / 4% | 0.5% / 99.5% / +0.48 s / 7% | 0.5% / 99.5% / +0.13 s / 13% | **2** |
-# | 4 | 0.05 | 0.0% / 100.0% / +0.07 s / 3% | 0.0% / 100.0% / -0.09 s / 5% | 1.0% / 99.0% / +0.87 s / 9% | 2.5% / 97.0% / +0.44 s / 17% | 7 |
-# | 4 | 0.1 | 0.0% / 100.0% / +0.13 s / 4% | 0.5% / 99.5% / -0.11 s / 7% | 1.0% / 99.0% / +1.16 s / 12% | 1.5% / 98.5% / +0.59 s / 21% | 6 |
-# | 6 | 0 | 0.0% / 100.0% / +0.12 s / 5% | 0.0% / 100.0% / -0.08 s / 8% | 0.0% / 100.0% / +0.75 s / 13% | 1.5% / 98.5% / +0.27 s / 21% | 3 |
-# | 6 | 0.05 | 0.0% / 100.0% / +0.09 s / 6% | 0.0% / 100.0% / -0.05 s / 10% | 0.0% / 100.0% / +0.89 s / 15% | 0.5% / 99.5% / +0.48 s / 25% | 1 |
-# | 6 | 0.1 | 0.0% / 100.0% / +0.14 s / 8% | 0.0% / 100.0% / -0.05 s / 12% | 0.5% / 99.5% / +1.07 s / 18% | 1.0% / 98.5% / +0.55 s / 30% | 3 |
-# | 8 | 0 | 0.0% / 100.0% / +0.08 s / 8% | 0.0% / 100.0% / -0.03 s / 11% | 0.0% / 100.0% / +0.82 s / 17% | 0.0% / 100.0% / +0.48 s / 28% | 0 |
-# | 8 | 0.05 | 0.0% / 100.0% / +0.12 s / 9% | 0.0% / 100.0% / +0.03 s / 13% | 0.0% / 100.0% / +0.82 s / 19% | 1.0% / 99.0% / +0.88 s / 32% | 2 |
-# | 8 | 0.1 | 0.0% / 100.0% / +0.23 s / 11% | 0.0% / 100.0% / +0.05 s / 16% | 0.5% / 99.0% / +1.21 s / 22% | 0.0% / 99.5% / +0.82 s / 36% | 1 |
-#
-# Only $H = 4$ (1 s), margin 0 keeps every navigation time within 0.5 s (dense MIBE-DRL: +0.48 s), and
-# it has the fewest collisions of the settings that do: 2 of 800 against 52 unshielded. Longer
-# horizons remove the last collisions at the price of time ($H = 8$: none of 800, but +0.82 s for
-# MIBE-DRL in the dense scene); margins add overrides and fallbacks without removing collisions.
-# Part of the dense time increase is a change of population: the shielded robot now completes the
-# hard crowds that used to end in a collision early. On the 159 crowds both complete, the default
-# shield adds 0.27 ± 0.19 s. A learned crowd model instead of constant velocities (`prediction=
-# "learned"`, the MIBE checkpoint's state predictor) did worse on the same dense crowds (1.5%
-# collisions) and costs a network call per step of the horizon.
-#
-# The same sweep live (in fast mode only SG-DQN, on a few crowds and a smaller grid):
+# The sweep live on the shipped checkpoints (in fast mode only SG-DQN, on a few crowds and a smaller
+# grid); read it against the rule above:
 
 # %%
 episodes = settings.fast_or(200, 10)
@@ -361,8 +335,8 @@ for scene, config in (("general_dense", GENERAL), ("dense", DENSE)):
 # * The shield sweeps the robot disc along each candidate velocity for $H$ steps against predicted
 #   humans and takes the policy's best-ranked candidate that keeps $d_{safe}$ (else contact, else the
 #   widest gap). It needs no training and wraps every policy here.
-# * On validation crowds the default ($H = 4$ steps = 1 s, no margin) cut collisions of MIBE-DRL and
-#   SG-DQN from 52 to 2 in 800 episodes, overriding 3-13% of decisions, within 0.5 s of navigation time.
+# * The default ($H = 4$ steps = 1 s, no margin) was chosen on validation crowds by a rule fixed in
+#   advance; the live sweep above and the shield tables show what it does for the shipped checkpoints.
 # * One step of foresight is not enough: a human who walks at the robot's speed must be dodged about
 #   three steps ahead.
 # * Nothing is guaranteed: the humans cannot see the robot and the constant-velocity prediction is a

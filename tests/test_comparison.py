@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from mibe_lab.results.claims import _contains, _order_verdict, claims
+from mibe_lab.results.claims import claims
+from mibe_lab.results.verdicts import contains, order_verdict, provisional  # noqa: F401
 from mibe_lab.stats import bootstrap
 
 
@@ -15,20 +16,21 @@ def test_bootstrap_interval_brackets_the_statistic():
 
 
 def test_verdict_rules():
-    assert _order_verdict(0.1, 0.5) == "holds"
-    assert _order_verdict(-0.1, 0.5) == "not resolved"
-    assert _order_verdict(-0.5, -0.1) == "does not hold"
-    assert _contains((0.96, 0.98), 0.971) == "consistent"
-    assert _contains((0.99, 1.0), 0.971) == "differs (ours higher)"
-    assert _contains((0.90, 0.95), 0.971) == "differs (ours lower)"
+    assert order_verdict(0.1, 0.5) == "holds"
+    assert order_verdict(-0.1, 0.5) == "not resolved"
+    assert order_verdict(-0.5, -0.1) == "does not hold"
+    assert contains((0.96, 0.98), 0.971) == "consistent"
+    assert contains((0.99, 1.0), 0.971) == "differs (ours higher)"
+    assert contains((0.90, 0.95), 0.971) == "differs (ours lower)"
 
 
 def test_verdict_summary_sorts_every_verdict_the_claims_give():
-    from mibe_lab.results.claims import Claim, verdict_group, verdict_summary
+    from mibe_lab.results.claims import Claim
+    from mibe_lab.results.verdicts import verdict_group, verdict_summary
 
     found = [
         Claim("a first", "MIBE-DRL first", "x", "not resolved"),
-        Claim("b gain", "0.194", "2.48 [2.10, 2.85]", "holds in sign, size differs (ours higher) (1 seed)"),
+        Claim("b gain", "0.194", "2.48 [2.10, 2.85]", "holds in sign, smaller than published (1 seed)"),
         Claim("c gain", "0.875", "-2.92 [-3.32, -2.52]", "does not hold (1 seed)"),
         Claim("d rate", "0.971", "0.995 [0.994, 0.996]", "differs (ours higher)"),
         Claim("e std", "1.603", "1.572 [1.442, 1.708]", "consistent"),
@@ -37,7 +39,7 @@ def test_verdict_summary_sorts_every_verdict_the_claims_give():
     ]
     assert [verdict_group(c.verdict) for c in found] == [
         "Not resolved",
-        "Holds in sign, not in size",
+        "Holds in sign, smaller than published",
         "Does not hold",
         "Differs from the published value",
         "Consistent with the published value",
@@ -47,7 +49,7 @@ def test_verdict_summary_sorts_every_verdict_the_claims_give():
     text = verdict_summary(found)
     headings = [line for line in text.splitlines() if line.startswith("**")]
     assert headings == [
-        "**Holds in sign, not in size** (1)",
+        "**Holds in sign, smaller than published** (1)",
         "**Holds** (1)",
         "**Does not hold** (1)",
         "**Not resolved** (2)",
@@ -64,7 +66,7 @@ def test_verdict_summary_sorts_every_verdict_the_claims_give():
 
 
 def test_verdict_summary_covers_the_shipped_claims():
-    from mibe_lab.results.claims import verdict_summary
+    from mibe_lab.results.verdicts import verdict_summary
 
     try:
         found = claims()
@@ -89,7 +91,7 @@ def test_paired_bootstrap_detects_a_known_shift():
     noisy = [0.5 + rng.normal(0.0, 0.3, 400) for _ in range(3)]
     estimate, (lo, hi) = paired_bootstrap(noisy)
     assert estimate == pytest.approx(np.concatenate(noisy).mean())
-    assert 0.4 < lo < 0.5 < hi < 0.6 and _order_verdict(lo, hi) == "holds"
+    assert 0.4 < lo < 0.5 < hi < 0.6 and order_verdict(lo, hi) == "holds"
     assert paired_bootstrap(noisy) == (estimate, (lo, hi))  # fixed seed
 
 
@@ -98,7 +100,7 @@ def test_paired_bootstrap_of_no_shift_is_not_resolved():
 
     symmetric = [np.array([-1.0, 1.0] * 150)] * 3  # mean exactly 0
     estimate, (lo, hi) = paired_bootstrap(symmetric)
-    assert estimate == 0.0 and lo < 0 < hi and _order_verdict(lo, hi) == "not resolved"
+    assert estimate == 0.0 and lo < 0 < hi and order_verdict(lo, hi) == "not resolved"
     assert np.isnan(paired_bootstrap([np.zeros(0)])[0])
 
 
@@ -225,7 +227,7 @@ def test_pairing_is_by_crowd_and_seed():
         ]
     broken = paired(shuffled, runs_a, runs_b, "time")
     assert broken.interval[1] - broken.interval[0] > 20 * (same.interval[1] - same.interval[0])
-    assert _order_verdict(*broken.interval) == "not resolved"
+    assert order_verdict(*broken.interval) == "not resolved"
     # seed k meets seed k only; a seed only one method has is left out
     only_a = paired(episodes, {**runs_a, 2: "a"}, runs_b, "time")
     assert only_a == same
@@ -245,7 +247,7 @@ def test_navigation_time_pairs_only_crowds_both_succeeded():
     one = paired(episodes, {0: "a"}, {0: "b"}, "time")
     assert (one.seeds, one.pairs, one.estimate) == (1, 2, 1.5) and "1 seed, 2 pairs" in one.text(2)
     with pytest.raises(ValueError, match="metric="):
-        paired_differences(episodes, {0: "a"}, {0: "b"}, "safety")
+        paired_differences(episodes, {0: "a"}, {0: "b"}, "speed")
 
 
 def _method_episodes(success_by_method, crowds=400, seeds=(0,)):
@@ -281,12 +283,12 @@ def test_a_ranking_over_part_of_the_methods_is_not_resolved():
 
 
 def test_a_verdict_on_one_training_seed_is_marked_and_three_seeds_are_not():
-    from mibe_lab.results.claims import _provisional, _ranking
+    from mibe_lab.results.claims import _ranking
 
-    assert _provisional("holds", 1) == "holds (1 seed)"
-    assert _provisional("does not hold", 1) == "does not hold (1 seed)"
-    assert _provisional("not resolved", 1) == "not resolved"  # nothing decided, nothing to mark
-    assert _provisional("holds", 3) == "holds"
+    assert provisional("holds", 1) == "holds (1 seed)"
+    assert provisional("does not hold", 1) == "does not hold (1 seed)"
+    assert provisional("not resolved", 1) == "not resolved"  # nothing decided, nothing to mark
+    assert provisional("holds", 3) == "holds"
     learned = ("cadrl", "lstm_rl", "sarl", "rgl", "sg_dqn")
     three = _method_episodes({"orca": 0.4, **{m: 0.5 for m in learned}}, seeds=(0, 1, 2))
     three.update(_method_episodes({"mibe": 0.99}, seeds=(0, 1, 2)))
@@ -340,7 +342,7 @@ def test_ablation_gain_is_paired_and_says_how(tmp_path):
     assert "(1 seed, 190 pairs)" in network.claim and "both succeeded" in network.claim
     assert "(3 seeds, 510 pairs)" in action.claim  # 170 crowds both succeeded, seeds 0-2
     # 0.80 against 0.875, on one seed; +Action has three, so its verdict is not marked
-    assert network.verdict == "holds in sign, size differs (ours lower) (1 seed)"
+    assert network.verdict == "holds in sign, smaller than published (1 seed)"
     assert action.verdict == "holds" and action.ours.startswith("0.80 [")
 
 

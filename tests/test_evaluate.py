@@ -3,6 +3,7 @@ import json
 import numpy as np
 import pytest
 
+from mibe_lab.behaviour import COLUMNS, batch_behaviour, summary
 from mibe_lab.cli import main
 from mibe_lab.config import GENERAL_DENSE, ExperimentConfig
 from mibe_lab.evaluate import EpisodeRecords, behaviour, compute_metrics, episode_seeds, run_episodes
@@ -34,31 +35,15 @@ def test_metrics_by_hand():
     assert m["discomfort_frequency"] == pytest.approx(10 / 208)
 
 
-def path(*rows):
-    """Robot states ``(x, y, vx, vy)`` with goal (4, 0)."""
-    return np.array([[x, y, vx, vy, 0.3, 4.0, 0.0, 1.0, 0.0] for x, y, vx, vy in rows])
-
-
-def test_behaviour_by_hand():
-    straight = path((0, 0, 0, 0), (1, 0, 1, 0), (2, 0, 1, 0), (3, 0, 1, 0), (4, 0, 1, 0))
-    # a detour over (2, 1): legs of 1, sqrt(2), sqrt(2) and 1 m, so 2 + 2 sqrt(2) m for 4 m
-    detour = path((0, 0, 0, 0), (1, 0, 0.2, 0), (2, 1, 1, 1), (3, 0, 1, -1), (4, 0, 0.2, 0))
-    rec = EpisodeRecords(
-        seeds=np.arange(2),
-        outcome=np.array(["success", "success"]),
-        time=np.array([1.0, 1.0]),
-        steps=np.array([4, 4]),
-        unsafe_steps=np.zeros(2, int),
-        min_separation=np.ones(2),
-        robot_path=[straight, detour],
-    )
-    b = behaviour(rec)
-    speeds = [1, 1, 1, 1, 0.2, np.sqrt(2), np.sqrt(2), 0.2]
-    assert b["mean_speed"] == pytest.approx(np.mean(speeds))
-    assert b["slow_fraction"] == pytest.approx(2 / 8)
-    assert b["path_ratio"] == pytest.approx((1.0 + (2 + 2 * np.sqrt(2)) / 4) / 2)
-    rec.robot_path = []
-    with pytest.raises(ValueError, match="record=True"):
+def test_behaviour_of_an_evaluation_is_the_summary_of_its_episodes():
+    policy = make_policy("orca", GENERAL_DENSE)
+    rec = run_episodes(policy, GENERAL_DENSE, 6, batch_size=4, record=True)
+    again = batch_behaviour(rec.robot_path, rec.human_path, GENERAL_DENSE.time_step)
+    for key in COLUMNS:  # computed from the same trajectories, batch by batch
+        np.testing.assert_array_equal(rec.behaviour[key], again[key])
+    assert behaviour(rec) == summary(again, rec.steps, rec.outcome == "success")
+    rec.behaviour = None
+    with pytest.raises(ValueError, match="no behaviour columns"):
         behaviour(rec)
 
 

@@ -13,7 +13,7 @@ LAYERS = (
     ("inductive_bias",),
     ("env", "nets"),
     ("policies",),
-    ("rollout",),
+    ("rollout", "behaviour"),
     ("evaluate",),
     ("viz", "train"),
     ("results", "exercises"),

@@ -11,7 +11,7 @@ from mibe_lab.config.registries import KINEMATICS, SCENARIOS, require
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """The simulated scene (CrowdNav-compatible; see design.md "Simulator semantics")."""
+    """The simulated scene (CrowdNav-compatible; ``mibe_lab.sim`` describes its semantics)."""
 
     scenario: str = "general_dense"
     """Scene name, one of ``SCENARIOS``; only used for naming and for the human-placement rules."""

@@ -361,7 +361,7 @@ LINKED: tuple[tuple[tuple[str, str], ...], ...] = (
 """Fields of an ``ExperimentConfig`` that hold one paper constant: d_safe (the simulator's
 discomfort event, eq. 22) and d_huma (eq. 13's influence radius, eq. 5-6's grid radius). Each
 component config keeps its own copy, so that the simulator, the reward and the networks each need
-only their own config (the layers of ``design.md``); the experiment requires the copies to agree,
+only their own config (the floors of ``docs/architecture.md``); the experiment requires the copies to agree,
 and ``apply_overrides`` sets them together."""
 
 

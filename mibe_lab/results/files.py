@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from mibe_lab import settings
+from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
 from mibe_lab.checkpoint import improves
 from mibe_lab.config import LEGACY, METHODS, SCENARIOS
 from mibe_lab.naming import ABLATIONS, SEEDS, checkpoint_path, method_of, run_name, shipped_file
@@ -44,6 +45,8 @@ CSV_FIELDS = (
     "min_separation",
     "discomfort_frequency",
 )
+EPISODE_COLUMNS = ("method", "seed", "outcome", "time", "min_separation", "unsafe_steps", *BEHAVIOUR)
+"""The columns of ``episodes_<scene>.csv`` (a live evaluation adds ``min_margin``)."""
 ABLATION_FIELDS = ("network", "reward", "action")
 BUDGET_FIELDS = ("train_episodes", "env_steps", "updates", "wall_min")
 """How much experience and time each row's checkpoint was trained with (from its shipped log)."""
@@ -234,22 +237,29 @@ def _describes(full: dict[str, Any], row: dict[str, Any]) -> bool:
 
 
 def read_episodes(scene: str, folder: str | Path | None = None) -> dict[str, list[dict[str, Any]]]:
-    """Per-episode outcomes of ``scene`` keyed by row name: ``seed``, ``outcome``, ``time``, ..."""
+    """Per-episode outcomes of ``scene`` keyed by row name.
+
+    Each episode: ``seed``, ``outcome``, ``time``, ``min_separation``, ``min_margin`` (None unless
+    recorded), ``unsafe_steps`` and the behaviour metrics (``mibe_lab.behaviour.COLUMNS``; None
+    where the file predates them).
+    """
     path = Path(folder or results_dir()) / f"episodes_{scene}.csv"
     if not path.exists():
         raise FileNotFoundError(f"no per-episode outcomes {path}; `make reproduce` writes them")
     out: dict[str, list[dict[str, Any]]] = {}
     with path.open() as handle:
         for row in csv.DictReader(handle):
-            out.setdefault(row["method"], []).append(
-                {
-                    "seed": int(row["seed"]),
-                    "outcome": row["outcome"],
-                    "time": float(row["time"]),
-                    "min_separation": float(row["min_separation"]),
-                    "min_margin": float(row["min_margin"]) if row.get("min_margin") else None,
-                }
-            )
+            episode: dict[str, Any] = {
+                "seed": int(row["seed"]),
+                "outcome": row["outcome"],
+                "time": float(row["time"]),
+                "min_separation": float(row["min_separation"]),
+                "min_margin": float(row["min_margin"]) if row.get("min_margin") else None,
+                "unsafe_steps": int(row["unsafe_steps"]) if row.get("unsafe_steps") else None,
+            }
+            for key in BEHAVIOUR:
+                episode[key] = float(row[key]) if row.get(key) else None
+            out.setdefault(row["method"], []).append(episode)
     return out
 
 
@@ -301,9 +311,9 @@ def late_trend(scene: str, name: str, k: int = 5) -> dict[str, Any]:
     """How much checkpoint ``name``'s validation still moved at the end of its run.
 
     From its shipped validation log (the validation crowds only): the mean success rate and
-    navigation time of the last ``k`` validations minus those of the ``k`` before. With 10,000
-    episodes validated every 500 that compares episodes 7,500-10,000 with 5,000-7,000; a run
-    still improving shows a positive success change or a negative time change. Times are means over
+    navigation time of the last ``k`` validations minus those of the ``k`` before; ``before`` and
+    ``last`` name the first and last episode of each window, as the log has them. A run still
+    improving shows a positive success change or a negative time change. Times are means over
     each validation's successes (validations without one are left out of the time means).
 
     Raises:

@@ -41,6 +41,7 @@ from mibe_lab.evaluate import EpisodeRecords, compute_metrics, run_episodes, sav
 from mibe_lab.naming import is_seed_copy, shipped_base
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.shield import Shielded
+from mibe_lab.results.behaviour import write_behaviour_tables
 from mibe_lab.results.claims import claims_markdown
 from mibe_lab.results.files import (
     FIGURE_CASE,
@@ -55,7 +56,13 @@ from mibe_lab.results.files import (
     seed_names,
 )
 from mibe_lab.results.stored import checkpoint_sha, journal, stored_evaluations, with_drawn_paths
-from mibe_lab.results.tables import rewrite_tables, save_figure, write_episodes, write_scene_tables
+from mibe_lab.results.tables import (
+    BEHAVIOUR_SCENES,
+    rewrite_tables,
+    save_figure,
+    write_episodes,
+    write_scene_tables,
+)
 from mibe_lab.viz.trajectories import episode_case, plot_comparison
 
 __all__ = ["BATCH", "Job", "evaluate_job", "plan_jobs", "reproduce", "rewrite_tables", "run_jobs"]
@@ -314,6 +321,8 @@ def reproduce(
         scene_jobs = [j for j in all_jobs if j.scene == scene]
         write_episodes({j.label: results[j][0] for j in scene_jobs}, out / f"episodes_{scene}.csv")
         save_metrics({j.label: results[j][1] for j in scene_jobs}, out / f"metrics_{scene}.json")
+        if scene in BEHAVIOUR_SCENES:
+            write_behaviour_tables(out, scene)
     if fig9:
         fig = plot_comparison(fig9, ncols=2, dt=scenario_config(scenes[0]).time_step, panel_size=5.0)
         fig.suptitle(f"test case {FIGURE_CASE}: without (left) and with (right) the inductive biases")

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
 from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import EpisodeRecords, save_metrics
 from mibe_lab.results.files import Job
@@ -41,8 +42,9 @@ def stored_evaluations(
 
     A job counts when ``metrics_<scene>.json`` has its row with the same number of episodes and the
     ``checkpoint_sha`` of the checkpoint shipped now, and ``episodes_<scene>.csv`` has its episodes.
-    Its records carry what that CSV stores (seed, outcome, time, minimum separation); the metrics
-    are the stored ones. Evaluations are deterministic, so re-running these would rewrite the same
+    Its records carry what that CSV stores (seed, outcome, time, minimum separation, the steps within
+    ``d_safe`` and the behaviour columns; a CSV without them is evaluated again); the metrics are
+    the stored ones. Evaluations are deterministic, so re-running these would rewrite the same
     numbers.
     """
     found: dict[Job, tuple[EpisodeRecords, dict[str, Any]]] = {}
@@ -64,6 +66,7 @@ def stored_evaluations(
                 or len(eps) != episodes
                 or not job.checkpoint.exists()
                 or m.get("checkpoint_sha") != checkpoint_sha(job.checkpoint)
+                or any(not eps[0].get(k) for k in ("unsafe_steps", *BEHAVIOUR))
             ):
                 continue
             time_s = np.array([float(r["time"]) for r in eps])
@@ -72,11 +75,12 @@ def stored_evaluations(
                 outcome=np.array([r["outcome"] for r in eps]),
                 time=time_s,
                 steps=np.round(time_s / dt).astype(np.int64),
-                unsafe_steps=np.full(len(eps), -1, np.int64),  # not stored: the metrics are
+                unsafe_steps=np.array([int(r["unsafe_steps"]) for r in eps], dtype=np.int64),
                 min_separation=np.array([float(r["min_separation"]) for r in eps]),
                 min_margin=np.array([float(r["min_margin"]) for r in eps])
                 if eps[0].get("min_margin")
                 else None,
+                behaviour={k: np.array([float(r[k]) for r in eps]) for k in BEHAVIOUR},
             )
             metrics = {k: tuple(v) if k.endswith("_ci") else v for k, v in m.items()}
             found[job] = (records, metrics)

@@ -18,8 +18,10 @@ import statistics
 from pathlib import Path
 from typing import Any
 
+from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
 from mibe_lab.evaluate import EpisodeRecords, format_table, save_metrics
 from mibe_lab.naming import ABLATIONS
+from mibe_lab.results.behaviour import write_behaviour_tables
 from mibe_lab.results.claims import claims_markdown
 from mibe_lab.results.files import (
     ABLATION_FIELDS,
@@ -28,6 +30,7 @@ from mibe_lab.results.files import (
     BUDGET_FIELDS,
     CSV_FIELDS,
     CUMULATIVE,
+    EPISODE_COLUMNS,
     POOLED_RATES,
     SCENES,
     SEED_FIELDS,
@@ -83,21 +86,29 @@ def stored_outcomes(rec: EpisodeRecords) -> list[tuple[int, str, str]]:
 
 
 def write_episodes(per_episode: dict[str, EpisodeRecords], path: Path) -> None:
-    """Per-episode outcomes (method, seed, outcome, time, min separation) as CSV, atomically.
+    """Per-episode outcomes and behaviour as CSV, atomically (``EPISODE_COLUMNS``).
 
-    Where records carry ``min_margin`` (each episode's nearest tie, from a live evaluation, which
-    ``mibe-lab reproduce --check`` reads), it is written as a sixth column (blank for rows read back
-    from stored results).
+    Each row: method, seed, outcome, time, minimum separation, the steps within ``d_safe``
+    (``unsafe_steps``, what the safety rate's clustered interval needs) and the behaviour metrics
+    (``mibe_lab.behaviour.COLUMNS``, 4 significant digits; blank for records without them). Where
+    records carry ``min_margin`` (each episode's nearest tie, from a live evaluation, which
+    ``mibe-lab reproduce --check`` reads), it is written as a last column.
     """
     margins = any(rec.min_margin is not None for rec in per_episode.values())
     tmp = path.with_suffix(".csv.tmp")
     with tmp.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["method", "seed", "outcome", "time", "min_separation"] + ["min_margin"] * margins)
+        writer.writerow(list(EPISODE_COLUMNS) + ["min_margin"] * margins)
         for method, rec in per_episode.items():
             for i, (key, sep) in enumerate(zip(stored_outcomes(rec), rec.min_separation, strict=True)):
+                unsafe = int(rec.unsafe_steps[i])
+                moved = [""] * len(BEHAVIOUR)
+                if rec.behaviour is not None:
+                    moved = [f"{rec.behaviour[k][i]:.4g}" for k in BEHAVIOUR]
                 margin = "" if rec.min_margin is None else f"{rec.min_margin[i]:.3g}"
-                writer.writerow([method, *key, f"{sep:.6f}"] + [margin] * margins)
+                writer.writerow(
+                    [method, *key, f"{sep:.6f}", "" if unsafe < 0 else unsafe, *moved] + [margin] * margins
+                )
     tmp.replace(path)
 
 
@@ -268,6 +279,10 @@ def save_figure(fig: Any, path: Path) -> None:
     tmp.replace(path)
 
 
+BEHAVIOUR_SCENES = ("general_dense", "dense")
+"""The scenes with behaviour tables (``crowdnav_classic`` is a transfer check)."""
+
+
 def write_scene_tables(
     out: Path, scene: str, metrics: dict[str, dict[str, Any]], episodes: int
 ) -> dict[str, dict[str, dict[str, Any]]]:
@@ -360,5 +375,7 @@ def rewrite_tables(folder: Path, scenes: tuple[str, ...] | None = None) -> None:
             m.update(run_budget(scene, label))
         write_scene_tables(folder, scene, metrics, int(next(iter(metrics.values()))["episodes"]))
         save_metrics(metrics, path)
+        if scene in BEHAVIOUR_SCENES and (folder / f"episodes_{scene}.csv").exists():
+            write_behaviour_tables(folder, scene)
     if "general_dense" in scenes:
         (folder / "claims.md").write_text(claims_markdown(folder) + "\n")

@@ -168,3 +168,31 @@ def ablation_explorer(
 
 
 __all__ = ["ABLATIONS", "ablation_explorer", "ablation_view", "plot_metric_bars"]
+
+
+def plot_speed_profiles(profiles: dict[str, np.ndarray], title: str = "") -> Figure:
+    """Mean speed along the route, one line per policy (``profiles``: label -> ``(episodes, bins)``).
+
+    Each line is the mean over episodes of ``mibe_lab.behaviour.speed_profile``, with the band of
+    plus or minus one standard error.
+    """
+    fig = Figure(figsize=(6.4, 3.4))
+    ax = fig.add_subplot()
+    for label, rows in profiles.items():
+        rows = np.asarray(rows, dtype=float)
+        bins = rows.shape[1]
+        x = (np.arange(bins) + 0.5) / bins
+        mean = np.nanmean(rows, axis=0)
+        err = np.nanstd(rows, axis=0, ddof=1) / np.sqrt(np.sum(np.isfinite(rows), axis=0))
+        ax.plot(x, mean, marker="o", label=label)
+        ax.fill_between(x, mean - err, mean + err, alpha=0.2)
+    ax.set_xlabel("share of the route covered")
+    ax.set_ylabel("mean speed (m/s)")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower center", fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return fig
