@@ -17,15 +17,16 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 from collections import defaultdict
 
 import numpy as np
 import torch
 
+from mibe_lab.cli.bench import CPUS, call_times, check_cpu, cpu_report, mid_episode_states, use_cpu
 from mibe_lab.config import PlanConfig, RewardConfig, scenario_config
 from mibe_lab.policies.learned import QPlanningPolicy
-from mibe_lab.sim.crowd import CrowdSim
 
 
 def _networks() -> tuple[torch.nn.Module, torch.nn.Module, str]:
@@ -70,29 +71,6 @@ class _StandInPredictor(torch.nn.Module):
         return nxt
 
 
-def _states(batch: int, humans: int) -> tuple[np.ndarray, np.ndarray]:
-    """Mid-episode states: a few simulator steps of a robot walking to its goal."""
-    scene = "general_dense" if humans == 5 else "dense"
-    sim = CrowdSim(scenario_config(scene), batch)
-    sim.reset(np.arange(batch))
-    for _ in range(8):
-        to_goal = sim.robot[:, 5:7] - sim.robot[:, :2]
-        sim.step(0.5 * to_goal / np.linalg.norm(to_goal, axis=-1, keepdims=True))
-    return sim.robot.copy(), sim.humans.copy()
-
-
-def _times(fn, repeats: int) -> np.ndarray:
-    """Per-call wall times in ms (after three warm-up calls)."""
-    for _ in range(3):
-        fn()
-    out = np.empty(repeats)
-    for i in range(repeats):
-        start = time.perf_counter()
-        fn()
-        out[i] = (time.perf_counter() - start) * 1e3
-    return out
-
-
 def _policy(net, predictor, config, depth: int, width: int = 2) -> QPlanningPolicy:
     return QPlanningPolicy(
         net, predictor, config, RewardConfig(), PlanConfig(width=width, depth=depth), gamma=0.9
@@ -115,7 +93,7 @@ def _breakdown(policy: QPlanningPolicy, robot, humans, repeats: int) -> dict[str
     policy.q_fn = timed("Q network (incl. featurize)", policy.q_fn)
     policy.predictor = timed("state predictor", policy.predictor)
     policy.reward_fn = timed("reward + events", policy.reward_fn)
-    total = _times(lambda: policy.act(robot, humans), repeats).sum()
+    total = call_times(lambda: policy.act(robot, humans), repeats).sum()
     spent = {k: v * repeats / (repeats + 3) for k, v in spent.items()}  # drop the warm-up share
     spent["tree search + policy bookkeeping"] = total - sum(spent.values())
     return {k: v / repeats for k, v in spent.items()}
@@ -125,7 +103,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--humans", type=int, default=5, choices=(5, 10))
     parser.add_argument("--repeats", type=int, default=200)
+    parser.add_argument("--cpu", choices=tuple(CPUS), default="native", help="act as this CPU")
     args = parser.parse_args()
+    use_cpu(args.cpu, [__file__, *sys.argv[1:]])
+    check_cpu(args.cpu)
+    print(cpu_report())
     torch.set_num_threads(1)
     net, predictor, what = _networks()
     config = scenario_config("general_dense" if args.humans == 5 else "dense")
@@ -135,9 +117,9 @@ def main() -> None:
         "the median: compare the minimum)"
     )
 
-    robot, humans = _states(1, args.humans)
+    robot, humans = mid_episode_states(1, args.humans)
     policy = _policy(net, predictor, config, depth=5)
-    t = _times(lambda: policy.act(robot, humans), args.repeats)
+    t = call_times(lambda: policy.act(robot, humans), args.repeats)
     print(
         f"\nbatch 1, w=2, d=5: median {np.median(t):.2f} ms, min {t.min():.2f} ms, "
         f"p90 {np.percentile(t, 90):.2f} ms per decision (target <= 10 ms)"
@@ -145,9 +127,9 @@ def main() -> None:
     for name, ms in _breakdown(_policy(net, predictor, config, depth=5), robot, humans, args.repeats).items():
         print(f"  {name:34s} {ms:6.2f} ms")
 
-    robot16, humans16 = _states(16, args.humans)
+    robot16, humans16 = mid_episode_states(16, args.humans)
     policy = _policy(net, predictor, config, depth=5)
-    t16 = _times(lambda: policy.act(robot16, humans16), max(args.repeats // 4, 10))
+    t16 = call_times(lambda: policy.act(robot16, humans16), max(args.repeats // 4, 10))
     print(
         f"\nbatch 16, w=2, d=5: median {np.median(t16):.2f} ms per call = "
         f"{16 / np.median(t16) * 1e3:,.0f} decisions/s (best {16 / t16.min() * 1e3:,.0f}/s; "
@@ -157,7 +139,7 @@ def main() -> None:
     print("\nbatch 1, w=2:  depth | median ms | min ms | p90 ms")
     for depth in range(1, 6):
         policy = _policy(net, predictor, config, depth=depth)
-        t = _times(lambda policy=policy: policy.act(robot, humans), args.repeats)
+        t = call_times(lambda policy=policy: policy.act(robot, humans), args.repeats)
         print(
             f"               {depth:5d} | {np.median(t):9.2f} | {t.min():6.2f} | {np.percentile(t, 90):6.2f}"
         )

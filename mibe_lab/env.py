@@ -23,7 +23,7 @@ from gymnasium.vector.utils import batch_space
 
 from mibe_lab.config import EnvConfig, RewardConfig
 from mibe_lab.inductive_bias.rewards import reward as reward_fn
-from mibe_lab.sim.actions import NUM_ACTIONS, action_velocities
+from mibe_lab.sim.actions import NUM_ACTIONS, action_velocities, holonomic_action
 from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.sim.events import StepEvents
 from mibe_lab.state import HUMAN_DIM, ROBOT_DIM
@@ -56,11 +56,16 @@ class _BatchStepper:
         self.config, self.reward_config = config, reward_config
         self.sim = CrowdSim(config, batch)
 
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, StepEvents]:
+    def step(self, actions: np.ndarray | int) -> tuple[np.ndarray, StepEvents]:
+        """One step; ``actions`` is ``(B,)`` indices, or one checked ``int`` at batch 1."""
         c = self.config
         # CrowdSim.step puts its results in new arrays, so these stay the states before the step
         before_robot, before_humans = self.sim.robot, self.sim.humans
-        velocity, theta = action_velocities(np.asarray(actions), self.sim.robot[:, 8], c.v_pref, c.kinematics)
+        if type(actions) is int and c.kinematics == "holonomic":
+            velocity, theta = holonomic_action(actions, self.sim.robot[:, 8], c.v_pref)
+        else:
+            theta_now = self.sim.robot[:, 8]
+            velocity, theta = action_velocities(np.asarray(actions), theta_now, c.v_pref, c.kinematics)
         events = self.sim.step(velocity, theta)
         rewards = reward_fn(
             self.reward_config,
@@ -107,8 +112,15 @@ class CrowdNavEnv(gym.Env):
             raise RuntimeError("step() called after the episode ended; call reset() first")
         if not (type(action) is int and 0 <= action < NUM_ACTIONS) and not self.action_space.contains(action):
             raise ValueError(f"action={action!r}; allowed: integers in [0, {NUM_ACTIONS})")
-        rewards, events = self._stepper.step(np.array([int(action)]))
-        info = {k: v[0].item() for k, v in _infos(events, self.sim).items()}
+        rewards, events = self._stepper.step(int(action))
+        info = {
+            "collision": bool(events.collision[0]),
+            "success": bool(events.success[0]),
+            "timeout": bool(events.timeout[0]),
+            "discomfort": bool(events.discomfort[0]),
+            "min_separation": float(events.min_separation[0]),
+            "time": float(self.sim.steps[0]) * self.config.time_step,  # the value of sim.time[0]
+        }
         terminated = bool(events.collision[0] or events.success[0])
         return self._obs(), float(rewards[0]), terminated, bool(events.timeout[0]), info
 

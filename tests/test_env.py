@@ -73,3 +73,24 @@ def test_vector_env_bad_input():
     venv.reset(seed=0)
     with pytest.raises(ValueError, match="expected \\(2,\\)"):
         venv.step(np.zeros(3, dtype=int))
+
+
+@pytest.mark.parametrize("config", [GENERAL_DENSE, DENSE])
+def test_the_single_env_steps_as_the_vector_env_does(config):
+    """Regression for the batch-1 fast path: same states, rewards and infos as one vector slot."""
+    single = CrowdNavEnv(config)
+    vector = CrowdNavVectorEnv(1, config)
+    _, info = single.reset(seed=3)
+    vector.sim.reset([info["episode_seed"]])
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        action = int(rng.integers(81))
+        obs, reward, terminated, truncated, info = single.step(action)
+        v_obs, v_reward, v_terminated, v_truncated, v_info = vector.step(np.array([action]))
+        np.testing.assert_array_equal(obs["robot"], v_obs["robot"][0])
+        np.testing.assert_array_equal(obs["humans"], v_obs["humans"][0])
+        assert reward == v_reward[0] and type(reward) is float
+        assert (terminated, truncated) == (bool(v_terminated[0]), bool(v_truncated[0]))
+        assert info == {k: v[0].item() for k, v in v_info.items()}
+        if terminated or truncated:
+            break

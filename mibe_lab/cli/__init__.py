@@ -196,7 +196,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_backend(rt, "run")
     rt.set_defaults(func=commands.retrain_command)
 
-    bn = sub.add_parser("bench", help="simulator throughput benchmark")
+    bn = sub.add_parser("bench", help="this machine's speed beside CrowdNav's and the targets")
+    bn.add_argument("--cpu", choices=("native", "avx2"), default="native", help="act as this CPU")
+    bn.add_argument("--quick", action="store_true", help="shorter timings (noisier)")
     bn.set_defaults(func=commands.bench_command)
     return parser
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from mibe_lab import settings
 from mibe_lab.checkpoint import checkpoint_config, load_checkpoint
+from mibe_lab.cli import bench
 from mibe_lab.config import SCENARIOS, ShieldConfig, scenario_config
 from mibe_lab.evaluate import compute_metrics, format_table, run_episodes, save_metrics
 from mibe_lab.policies import METHODS, make_policy
@@ -209,12 +210,5 @@ def store_paths_with_shipped_results(out: Path, scenes: tuple[str, ...]) -> None
 
 
 def bench_command(args: argparse.Namespace) -> int:
-    """``mibe-lab bench``: the simulator throughput benchmark."""
-    import runpy
-
-    script = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_sim.py"
-    if not script.exists():
-        print(f"benchmark script not found at {script}", file=sys.stderr)
-        return 2
-    runpy.run_path(str(script), run_name="__main__")
-    return 0
+    """``mibe-lab bench``: this machine's speed beside CrowdNav's and the targets (``cli.bench``)."""
+    return bench.main(["--cpu", args.cpu, *(["--quick"] if args.quick else [])])

@@ -265,6 +265,8 @@ def direction_term(config: RewardConfig, robot: Any, humans: Any, next_robot: An
     """``direction_reward`` without its input checks, for states the caller has checked."""
     xp = array_module(robot)
     force = field(config, robot, humans, mask)
+    if config.direction_form == "heading" and compiled(force, next_robot):  # fused_reward's docstring
+        return fused_reward.heading_penalty(force, next_robot, config.zeta, MIN_SPEED**2, FORCE_EPS**2)
     defined = (force**2).sum(-1) > FORCE_EPS**2
     if config.direction_form == "progress":
         return xp.where(defined, progress_term(config, force, next_robot, defined), 0.0)

@@ -10,10 +10,15 @@ over the humans of a ``(B, N, 2)`` array a running sum), so the results are bit-
 * ``position_terms``: the goal, collision and safety terms of every reward kind
   (``rewards.goal_reward``, ``collision_reward``, ``safety_reward`` and the baselines' branches).
 
-The trigonometry of eq. 17 (``atan2``, ``sin``, ``cos``) stays in NumPy: NumPy may evaluate it with
-SIMD routines that differ from the C library's in the last bit. ``tests/inductive_bias/
-test_fused_reward.py`` checks both kernels against the readable functions on random states, so those
-stay the definition and this file is only the fast route.
+* ``heading_penalty``: eq. 17 from that force, ``apf.direction_term``'s heading form.
+
+``heading_penalty``'s trigonometry (``atan2``, ``sin``, ``cos``) is the C library's. NumPy's float64
+``sin`` and ``cos`` are too, and so is its ``arctan2`` on CPUs without AVX-512; there the kernel is
+bit-identical to the NumPy functions. With AVX-512 NumPy's ``arctan2`` is a SIMD routine that
+differs in the last bit on some arguments, and the kernel's penalty differs from NumPy's by at most
+a few units in its last place: the env's reward is then the same on every CPU, which NumPy's was
+not. ``tests/inductive_bias/test_fused_reward.py`` checks the kernels against the readable
+functions on random states, so those stay the definition and this file is only the fast route.
 """
 
 from __future__ import annotations
@@ -176,3 +181,27 @@ def position_terms(
                 close[i] = separation[b, i] - d_safe if separation[b, i] < d_safe else 0.0
             safety[b] = factor * _pairwise_sum(close)
     return goal, hit, safety
+
+
+@njit(cache=True)
+def heading_penalty(force, next_robot, zeta, min_speed_sq, force_eps_sq):
+    """Eq. 17 from the resultant force ``(B, 2)``: ``-zeta |theta_resu - theta_0| / pi``, ``(B,)``.
+
+    The operations of ``apf.direction_term`` (heading form) in their order: ``theta_0`` is the
+    velocity's direction, or the heading ``next_robot[:, 8]`` when the squared speed is at most
+    ``min_speed_sq``; the gap is wrapped as ``|atan2(sin, cos)|``, clipped at pi; 0 where the squared
+    force is at most ``force_eps_sq``.
+    """
+    n_b = force.shape[0]
+    out = np.empty(n_b)
+    for b in range(n_b):
+        fx, fy = force[b, 0], force[b, 1]
+        if not fx * fx + fy * fy > force_eps_sq:
+            out[b] = 0.0
+            continue
+        vx, vy = next_robot[b, 2], next_robot[b, 3]
+        theta_0 = math.atan2(vy, vx) if vx * vx + vy * vy > min_speed_sq else next_robot[b, 8]
+        gap = math.atan2(fy, fx) - theta_0
+        wrapped = abs(math.atan2(math.sin(gap), math.cos(gap)))
+        out[b] = 0.0 - zeta * min(max(wrapped / math.pi, 0.0), 1.0)
+    return out

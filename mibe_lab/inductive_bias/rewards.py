@@ -44,6 +44,7 @@ How eq. 18-23 are read (each choice is tested in ``tests/inductive_bias/test_rew
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -256,8 +257,9 @@ def reward(
     return terms["total"]
 
 
-def _compiled_position_terms(config: RewardConfig, robot: Any, events: StepEvents, dt: float) -> tuple:
-    """``(goal, collision, safety)`` from ``fused_reward.position_terms``, float64 NumPy states."""
+@lru_cache(maxsize=64)
+def _position_constants(config: RewardConfig, dt: float) -> np.ndarray:
+    """``fused_reward.position_terms``' constants of one reward kind, read-only (built once)."""
     c = config
     if c.kind == "crowdnav":
         constants = (c.crowdnav_success, c.crowdnav_collision, c.d_safe, c.crowdnav_discomfort_factor * dt)
@@ -265,8 +267,15 @@ def _compiled_position_terms(config: RewardConfig, robot: Any, events: StepEvent
         constants = (c.sg_progress, c.sg_success, c.sg_collision, c.d_safe, c.sg_discomfort_factor)
     else:
         constants = (c.vartheta, c.varsigma, c.tau, c.d_safe, float(c.collision_terms == "literal"))
+    out = np.array(constants, dtype=np.float64)
+    out.flags.writeable = False
+    return out
+
+
+def _compiled_position_terms(config: RewardConfig, robot: Any, events: StepEvents, dt: float) -> tuple:
+    """``(goal, collision, safety)`` from ``fused_reward.position_terms``, float64 NumPy states."""
     return fused_reward.position_terms(
-        fused_reward.KIND_CODES[c.kind],
+        fused_reward.KIND_CODES[config.kind],
         robot,
         events.separation,
         np.asarray(events.min_separation, dtype=np.float64),
@@ -274,7 +283,7 @@ def _compiled_position_terms(config: RewardConfig, robot: Any, events: StepEvent
         np.asarray(events.collision, dtype=bool),
         np.asarray(events.success, dtype=bool),
         np.asarray(events.timeout, dtype=bool),
-        np.array(constants, dtype=np.float64),
+        _position_constants(config, float(dt)),
     )
 
 

@@ -122,7 +122,7 @@ def _blend(q: Tensor, target: Tensor, d: int, blend: str) -> Tensor:
     return 0.5 * (q + target)
 
 
-@torch.no_grad()
+@torch.inference_mode()
 def plan(
     q_fn: QFn,
     predictor: Predictor,

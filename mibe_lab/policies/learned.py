@@ -127,7 +127,7 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
         """No per-episode memory."""
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def lookahead_values(self, robot: np.ndarray, humans: np.ndarray) -> torch.Tensor:
         """``r + gamma_bar * V(s')`` of every world-frame action, ``(B, 81)`` (terminal: ``r``)."""
         check_state(robot, humans)
@@ -325,7 +325,7 @@ class QPlanningPolicy(_EpsilonGreedy):
                     past_h.reshape(b * k, *past_h.shape[2:]), dtype=torch.float32, device=self.device
                 ),
             )
-            with torch.no_grad():
+            with torch.inference_mode():
                 hidden = self.net.memory_after(
                     f.robot.reshape(b, k, -1), f.humans.reshape(b, k, *f.humans.shape[1:])
                 )

@@ -13,8 +13,7 @@ import numpy as np
 
 from mibe_lab.config import EnvConfig
 from mibe_lab.policies.base import on_live_rows
-from mibe_lab.sim.crowd import preferred_velocity
-from mibe_lab.sim.orca import orca_velocities_unchecked
+from mibe_lab.sim.orca import BAD_HUMAN, BAD_RADIUS, BAD_ROBOT, kernel_constants, robot_orca
 from mibe_lab.state import check_state
 
 
@@ -28,6 +27,7 @@ class OrcaPolicy:
             raise ValueError(f"safety_space={safety_space!r}; must be >= 0")
         self.config = config
         self.safety_space = safety_space
+        self._constants: dict[int, tuple] = {}  # ORCA's float32 constants per crowd size
 
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
         """ORCA keeps no memory between steps."""
@@ -38,33 +38,32 @@ class OrcaPolicy:
 
     def _act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
         check_state(robot, humans)
-        for name, state in (("robot", robot), ("human", humans)):
-            if not np.isfinite(state).all():
-                raise ValueError(f"{name} state holds a non-finite value; states must be finite")
-        if (robot[:, 4] <= 0).any() or (humans[..., 4] <= 0).any():
+        c = self.config
+        constants = self._constants.get(humans.shape[1])
+        if constants is None:
+            constants = kernel_constants(
+                c.orca_neighbor_dist,
+                c.orca_max_neighbors,
+                c.orca_time_horizon,
+                c.time_step,
+                humans.shape[1] + 1,
+            )
+            self._constants[humans.shape[1]] = constants
+        out = np.empty((robot.shape[0], 2))
+        bad = robot_orca(
+            np.ascontiguousarray(robot, dtype=float),
+            np.ascontiguousarray(humans, dtype=float),
+            c.orca_radius_padding + self.safety_space,
+            c.v_pref,
+            *constants,
+            out,
+        )
+        if bad in (BAD_ROBOT, BAD_HUMAN):
+            name = "robot" if bad == BAD_ROBOT else "human"
+            raise ValueError(f"{name} state holds a non-finite value; states must be finite")
+        if bad == BAD_RADIUS:
             raise ValueError(
                 f"radii must be > 0 (robot {robot[:, 4].min()!r}, humans "
                 f"{humans[..., 4].min() if humans.size else None!r})"
             )
-        c = self.config
-        pad = c.orca_radius_padding + self.safety_space
-        positions = np.concatenate([robot[:, None, :2], humans[..., :2]], 1)
-        velocities = np.concatenate([robot[:, None, 2:4], humans[..., 2:4]], 1)
-        pref = np.zeros_like(positions)  # the robot cannot know the humans' goals
-        pref[:, 0] = preferred_velocity(robot[:, :2], robot[:, 5:7], c.v_pref)
-        radii = np.concatenate([robot[:, None, 4], humans[..., 4]], 1) + pad
-        max_speeds = np.concatenate([robot[:, None, 7], np.full(humans.shape[:2], c.v_pref)], 1)
-        # the state was checked above and every array here is built from it: skip ORCA's own checks
-        new = orca_velocities_unchecked(
-            positions,
-            velocities,
-            pref,
-            radii,
-            max_speeds,
-            neighbor_dist=c.orca_neighbor_dist,
-            max_neighbors=c.orca_max_neighbors,
-            time_horizon=c.orca_time_horizon,
-            dt=c.time_step,
-            agents=1,
-        )  # the robot alone: the humans' are not used
-        return np.asarray(new[:, 0], dtype=float)
+        return out

@@ -155,6 +155,17 @@ def action_velocities(
     return _velocities(actions, np.asarray(theta), None, None, v_pref, kinematics)
 
 
+def holonomic_action(action: int, theta: np.ndarray, v_pref: float) -> tuple[np.ndarray, np.ndarray]:
+    """``action_velocities`` of one holonomic world-frame action at batch 1, for a checked ``action``.
+
+    The same two arrays, ``(1, 2)`` and ``(1,)``, as ``action_velocities(np.array([action]), theta,
+    v_pref)`` (read-only views of the action table), without the array checks and lookups that
+    dominate a single env step.
+    """
+    velocity, heading = _world_holonomic(float(v_pref))
+    return velocity[action : action + 1], (heading[action : action + 1] if action > 0 else theta)
+
+
 @lru_cache(maxsize=16)
 def _world_holonomic(v_pref: float) -> tuple[np.ndarray, np.ndarray]:
     """``_velocities`` of all 81 world-frame holonomic actions, read-only.

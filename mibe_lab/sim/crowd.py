@@ -160,7 +160,7 @@ class CrowdSim:
         keep the states before it (the env and the rollout rely on this instead of copying).
         """
         velocity = np.asarray(robot_velocity, dtype=float)
-        if velocity.shape != (self.batch_size, 2) or not np.isfinite(velocity).all():
+        if velocity.shape != (self.batch_size, 2):
             raise ValueError(
                 f"robot_velocity must be finite with shape ({self.batch_size}, 2); got shape {velocity.shape}"
             )
@@ -171,7 +171,7 @@ class CrowdSim:
         separation, human_goal_dist = np.empty((b, n)), np.empty((b, n))
         min_sep, goal_dist = np.empty(b), np.empty(b)
         flags, reached = np.empty((4, b), dtype=bool), np.empty((b, n), dtype=bool)
-        advance(
+        n_reached = advance(
             self.robot,
             self.humans,
             self.human_goals,
@@ -193,6 +193,10 @@ class CrowdSim:
             flags,
             reached,
         )
+        if n_reached < 0:  # nothing has changed yet
+            raise ValueError(
+                f"robot_velocity must be finite with shape ({self.batch_size}, 2); got a non-finite value"
+            )
         if robot_theta is None:
             moving = (velocity**2).sum(-1) > 0
             heading = atan2(velocity[:, 1], velocity[:, 0])
@@ -202,7 +206,7 @@ class CrowdSim:
         collision, success, timeout, discomfort = flags
         self.robot, self.humans = next_robot, next_humans
         self.steps += live
-        if reached.any():
+        if n_reached:
             self._update_goals(reached)
         events = StepEvents(collision, success, timeout, discomfort, separation, min_sep, goal_dist)
         self.done |= events.done

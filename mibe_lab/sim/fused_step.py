@@ -115,8 +115,16 @@ def advance(
         flags: output ``(4, B)`` bool: collision, success, timeout and discomfort, as
             ``CrowdSim.step`` defines them (all False for finished episodes).
         reached: output ``(B, N)`` bool, humans of live episodes within their radius of their goal.
+
+    Returns:
+        How many humans reached their goal (``reached.sum()``), or -1 without computing anything
+        when ``velocity`` holds a non-finite value (the caller raises).
     """
     n_b, n_h = humans.shape[0], humans.shape[1]
+    for b in range(n_b):
+        if not (math.isfinite(velocity[b, 0]) and math.isfinite(velocity[b, 1])):
+            return -1
+    n_reached = 0
     f32 = np.float32
     pos = np.empty((n_b, n_h, 2), f32)
     vel = np.empty((n_b, n_h, 2), f32)
@@ -169,9 +177,11 @@ def advance(
             qx, qy = hx1 - goals[b, i, 0], hy1 - goals[b, i, 1]
             human_goal_distance[b, i] = math.sqrt(qx * qx + qy * qy)
             reached[b, i] = human_goal_distance[b, i] < humans[b, i, 4]
+            n_reached += reached[b, i]
         min_separation[b] = smallest
         collision = smallest < 0
         success = goal_distance[b] < robot[b, 4] and not collision
         flags[0, b], flags[1, b] = collision, success
         flags[2, b] = steps[b] + 1 >= max_steps and not collision and not success
         flags[3, b] = smallest < d_safe and not collision
+    return n_reached

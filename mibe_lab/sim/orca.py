@@ -366,7 +366,7 @@ def orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt,
 
     Float32 C-contiguous ``pos, vel, pref`` ``(B, N, 2)``, ``rad, vmax`` ``(B, N)``, bool ``mask``
     ``(B, N)``; the float32 constants ``range_sq0 = neighbor_dist**2``, ``inv_th = 1 / time_horizon``,
-    ``inv_dt = 1 / dt`` and ``cap = min(max_neighbors, N - 1)`` as ``_kernel_constants`` makes them.
+    ``inv_dt = 1 / dt`` and ``cap = min(max_neighbors, N - 1)`` as ``kernel_constants`` makes them.
     ``used_lp3`` marks the agents whose linear program was infeasible (linearProgram3 decided).
     """
     n_b, n_a = mask.shape
@@ -426,6 +426,68 @@ def orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq0, cap, inv_th, inv_dt,
             out[b, i, 1] = ry
 
 
+BAD_NONE, BAD_ROBOT, BAD_HUMAN, BAD_RADIUS = 0, 1, 2, 3
+"""``robot_orca``'s return codes: all valid; a non-finite robot or human value; a radius <= 0."""
+
+
+@njit(cache=True)
+def robot_orca(robot, humans, pad, v_pref, range_sq, cap, inv_th, inv_dt, out):
+    """The ORCA robot's velocities into ``out`` ``(B, 2)``; returns a ``BAD_*`` code (0: all valid).
+
+    ``policies.orca.OrcaPolicy``'s decision in one compiled call (here, beside ``orca_kernel``, so
+    that numba's cache of it is renewed whenever this file changes). It checks the state
+    (finite, radii > 0), packs robot-first float32 scenes (robot preferred velocity towards its goal
+    capped at ``v_pref``, as ``sim.crowd.preferred_velocity``; humans' 0, since the robot cannot know
+    their goals), and runs ``orca_kernel`` for agent 0 only. ``robot`` is ``(B, 9)`` and ``humans``
+    ``(B, N, 5)`` in ``mibe_lab.state``'s layout; the float64 arithmetic before each float32 cast is
+    ``preferred_velocity``'s and the padding's, in their order, so the velocities are bit-identical
+    to ``orca_velocities`` on the same scene (``tests/policies/test_orca_policy.py``).
+    """
+    n_b, n_h = humans.shape[0], humans.shape[1]
+    for b in range(n_b):
+        for k in range(robot.shape[1]):
+            if not np.isfinite(robot[b, k]):
+                return BAD_ROBOT
+        for j in range(n_h):
+            for k in range(humans.shape[2]):
+                if not np.isfinite(humans[b, j, k]):
+                    return BAD_HUMAN
+    for b in range(n_b):
+        if robot[b, 4] <= 0:
+            return BAD_RADIUS
+        for j in range(n_h):
+            if humans[b, j, 4] <= 0:
+                return BAD_RADIUS
+    n_a = n_h + 1
+    pos = np.empty((n_b, n_a, 2), np.float32)
+    vel = np.empty((n_b, n_a, 2), np.float32)
+    pref = np.zeros((n_b, n_a, 2), np.float32)
+    rad = np.empty((n_b, n_a), np.float32)
+    vmax = np.empty((n_b, n_a), np.float32)
+    mask = np.ones((n_b, n_a), np.bool_)
+    v_pref32 = np.float32(v_pref)
+    for b in range(n_b):
+        pos[b, 0, 0], pos[b, 0, 1] = robot[b, 0], robot[b, 1]
+        vel[b, 0, 0], vel[b, 0, 1] = robot[b, 2], robot[b, 3]
+        dx, dy = robot[b, 5] - robot[b, 0], robot[b, 6] - robot[b, 1]
+        dist = np.sqrt(dx * dx + dy * dy)
+        scale = robot[b, 7] / max(dist, 1e-12) if dist > robot[b, 7] else 1.0
+        pref[b, 0, 0], pref[b, 0, 1] = dx * scale, dy * scale
+        rad[b, 0] = robot[b, 4] + pad
+        vmax[b, 0] = robot[b, 7]
+        for j in range(n_h):
+            pos[b, j + 1, 0], pos[b, j + 1, 1] = humans[b, j, 0], humans[b, j, 1]
+            vel[b, j + 1, 0], vel[b, j + 1, 1] = humans[b, j, 2], humans[b, j, 3]
+            rad[b, j + 1] = humans[b, j, 4] + pad
+            vmax[b, j + 1] = v_pref32
+    new = np.empty((n_b, n_a, 2), np.float32)
+    used = np.empty((n_b, n_a), np.bool_)
+    orca_kernel(pos, vel, pref, rad, vmax, mask, range_sq, cap, inv_th, inv_dt, new, used, 1)
+    for b in range(n_b):
+        out[b, 0], out[b, 1] = new[b, 0, 0], new[b, 0, 1]
+    return BAD_NONE
+
+
 _F32_ROUNDS_TO_INF = 2.0**128 - 2.0**103  # float32(x) is inf from here on (FLT_MAX + half an ulp)
 
 
@@ -442,7 +504,7 @@ def _as_scalar(name, value, allow_zero):
     return x
 
 
-def _kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents):
+def kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents):
     """The kernel's float32 constants ``(range_sq, cap, inv_th, inv_dt)``, unchecked.
 
     ``range_sq`` and the inverses are RVO2's ``neighborDist_ * neighborDist_``,
@@ -455,7 +517,7 @@ def _kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents
 
 
 def _constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents):
-    """:func:`_kernel_constants` after checking the parameters (ValueError naming the bad one)."""
+    """:func:`kernel_constants` after checking the parameters (ValueError naming the bad one)."""
     _as_scalar("neighbor_dist", neighbor_dist, allow_zero=True)
     _as_scalar("time_horizon", time_horizon, allow_zero=False)
     _as_scalar("dt", dt, allow_zero=False)
@@ -465,7 +527,7 @@ def _constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents):
         or max_neighbors < 0
     ):
         raise ValueError(f"max_neighbors must be an integer >= 0; got {max_neighbors!r}")
-    return _kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents)
+    return kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, num_agents)
 
 
 def _validate(positions, velocities, pref_velocities, radii, max_speeds, mask):
@@ -570,7 +632,7 @@ def orca_velocities_unchecked(
     f32 = np.float32
     pos = np.ascontiguousarray(positions, f32)
     m = np.ones(pos.shape[:2], np.bool_) if mask is None else np.ascontiguousarray(mask, np.bool_)
-    constants = _kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, m.shape[1])
+    constants = kernel_constants(neighbor_dist, max_neighbors, time_horizon, dt, m.shape[1])
     out, _ = _run(
         pos,
         np.ascontiguousarray(velocities, f32),

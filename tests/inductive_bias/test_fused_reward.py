@@ -1,4 +1,9 @@
-"""The compiled reward kernels must give exactly the numbers of the readable NumPy functions."""
+"""The compiled reward kernels must give the numbers of the readable NumPy functions.
+
+Exactly, except eq. 17's trigonometry where NumPy's ``arctan2`` is not the C library's (AVX-512
+SIMD): there within ``TRIG_ATOL`` (``fused_reward``'s docstring)."""
+
+import math
 
 import numpy as np
 import pytest
@@ -11,6 +16,20 @@ from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.sim.events import step_events
 
 KINDS = ("mibe", "mibe_position", "crowdnav", "sg_dqn")
+_PROBE = np.random.default_rng(0).normal(size=(2, 20000))
+NUMPY_ATAN2_IS_LIBM = bool((np.arctan2(*_PROBE) == np.array([math.atan2(y, x) for y, x in _PROBE.T])).all())
+"""Whether this CPU's NumPy runs the C library's float64 ``arctan2`` (every CPU without AVX-512)."""
+TRIG_ATOL = 1e-15
+"""A few units in the last place of a penalty of at most ``zeta`` (<= 1)."""
+
+
+def assert_term(fast, slow, term):
+    """Bit-identical, or within ``TRIG_ATOL`` for the terms eq. 17's angles enter, where NumPy's
+    ``arctan2`` is a SIMD routine."""
+    if term in ("direction", "total") and not NUMPY_ATAN2_IS_LIBM:
+        np.testing.assert_allclose(fast, slow, rtol=0, atol=TRIG_ATOL, err_msg=term)
+    else:
+        np.testing.assert_array_equal(fast, slow, err_msg=term)
 
 
 def reference(monkeypatch):
@@ -67,7 +86,7 @@ def test_terms_are_bit_identical_to_the_reference(monkeypatch, kind, apf_distanc
         step = random_step(rng, batch=7, humans=humans, spread=[0.5, 2.0, 6.0][trial % 3])
         fast, slow = both(monkeypatch, config, *step)
         for term in rewards.TERMS:
-            np.testing.assert_array_equal(fast[term], slow[term], err_msg=term)
+            assert_term(fast[term], slow[term], term)
             assert fast[term].dtype == np.float64
 
 
@@ -92,7 +111,7 @@ def test_any_scene_is_bit_identical(seed, batch, humans, spread, kind):
     finally:
         apf.compiled, rewards.compiled = original
     for term in rewards.TERMS:
-        np.testing.assert_array_equal(fast[term], slow[term], err_msg=term)
+        assert_term(fast[term], slow[term], term)
 
 
 def test_explicit_mask_and_resultant_force_match(monkeypatch):
@@ -100,7 +119,7 @@ def test_explicit_mask_and_resultant_force_match(monkeypatch):
     robot, people, next_robot, next_humans, events = random_step(rng, 9, 10, 2.0)
     mask = rng.random((9, 10)) < 0.5
     fast, slow = both(monkeypatch, RewardConfig(), robot, people, next_robot, next_humans, events, mask=mask)
-    np.testing.assert_array_equal(fast["direction"], slow["direction"])
+    assert_term(fast["direction"], slow["direction"], "direction")
     config = RewardConfig()
     force = fused_reward.resultant_force(
         robot, people, mask, config.phi, config.d_huma, config.delta, False, apf._TINY, apf.CONTACT_EPS
@@ -122,7 +141,7 @@ def test_simulated_episodes_are_bit_identical(monkeypatch, env_config):
         live = ~sim.done | events.done
         for kind in KINDS:
             fast, slow = both(monkeypatch, RewardConfig(kind=kind), *step)
-            np.testing.assert_array_equal(fast["total"][live], slow["total"][live])
+            assert_term(fast["total"][live], slow["total"][live], "total")
 
 
 def test_torch_and_float32_keep_the_reference_path():
@@ -155,7 +174,10 @@ def test_a_force_of_negative_zeros_sums_to_positive_zero(monkeypatch):
         fast, slow = both(
             monkeypatch, config, robot, people, moved, people, step_events(robot, people, moved, people)
         )
-        assert_same_bits(fast["direction"], slow["direction"], f"theta={theta}")
+        if NUMPY_ATAN2_IS_LIBM:
+            assert_same_bits(fast["direction"], slow["direction"], f"theta={theta}")
+        else:
+            assert_term(fast["direction"], slow["direction"], "direction")
 
 
 @pytest.mark.parametrize("humans", [7, 8, 127, 128, 129, 200, 256, 300])
@@ -166,4 +188,7 @@ def test_safety_sums_of_any_crowd_size_are_bit_identical(monkeypatch, humans):
     for kind in ("mibe", "sg_dqn"):
         fast, slow = both(monkeypatch, RewardConfig(kind=kind), *step)
         for term in rewards.TERMS:
-            assert_same_bits(fast[term], slow[term], f"{kind} {term}")
+            if NUMPY_ATAN2_IS_LIBM or term not in ("direction", "total"):
+                assert_same_bits(fast[term], slow[term], f"{kind} {term}")
+            else:
+                assert_term(fast[term], slow[term], term)

@@ -113,6 +113,18 @@ def test_bad_velocity_and_seed_count():
         sim.step(np.array([[np.nan, 0.0], [0.0, 0.0]]))
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_refused_velocity_changes_nothing(bad):
+    """Regression: the finiteness check runs inside the step kernel; the state must stay as it was."""
+    sim = CrowdSim(GENERAL_DENSE, 2)
+    sim.reset([0, 1])
+    before = sim.robot.copy(), sim.humans.copy(), sim.steps.copy(), sim.done.copy()
+    with pytest.raises(ValueError, match="robot_velocity must be finite"):
+        sim.step(np.array([[0.5, 0.0], [0.0, bad]]))
+    for kept, now in zip(before, (sim.robot, sim.humans, sim.steps, sim.done), strict=True):
+        np.testing.assert_array_equal(kept, now)
+
+
 def test_step_leaves_the_arrays_read_before_it_unchanged():
     sim = CrowdSim(GENERAL_DENSE, 3)
     sim.reset([0, 1, 2])
