@@ -66,16 +66,20 @@ class Policy(Protocol):
 
 
 def on_live_rows(
-    act: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    act: Callable[..., np.ndarray],
     robot: np.ndarray,
     humans: np.ndarray,
     live: np.ndarray | None,
+    *rows: np.ndarray,
 ) -> np.ndarray:
-    """Run a stateless ``act`` on the live rows only; finished rows get velocity 0."""
+    """Run a stateless ``act`` on the live rows only; finished rows get velocity 0.
+
+    ``rows`` are further per-row arrays (a mask of present humans, say), passed on sliced alike.
+    """
     if live is None or np.all(live):
-        return act(robot, humans)
+        return act(robot, humans, *rows)
     out = np.zeros((len(robot), 2))
     idx = np.nonzero(live)[0]
     if len(idx):
-        out[idx] = act(robot[idx], humans[idx])
+        out[idx] = act(robot[idx], humans[idx], *(r[idx] for r in rows))
     return out

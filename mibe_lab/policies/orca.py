@@ -32,12 +32,28 @@ class OrcaPolicy:
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
         """ORCA keeps no memory between steps."""
 
-    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
-        """Robot velocities ``(B, 2)`` for world states ``(B, 9)``, ``(B, N, 5)`` (live rows only)."""
-        return on_live_rows(self._act, robot, humans, live)
+    def act(
+        self,
+        robot: np.ndarray,
+        humans: np.ndarray,
+        live: np.ndarray | None = None,
+        mask: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Robot velocities ``(B, 2)`` for world states ``(B, 9)``, ``(B, N, 5)`` (live rows only).
 
-    def _act(self, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
+        ``mask`` ``(B, N)`` bool marks the humans present (None: all); ORCA ignores the others,
+        whose entries may hold anything (a replayed crowd's empty sensing slots).
+        """
+        if mask is None:
+            return on_live_rows(self._act, robot, humans, live)
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != humans.shape[:2]:
+            raise ValueError(f"mask has shape {mask.shape}; expected {humans.shape[:2]} (B, N) like humans")
+        return on_live_rows(self._act, robot, humans, live, mask)
+
+    def _act(self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         check_state(robot, humans)
+        present = np.ones(humans.shape[:2], dtype=bool) if mask is None else np.ascontiguousarray(mask)
         c = self.config
         constants = self._constants.get(humans.shape[1])
         if constants is None:
@@ -53,6 +69,7 @@ class OrcaPolicy:
         bad = robot_orca(
             np.ascontiguousarray(robot, dtype=float),
             np.ascontiguousarray(humans, dtype=float),
+            present,
             c.orca_radius_padding + self.safety_space,
             c.v_pref,
             *constants,
@@ -63,7 +80,7 @@ class OrcaPolicy:
             raise ValueError(f"{name} state holds a non-finite value; states must be finite")
         if bad == BAD_RADIUS:
             raise ValueError(
-                f"radii must be > 0 (robot {robot[:, 4].min()!r}, humans "
-                f"{humans[..., 4].min() if humans.size else None!r})"
+                f"radii must be > 0 (robot {robot[:, 4].min()!r}, present humans "
+                f"{humans[..., 4][present].min() if present.any() else None!r})"
             )
         return out

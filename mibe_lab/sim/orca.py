@@ -431,14 +431,15 @@ BAD_NONE, BAD_ROBOT, BAD_HUMAN, BAD_RADIUS = 0, 1, 2, 3
 
 
 @njit(cache=True)
-def robot_orca(robot, humans, pad, v_pref, range_sq, cap, inv_th, inv_dt, out):
+def robot_orca(robot, humans, present, pad, v_pref, range_sq, cap, inv_th, inv_dt, out):
     """The ORCA robot's velocities into ``out`` ``(B, 2)``; returns a ``BAD_*`` code (0: all valid).
 
     ``policies.orca.OrcaPolicy``'s decision in one compiled call (here, beside ``orca_kernel``, so
     that numba's cache of it is renewed whenever this file changes). It checks the state
     (finite, radii > 0), packs robot-first float32 scenes (robot preferred velocity towards its goal
     capped at ``v_pref``, as ``sim.crowd.preferred_velocity``; humans' 0, since the robot cannot know
-    their goals), and runs ``orca_kernel`` for agent 0 only. ``robot`` is ``(B, 9)`` and ``humans``
+    their goals), and runs ``orca_kernel`` for agent 0 only. Humans where ``present`` ``(B, N)`` is
+    False are neither checked nor seen. ``robot`` is ``(B, 9)`` and ``humans``
     ``(B, N, 5)`` in ``mibe_lab.state``'s layout; the float64 arithmetic before each float32 cast is
     ``preferred_velocity``'s and the padding's, in their order, so the velocities are bit-identical
     to ``orca_velocities`` on the same scene (``tests/policies/test_orca_policy.py``).
@@ -449,6 +450,8 @@ def robot_orca(robot, humans, pad, v_pref, range_sq, cap, inv_th, inv_dt, out):
             if not np.isfinite(robot[b, k]):
                 return BAD_ROBOT
         for j in range(n_h):
+            if not present[b, j]:
+                continue
             for k in range(humans.shape[2]):
                 if not np.isfinite(humans[b, j, k]):
                     return BAD_HUMAN
@@ -456,7 +459,7 @@ def robot_orca(robot, humans, pad, v_pref, range_sq, cap, inv_th, inv_dt, out):
         if robot[b, 4] <= 0:
             return BAD_RADIUS
         for j in range(n_h):
-            if humans[b, j, 4] <= 0:
+            if present[b, j] and humans[b, j, 4] <= 0:
                 return BAD_RADIUS
     n_a = n_h + 1
     pos = np.empty((n_b, n_a, 2), np.float32)
@@ -476,6 +479,7 @@ def robot_orca(robot, humans, pad, v_pref, range_sq, cap, inv_th, inv_dt, out):
         rad[b, 0] = robot[b, 4] + pad
         vmax[b, 0] = robot[b, 7]
         for j in range(n_h):
+            mask[b, j + 1] = present[b, j]
             pos[b, j + 1, 0], pos[b, j + 1, 1] = humans[b, j, 0], humans[b, j, 1]
             vel[b, j + 1, 0], vel[b, j + 1, 1] = humans[b, j, 2], humans[b, j, 3]
             rad[b, j + 1] = humans[b, j, 4] + pad

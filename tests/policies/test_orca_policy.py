@@ -15,7 +15,7 @@ from mibe_lab.sim.orca import orca_velocities
 CONFIG = scenario_config("general_dense")
 
 
-def reference(policy: OrcaPolicy, robot: np.ndarray, humans: np.ndarray) -> np.ndarray:
+def reference(policy: OrcaPolicy, robot: np.ndarray, humans: np.ndarray, mask=None) -> np.ndarray:
     """Agent 0 of the checked ``orca_velocities`` on the robot-first scene the policy builds."""
     c = policy.config
     pad = c.orca_radius_padding + policy.safety_space
@@ -31,6 +31,7 @@ def reference(policy: OrcaPolicy, robot: np.ndarray, humans: np.ndarray) -> np.n
         max_neighbors=c.orca_max_neighbors,
         time_horizon=c.orca_time_horizon,
         dt=c.time_step,
+        mask=None if mask is None else np.concatenate([np.ones((len(robot), 1), bool), mask], 1),
     )
     return new[:, 0]
 
@@ -84,3 +85,34 @@ def test_bad_states_are_named(who, field, value, message):
         humans[1, 2, field] = value
     with pytest.raises(ValueError, match=message):
         OrcaPolicy(CONFIG).act(robot, humans)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.tuples(coordinate, coordinate, speed, speed, st.booleans()), min_size=1, max_size=12),
+    st.tuples(coordinate, coordinate, coordinate, coordinate),
+)
+def test_absent_humans_are_not_seen_whatever_they_hold(people, me):
+    robot = np.array([[me[0], me[1], 0.0, 0.0, 0.3, me[2], me[3], 1.0, 0.0]])
+    humans = np.array([[(x, y, vx, vy, 0.3) for x, y, vx, vy, _ in people]])
+    mask = np.array([[here for *_, here in people]])
+    policy = OrcaPolicy(CONFIG)
+    expected = reference(policy, robot, humans, mask)
+    humans[~mask] = np.nan  # an empty sensing slot may hold anything
+    np.testing.assert_array_equal(policy.act(robot, humans, mask=mask), expected)
+    kept = humans[mask][None] if mask.any() else np.zeros((1, 0, 5))
+    np.testing.assert_array_equal(policy.act(robot, kept), expected)  # the same as leaving them out
+
+
+def test_a_mask_with_finished_rows_and_a_wrong_shape():
+    sim = CrowdSim(CONFIG, 3)
+    sim.reset([0, 1, 2])
+    mask = np.array([[True] * 5, [False, True, True, True, True], [True] * 5])
+    live = np.array([True, True, False])
+    out = OrcaPolicy(CONFIG).act(sim.robot, sim.humans, live, mask)
+    np.testing.assert_array_equal(
+        out[:2], reference(OrcaPolicy(CONFIG), sim.robot[:2], sim.humans[:2], mask[:2])
+    )
+    assert (out[2] == 0).all()
+    with pytest.raises(ValueError, match=r"mask has shape \(3, 4\); expected \(3, 5\)"):
+        OrcaPolicy(CONFIG).act(sim.robot, sim.humans, mask=np.ones((3, 4), bool))
