@@ -19,7 +19,7 @@ from typing import Any
 from mibe_lab.naming import SEEDS, run_name, shipped_names
 from mibe_lab.results.behaviour import behaviour_markdown, behaviour_rows, direction_effect
 from mibe_lab.results.claims import Claim, claims, needed_text
-from mibe_lab.results.files import late_trend, training_log, training_summary
+from mibe_lab.results.files import late_trend, read_episodes, seed_names, training_log, training_summary
 from mibe_lab.results.verdicts import verdict_group, verdict_summary
 from mibe_lab.stats import mean_interval
 
@@ -165,6 +165,17 @@ VERBS = {
 """How the headline says each verdict group of the paired claims, for one claim and for several."""
 
 
+def protocol_text(folder: Path) -> str:
+    """The protocol in words (training seeds per method, test crowds per scene), counted from the results."""
+    seeds = sorted({len(runs) for m, runs in seed_names("general_dense").items() if m != "orca"})
+    per_scene = sorted(
+        {len({e["seed"] for e in read_episodes(s, folder)["orca"]}) for s in ("general_dense", "dense")}
+    )
+    seed_text = f"{seeds[0]}" if len(seeds) == 1 else f"{seeds[0]}-{seeds[-1]}"
+    crowd_text = f"{per_scene[0]:,}" if len(per_scene) == 1 else f"{per_scene[0]:,}-{per_scene[-1]:,}"
+    return f"{seed_text} training seeds per method, {crowd_text} test crowds per scene"
+
+
 def headline(folder: Path) -> str:
     """Two or three sentences: the verdicts and the mechanism, with the README's figure."""
     paired_claims = [c for c in claims(folder) if c.comparisons]
@@ -176,8 +187,7 @@ def headline(folder: Path) -> str:
     parts = [f"{groups[h]} {VERBS[h][groups[h] != 1]}" for h in order]
     verdicts = " and ".join([", ".join(parts[:-1]), parts[-1]] if len(parts) > 1 else parts)
     text = (
-        "**The result.** Given the same experience (three training seeds per method, 500 test crowds per "
-        "scene), "
+        f"**The result.** Given the same experience ({protocol_text(folder)}), "
         f"of the paper's {len(paired_claims)} paired claims {verdicts}. "
         "One term explains most of why: the direction reward (eq. 17) teaches MIBE-DRL to wait "
         f"instead of going around, at {mibe['mean_speed_mean']:.2f} m/s against "
@@ -205,9 +215,9 @@ def results_section(folder: Path, data_dir: Path | None = None) -> str:
     first_dense = _find(found, "dense: MIBE-DRL has the highest success")
     out = [
         f"Every shipped checkpoint ({gd_runs} on general_dense, {dense_runs} on dense) is a run of the "
-        "equal-experience plan (`docs/protocol.md`); every method and seed meets the same 500 test "
-        "crowds per "
-        "scene. Tables: `data/results/`; per-claim detail: `data/results/comparison.md`.",
+        "equal-experience plan (`docs/protocol.md`); every method and seed meets the same test "
+        f"crowds ({protocol_text(folder)}). Tables: `data/results/`; per-claim detail: "
+        "`data/results/comparison.md`.",
         "",
         "**Tables 1-2 over the training seeds** (mean ± sd; `table1_seeds_general_dense.md`, "
         "`table2_seeds_dense.md`):",
