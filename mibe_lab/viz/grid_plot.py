@@ -5,6 +5,8 @@ The grid comes from ``mibe_lab.inductive_bias.angular_grid``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import ipywidgets as widgets
 import numpy as np
 from matplotlib.figure import Figure
@@ -83,12 +85,17 @@ def angular_grid_view(
 
 
 def angular_grid_explorer(robot: np.ndarray, humans: np.ndarray) -> widgets.VBox:
-    """Sliders over U, d_huma and the human for ``angular_grid_view``."""
+    """Sliders over U, d_huma and the human for ``angular_grid_view``.
+
+    The human slider counts from 1, as the lesson's text and printouts do (``human = 1`` is row 0).
+    """
+
+    def view(*, human: int, **kwargs: Any) -> tuple[Figure, dict]:
+        return angular_grid_view(human=human - 1, **kwargs)
+
     controls = {
-        "human": widgets.IntSlider(
-            0, 0, len(humans) - 1, description="human (0-based)", continuous_update=False
-        ),
+        "human": widgets.IntSlider(1, 1, len(humans), description="human", continuous_update=False),
         "sectors": widgets.IntSlider(12, 4, 24, description="U", continuous_update=False),
         "radius": slider(1.0, 6.0, 3.0, 0.25, "d_huma (m)"),
     }
-    return slider_explorer(angular_grid_view, controls, robot=robot, humans=humans)
+    return slider_explorer(view, controls, robot=robot, humans=humans)

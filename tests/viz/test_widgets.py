@@ -176,3 +176,14 @@ def test_explorers_build_and_update_without_a_browser(scene, records):
         assert isinstance(out, widgets.Output) and sliders.children
         first = sliders.children[0]
         first.value = first.max  # triggers the view again; must not raise
+
+
+def test_the_grid_explorer_counts_humans_from_one_as_the_lesson_does(scene):
+    """Regression: the slider counted from 0 while notebook 04's text counts from 1."""
+    robot, humans = scene
+    box = angular_grid_explorer(robot, humans)
+    human = box.children[0].children[0]
+    assert (human.description, human.min, human.max) == ("human", 1, len(humans))
+    human.value = 2
+    _, expected = angular_grid_view(robot, humans, human=1)
+    np.testing.assert_array_equal(box.update()["grid"], expected["grid"])
