@@ -254,6 +254,17 @@ for depth in (1, 5):
     rows[f"MIBE w=2 d={depth}"] = metrics
     print(f"d = {depth}: {episodes} episodes in {time.perf_counter() - start:.1f} s")
 print(format_table(rows))
+greedy, planned = rows["MIBE w=2 d=1"], rows["MIBE w=2 d=5"]
+for key, label in (("success_rate_ci", "success"), ("nav_time_ci", "navigation time")):
+    (a_lo, a_hi), (b_lo, b_hi) = greedy[key], planned[key]
+    overlap = a_lo <= b_hi and b_lo <= a_hi
+    print(f"{label}: the 95% intervals {'overlap' if overlap else 'do not overlap'}")
+
+# %% [markdown]
+# How to read it: where the two rows' intervals overlap (the last lines say), these crowds cannot
+# tell the search from the plain argmax, whatever the two point estimates say. Telling them apart
+# takes the campaign's design: the same 500 test crowds for both, three training seeds, and the
+# paired interval of the difference. That is the "+Action" row of Tables 3-4, read in notebook 12.
 
 # %% [markdown]
 # ## Summary
