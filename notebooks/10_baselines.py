@@ -120,6 +120,22 @@ from mibe_lab.viz.results_plot import plot_metric_bars
 table = read_table("table1_general_dense")
 plot_metric_bars(table, title="general dense, 500 test episodes")
 
+
+def overlaps(a, b):
+    return a[0] <= b[1] and b[0] <= a[1]
+
+
+learned = {m: row for m, row in table.items() if m != "orca"}
+for key, label, pick in (("success_rate", "success", max), ("nav_time", "navigation time", min)):
+    best = pick(learned, key=lambda m: learned[m][key])
+    tied = [m for m in learned if m != best and overlaps(learned[m][f"{key}_ci"], learned[best][f"{key}_ci"])]
+    print(f"best {label}: {best}; intervals overlapping it: {', '.join(tied) or 'none'}")
+
+# %% [markdown]
+# Reading the bars: seed 0 of each method on the same crowds. The two lines under the chart name
+# the best learned method on success and on time, and which others' intervals overlap it: those
+# the chart cannot rank against it. These are single training runs; notebook 11 asks what survives three seeds and the paired test.
+
 # %% [markdown]
 # ## Summary
 # * The baselines span the three axes MIBE-DRL improves: **network** (one human at a time, a
