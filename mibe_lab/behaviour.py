@@ -24,7 +24,8 @@ say *how* it got there, so that a policy that waits can be told from one that go
 
 Positions and velocities are the sampled states ``mibe_lab.state.ROBOT_FIELDS`` /
 ``HUMAN_FIELDS``: ``robot_path`` is ``(T + 1, 9)`` from the start state, ``human_path``
-``(T + 1, N, 5)``. Humans whose radius is 0 or not finite are absent (padding) and ignored.
+``(T + 1, N, 5)``. A human whose radius is 0 or not finite at a step is absent there (padding, or
+a recorded pedestrian not on the scene) and ignored at that step.
 """
 
 from __future__ import annotations
@@ -117,11 +118,12 @@ def episode_behaviour(
     accel = np.diff(with_start, axis=0) / time_step
     jerk = np.hypot(*(np.diff(accel, axis=0) / time_step).T) if steps >= 2 else np.zeros(0)
 
-    present = np.isfinite(humans[0, :, 4]) & (humans[0, :, 4] > 0)
-    crowd = humans[:, present]
+    present = np.isfinite(humans[..., 4]) & (humans[..., 4] > 0)  # (T + 1, N), per step
+    seen = present.any(0)
+    crowd, present = np.where(present[..., None], humans, 0.0)[:, seen], present[:, seen]
     angle = nan
     if steps and crowd.shape[1]:
-        force = np.asarray(apf.field(reward, robot[:-1], crowd[:-1]))
+        force = np.asarray(apf.field(reward, robot[:-1], crowd[:-1], present[:-1]))
     elif steps:
         force = np.asarray(apf.attractive_force(robot[:-1], delta=reward.delta, attraction=reward.attraction))
     if steps:
@@ -141,9 +143,10 @@ def episode_behaviour(
         if crowd.shape[1]:
             rel = crowd[1:, :, 0:2] - robot[1:, None, 0:2]
             reach = crowd[1:, :, 4] + robot[1:, None, 4]
-            edge = np.hypot(rel[..., 0], rel[..., 1]) - reach
+            edge = np.where(present[1:], np.hypot(rel[..., 0], rel[..., 1]) - reach, np.inf)
             nearest = edge.min(-1)
-            ttc = float(time_to_collision(rel, crowd[1:, :, 2:4] - robot[1:, None, 2:4], reach).min())
+            meet = time_to_collision(rel, crowd[1:, :, 2:4] - robot[1:, None, 2:4], reach)
+            ttc = float(np.where(present[1:], meet, np.inf).min())
         else:
             nearest = np.full(steps, np.inf)
         intimate = float((nearest < INTIMATE).mean())

@@ -25,7 +25,7 @@ from mibe_lab import behaviour as moves
 from mibe_lab.config import NUM_ROOT_SEEDS, PHASE_SEEDS, SEED_STRIDE, EnvConfig
 from mibe_lab.policies.base import Policy, decision_margins
 from mibe_lab.rollout import rollout
-from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.sim.real_crowd import simulator
 from mibe_lab.stats import cluster_ratio_interval, normal_interval, wilson_interval
 
 METRIC_KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std", "safe_rate")
@@ -73,10 +73,14 @@ class EpisodeRecords:
     robot_path: list[np.ndarray] = field(default_factory=list)
     """Per episode ``(T + 1, 9)`` robot states (when recorded)."""
     human_path: list[np.ndarray] = field(default_factory=list)
-    """Per episode ``(T + 1, N, 5)`` human states (when recorded)."""
+    """Per episode ``(T + 1, N, 5)`` human states (when recorded); in a real crowd every pedestrian
+    on the scene (``RealCrowdSim.crowd``, NaN rows where none), not only those the robot saw."""
     turning_points: list[list[tuple[int, int, float, float]]] = field(default_factory=list)
     margins: list[np.ndarray] = field(default_factory=list)
     """Per episode ``(T,)`` the margin of each decision (when recorded; ``min_margin`` is their min)."""
+    crowded_steps: np.ndarray | None = None
+    """``(E,)`` real crowds: states with more pedestrians in sensing range than the robot sees
+    (``RealCrowdSim.crowded_steps``); None in the simulator, whose robot sees every human."""
 
 
 def run_episodes(
@@ -100,8 +104,10 @@ def run_episodes(
         k: np.concatenate([getattr(p, k) for p in parts])
         for k in ("seeds", "outcome", "time", "steps", "unsafe_steps", "min_separation", "min_margin")
     }
+    crowded = [p.crowded_steps for p in parts]
     return EpisodeRecords(
         **cat,
+        crowded_steps=None if crowded[0] is None else np.concatenate(crowded),
         behaviour={k: np.concatenate([p.behaviour[k] for p in parts]) for k in moves.COLUMNS},
         robot_path=sum((p.robot_path for p in parts), []),
         human_path=sum((p.human_path for p in parts), []),
@@ -125,13 +131,18 @@ def run_case(
 
 def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: bool) -> EpisodeRecords:
     b = len(seeds)
-    sim = CrowdSim(config, b)
+    sim = simulator(config, b)
     sim.reset(seeds)
+    crowd = getattr(sim, "crowd", None)  # a real crowd: every pedestrian, not only those seen
     policy.reset(b)
     outcome = np.full(b, "", dtype=object)
     unsafe = np.zeros(b, dtype=np.int64)
     min_sep, min_margin = np.full(b, np.inf), np.full(b, np.inf)
-    robots, humans, margins = [sim.robot.copy()], [sim.humans.copy()], []
+
+    def everyone() -> np.ndarray:
+        return (sim.humans if crowd is None else sim.crowd).copy()
+
+    robots, humans, margins = [sim.robot.copy()], [everyone()], []
     for step in rollout(sim, policy):
         live, events = step.live, step.events
         margin = decision_margins(policy, b)
@@ -141,7 +152,7 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
         for name in ("collision", "success", "timeout"):
             outcome[getattr(events, name)] = name
         robots.append(sim.robot.copy())
-        humans.append(sim.humans.copy())
+        humans.append(everyone())
         if record:
             margins.append(margin)
     rec = EpisodeRecords(
@@ -152,6 +163,7 @@ def _run_batch(policy: Policy, config: EnvConfig, seeds: np.ndarray, record: boo
         unsafe_steps=unsafe,
         min_separation=min_sep,
         min_margin=min_margin,
+        crowded_steps=None if crowd is None else sim.crowded_steps.copy(),
     )
     r, h = np.stack(robots, 1), np.stack(humans, 1)
     robot_path = [r[i, : sim.steps[i] + 1] for i in range(b)]

@@ -24,6 +24,7 @@ from mibe_lab.policies.base import Policy
 from mibe_lab.policies.orca import OrcaPolicy
 from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.sim.events import StepEvents
+from mibe_lab.sim.real_crowd import RealCrowdSim
 
 
 @dataclass(frozen=True)
@@ -42,21 +43,34 @@ class Step:
     """``(B,)`` bool, the episodes still running before the step."""
     reward: np.ndarray | None
     """``(B,)`` the step's reward (``rewards.reward``), or None without a ``reward_config``."""
+    mask: np.ndarray | None = None
+    """``(B, N)`` the humans the robot saw before the step (a real crowd's ``RealCrowdSim.mask``), or
+    None where every human is present (the simulator)."""
 
 
 def rollout(
-    sim: CrowdSim, policy: Policy, reward_config: RewardConfig | None = None, *, until_done: bool = True
+    sim: CrowdSim | RealCrowdSim,
+    policy: Policy,
+    reward_config: RewardConfig | None = None,
+    *,
+    until_done: bool = True,
 ) -> Iterator[Step]:
     """Step ``sim`` with ``policy`` and yield every batched ``Step`` (see the module docstring).
 
     The policy acts on the live episodes only (``Policy.act(..., live=...)``); ``sim.robot`` and
-    ``sim.humans`` after a yielded step are the states after it.
+    ``sim.humans`` after a yielded step are the states after it. A simulator with a ``mask`` of the
+    humans seen (a real crowd's ``RealCrowdSim``) passes it on: ``Policy.act(..., mask=...)``.
     """
     config = sim.config
     while not (until_done and sim.done.all()):
         live = ~sim.done
         robot, humans = sim.robot.copy(), sim.humans.copy()
-        velocity = policy.act(robot, humans, live=live)
+        mask = getattr(sim, "mask", None)
+        if mask is None:
+            velocity = policy.act(robot, humans, live=live)
+        else:
+            mask = mask.copy()
+            velocity = policy.act(robot, humans, live=live, mask=mask)
         events = sim.step(velocity)
         reward = None
         if reward_config is not None:  # the simulator's own states: no second validation
@@ -69,10 +83,11 @@ def rollout(
                     sim.humans,
                     events,
                     config.time_step,
+                    mask=mask,
                     validate=False,
                 )
             )
-        yield Step(robot, humans, velocity, events, live, reward)
+        yield Step(robot, humans, velocity, events, live, reward, mask)
 
 
 REFERENCE_CROWD = PHASE_SEEDS["test"]

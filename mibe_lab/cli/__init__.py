@@ -8,7 +8,7 @@ from pathlib import Path
 
 from mibe_lab import settings
 from mibe_lab.cli import commands
-from mibe_lab.config import PRESETS, SCENARIOS
+from mibe_lab.config import HUMAN_MODES, PRESETS, REAL_SCENES, SCENARIOS
 
 
 def add_backend(parser: argparse.ArgumentParser, what: str) -> None:
@@ -35,7 +35,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="run fixed-seed test episodes and print the metrics")
     ev.add_argument("--method", default="orca")
-    ev.add_argument("--scenario", default="general_dense", choices=sorted(PRESETS))
+    ev.add_argument("--scenario", default="general_dense", choices=sorted(PRESETS) + list(REAL_SCENES))
+    ev.add_argument(
+        "--human-mode",
+        choices=HUMAN_MODES,
+        default=None,
+        help="real scenes: replay the recorded people (default) or seed ORCA humans from them",
+    )
+    ev.add_argument(
+        "--robot-visible",
+        action="store_true",
+        help="real scenes in orca mode: the ORCA humans see the robot and avoid it",
+    )
     ev.add_argument("--episodes", type=int, default=500)
     ev.add_argument("--phase", default="test", choices=("train", "val", "test"))
     ev.add_argument("--seed", type=int, default=0, help="offsets the fixed episode seeds (0..9)")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -12,6 +13,7 @@ from mibe_lab.cli import bench
 from mibe_lab.config import SCENARIOS, ShieldConfig, scenario_config
 from mibe_lab.evaluate import compute_metrics, format_table, run_episodes, save_metrics
 from mibe_lab.policies import METHODS, make_policy
+from mibe_lab.policies.loading import sensed_humans
 from mibe_lab.policies.shield import Shielded
 from mibe_lab.results.files import results_dir
 from mibe_lab.results.portability import (
@@ -36,6 +38,14 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if args.method not in METHODS:
         raise ValueError(f"unknown method {args.method!r}; allowed: {list(METHODS)}")
     config = scenario_config(args.scenario)
+    if getattr(args, "human_mode", None) is not None:
+        config = dataclasses.replace(config, human_mode=args.human_mode)
+    if getattr(args, "robot_visible", False):
+        config = dataclasses.replace(config, robot_visible=True)
+    if config.real:  # the robot sees as many pedestrians as its policy was made for
+        config = dataclasses.replace(
+            config, num_circle_humans=sensed_humans(args.method, config, args.checkpoint), num_square_humans=0
+        )
     if args.checkpoint is not None:
         policy = make_policy(
             args.method,
@@ -77,8 +87,6 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
 def train_command(args: argparse.Namespace) -> int:
     """``mibe-lab train``: train (or resume) one run into ``--out``, then draw its learning curve."""
-    import dataclasses
-
     overrides = {
         k: v
         for k, v in (

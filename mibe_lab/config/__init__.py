@@ -14,7 +14,15 @@ run trains with (defaults, the method's recipe, fast mode, ``--set``) is
 ``mibe_lab.train.methods.run_config``; ``mibe-lab train --print-config`` prints it.
 """
 
-from mibe_lab.config.env import CROWDNAV_CLASSIC, DENSE, GENERAL_DENSE, PRESETS, EnvConfig, scenario_config
+from mibe_lab.config.env import (
+    CROWDNAV_CLASSIC,
+    DENSE,
+    GENERAL_DENSE,
+    PRESETS,
+    REAL_PRESETS,
+    EnvConfig,
+    scenario_config,
+)
 from mibe_lab.config.experiment import (
     LINKED,
     ExperimentConfig,
@@ -33,6 +41,7 @@ from mibe_lab.config.registries import (
     CHECKPOINT_SELECT,
     COLLISION_TERMS,
     DIRECTION_FORMS,
+    HUMAN_MODES,
     KINEMATICS,
     LEARNED_METHODS,
     LOSSES,
@@ -41,6 +50,7 @@ from mibe_lab.config.registries import (
     NUM_ROOT_SEEDS,
     PHASE_SEEDS,
     Q_METHODS,
+    REAL_SCENES,
     REWARD_KINDS,
     SCENARIOS,
     SEED_STRIDE,
@@ -56,6 +66,7 @@ __all__ = [
     "DENSE",
     "DIRECTION_FORMS",
     "GENERAL_DENSE",
+    "HUMAN_MODES",
     "KINEMATICS",
     "LEARNED_METHODS",
     "LEGACY",
@@ -66,6 +77,8 @@ __all__ = [
     "NUM_ROOT_SEEDS",
     "PHASE_SEEDS",
     "PRESETS",
+    "REAL_PRESETS",
+    "REAL_SCENES",
     "Q_METHODS",
     "RENAMED",
     "REWARD_KINDS",

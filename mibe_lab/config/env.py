@@ -6,7 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from mibe_lab.config.registries import KINEMATICS, SCENARIOS, require
+from mibe_lab.config.registries import HUMAN_MODES, KINEMATICS, REAL_SCENES, SCENARIOS, require
 
 
 @dataclass(frozen=True)
@@ -14,7 +14,9 @@ class EnvConfig:
     """The simulated scene (CrowdNav-compatible; ``mibe_lab.sim`` describes its semantics)."""
 
     scenario: str = "general_dense"
-    """Scene name, one of ``SCENARIOS``; only used for naming and for the human-placement rules."""
+    """Scene name: one of ``SCENARIOS`` (simulated; naming and the human-placement rules) or of
+    ``REAL_SCENES`` (recorded pedestrians; ``mibe_lab.sim.real_crowd``). In a real scene
+    ``num_humans`` is how many pedestrians the robot sees: the nearest within ``sensing_range``."""
     num_circle_humans: int = 5
     """Humans starting on the circle and heading for the antipode (circle crossing)."""
     num_square_humans: int = 0
@@ -59,9 +61,28 @@ class EnvConfig:
     """Robot start position in m (8 m from the goal, paper)."""
     robot_goal: tuple[float, float] = (0.0, 4.0)
     """Robot goal position in m."""
+    human_mode: str = "orca"
+    """Real scenes: ``replay`` (the recorded people, who cannot react) or ``orca`` (ORCA humans
+    seeded from the recording); simulated scenes: ``orca`` only (``HUMAN_MODES``)."""
+    sensing_range: float = 10.0
+    """Real scenes: robot centre to pedestrian centre within which a pedestrian can be seen, m."""
+    robot_visible: bool = False
+    """Real scenes in ``orca`` mode: whether the ORCA humans see the robot (the simulator's cannot)."""
+
+    @property
+    def real(self) -> bool:
+        """A recorded crowd (``REAL_SCENES``) rather than a simulated one."""
+        return self.scenario in REAL_SCENES
 
     def __post_init__(self) -> None:
-        require(self.scenario in SCENARIOS, f"scenario={self.scenario!r}; allowed: {SCENARIOS}")
+        scenes = SCENARIOS + REAL_SCENES
+        require(self.scenario in scenes, f"scenario={self.scenario!r}; allowed: {scenes}")
+        require(self.human_mode in HUMAN_MODES, f"human_mode={self.human_mode!r}; allowed: {HUMAN_MODES}")
+        require(
+            self.real or (self.human_mode == "orca" and not self.robot_visible),
+            f"human_mode={self.human_mode!r}, robot_visible={self.robot_visible!r}: a simulated scene "
+            "has ORCA humans who cannot see the robot (only real scenes take other modes)",
+        )
         require(self.kinematics in KINEMATICS, f"kinematics={self.kinematics!r}; allowed: {KINEMATICS}")
         for name in ("num_circle_humans", "num_square_humans"):
             value = getattr(self, name)
@@ -76,6 +97,7 @@ class EnvConfig:
             "square_width",
             "circle_radius",
             "orca_time_horizon",
+            "sensing_range",
         ):
             value = getattr(self, name)
             require(value > 0, f"{name}={value!r}; must be > 0")
@@ -121,10 +143,17 @@ PRESETS: dict[str, EnvConfig] = {
     "dense": DENSE,
     "crowdnav_classic": CROWDNAV_CLASSIC,
 }
+REAL_PRESETS: dict[str, EnvConfig] = {
+    name: EnvConfig(scenario=name, num_circle_humans=5, time_limit=25.0, human_mode="replay")
+    for name in REAL_SCENES
+}
+"""The recorded crowds, replayed, seen through 5 slots (a 10-human policy sets
+``num_circle_humans=10``): the 25 s limit of the simulator's route of the same 8 m."""
 
 
 def scenario_config(name: str, **overrides: Any) -> EnvConfig:
     """Return the preset ``EnvConfig`` for a scene name, optionally with fields replaced."""
-    if name not in PRESETS:
-        raise ValueError(f"unknown scenario {name!r}; allowed: {tuple(PRESETS)}")
-    return dataclasses.replace(PRESETS[name], **overrides) if overrides else PRESETS[name]
+    presets = PRESETS | REAL_PRESETS
+    if name not in presets:
+        raise ValueError(f"unknown scenario {name!r}; allowed: {tuple(presets)}")
+    return dataclasses.replace(presets[name], **overrides) if overrides else presets[name]

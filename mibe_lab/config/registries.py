@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 SCENARIOS = ("general_dense", "dense", "crowdnav_classic")
-"""Every scene preset (``PRESETS``), by name."""
+"""Every simulated scene preset (``PRESETS``), by name."""
+REAL_SCENES = ("eth", "hotel", "univ", "zara1", "zara2")
+"""Recorded crowds (ETH and UCY, ``mibe_lab.sim.recordings``): the standard leave-one-out five."""
+HUMAN_MODES = ("replay", "orca")
+"""How the humans of a real-crowd scene move: as recorded (non-reactive), or as ORCA agents seeded
+from the recording; simulated scenes are always ``orca``."""
 VALUE_METHODS = ("cadrl", "lstm_rl", "sarl")
 """Learned methods that learn V(s) and act by one-step lookahead (CrowdNav)."""
 Q_METHODS = ("rgl", "sg_dqn", "mibe")

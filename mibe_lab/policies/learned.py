@@ -31,68 +31,13 @@ from mibe_lab.inductive_bias.tree_search import PlanResult, Predictor, decision_
 from mibe_lab.nets.base import featurize
 from mibe_lab.policies.adapters import environment_reward_fn, network_q_fn
 from mibe_lab.policies.base import Decision
+from mibe_lab.policies.exploration import EpsilonGreedy, as_mask, net_device
 from mibe_lab.sim.actions import NUM_ACTIONS, action_velocities, next_robot, robot_frame_velocities
 from mibe_lab.sim.events import step_events
 from mibe_lab.state import check_state, heading_wrap_margin
 
 
-def _device(net: Any) -> torch.device:
-    params = list(net.parameters()) if isinstance(net, torch.nn.Module) else []
-    return params[0].device if params else torch.device("cpu")
-
-
-class _EpsilonGreedy:
-    """Shared epsilon-greedy bookkeeping (seeded generator, ``last_decision``)."""
-
-    frame = "world"
-    """How this policy's action indices are read (``Decision.frame``)."""
-
-    def __init__(self, epsilon: float, seed: int) -> None:
-        if not 0.0 <= epsilon <= 1.0:
-            raise ValueError(f"epsilon={epsilon!r}; allowed: 0 <= epsilon <= 1")
-        self.epsilon = epsilon
-        self.rng = np.random.default_rng(seed)
-        self.last_decision = self._decision(np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0, np.float32))
-
-    def _decision(
-        self, velocity: np.ndarray, action: np.ndarray, value: np.ndarray, margin: np.ndarray | None = None
-    ) -> Decision:
-        margin = np.full(len(action), np.inf) if margin is None else np.asarray(margin, dtype=float)
-        return Decision(velocity, np.asarray(action, dtype=np.int64), value, self.frame, margin)
-
-    def _on_live(self, decide: Any, robot: np.ndarray, humans: np.ndarray, live: np.ndarray) -> Decision:
-        """``decide`` on the live rows; the others stop (action 0, value NaN)."""
-        idx = np.nonzero(live)[0]
-        velocity, action = np.zeros((len(robot), 2)), np.zeros(len(robot), dtype=np.int64)
-        value = np.full(len(robot), np.nan, dtype=np.float32)
-        margin = np.full(len(robot), np.nan)
-        if len(idx):
-            inner = decide(robot[idx], humans[idx])
-            velocity[idx], action[idx], value[idx] = inner.velocity, inner.action, inner.value
-            margin[idx] = inner.margin
-        return self._decision(velocity, action, value, margin)
-
-    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
-        """World velocities ``(B, 2)`` of ``decide``."""
-        return self.decide(robot, humans, live).velocity
-
-    def rng_state(self) -> dict:
-        """The exploration generator's state (saved in checkpoints for exact resume)."""
-        return self.rng.bit_generator.state
-
-    def set_rng_state(self, state: dict) -> None:
-        """Restore a state from ``rng_state``."""
-        self.rng.bit_generator.state = state
-
-    def _explore(self, greedy: np.ndarray) -> np.ndarray:
-        """Replace each greedy action by a uniform one with probability ``epsilon``."""
-        if self.epsilon <= 0.0:
-            return greedy
-        random = self.rng.integers(0, NUM_ACTIONS, greedy.shape[0])
-        return np.where(self.rng.random(greedy.shape[0]) < self.epsilon, random, greedy)
-
-
-class ValueLookaheadPolicy(_EpsilonGreedy):
+class ValueLookaheadPolicy(EpsilonGreedy):
     """CrowdNav's one-step lookahead over a state-value network (CADRL, LSTM-RL, SARL).
 
     Args:
@@ -121,16 +66,22 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
         super().__init__(epsilon, seed)
         self.net, self.env_config, self.reward_config = net, env_config, reward_config
         self.gamma_bar = discount_per_step(gamma, env_config)
-        self.device = _device(net)
+        self.device = net_device(net)
         self._all_actions = torch.arange(NUM_ACTIONS, device=self.device)
 
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
         """No per-episode memory."""
 
     @torch.inference_mode()
-    def lookahead_values(self, robot: np.ndarray, humans: np.ndarray) -> torch.Tensor:
-        """``r + gamma_bar * V(s')`` of every world-frame action, ``(B, 81)`` (terminal: ``r``)."""
+    def lookahead_values(
+        self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray | None = None
+    ) -> torch.Tensor:
+        """``r + gamma_bar * V(s')`` of every world-frame action, ``(B, 81)`` (terminal: ``r``).
+
+        ``mask`` ``(B, N)`` marks the humans present (None: all); the others are not seen.
+        """
         check_state(robot, humans)
+        m = as_mask(mask, humans, self.device)
         r = torch.as_tensor(robot, dtype=torch.float32, device=self.device)
         h = torch.as_tensor(humans, dtype=torch.float32, device=self.device)
         b = h.shape[0]
@@ -140,6 +91,7 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
         rep_r = r.repeat_interleave(NUM_ACTIONS, 0)
         rep_h = h.repeat_interleave(NUM_ACTIONS, 0)
         rep_next_h = next_h.repeat_interleave(NUM_ACTIONS, 0)
+        rep_m = None if m is None else m.repeat_interleave(NUM_ACTIONS, 0)
         c = self.env_config
         next_r = next_robot(
             r[:, None],
@@ -149,7 +101,7 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
             v_pref=c.v_pref,
             wrap_theta=False,
         ).reshape(rows, -1)
-        events = step_events(rep_r, rep_h, next_r, rep_next_h, d_safe=self.env_config.d_safe)
+        events = step_events(rep_r, rep_h, next_r, rep_next_h, d_safe=self.env_config.d_safe, mask=rep_m)
         rew = reward(
             self.reward_config,
             rep_r,
@@ -158,20 +110,28 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
             rep_next_h,
             events,
             self.env_config.time_step,
+            mask=rep_m,
             validate=False,
         )  # checked once above
-        f = featurize(next_r, rep_next_h)
-        v = self.net.value(f.robot.unsqueeze(1), f.humans.unsqueeze(1), None)[:, -1]
+        f = featurize(next_r, rep_next_h, rep_m)
+        seen = None if f.mask is None else f.mask.unsqueeze(1)
+        v = self.net.value(f.robot.unsqueeze(1), f.humans.unsqueeze(1), seen)[:, -1]
         terminal = events.collision | events.success
         self._wrap_margin = heading_wrap_margin(next_r).view(b, NUM_ACTIONS).min(1).values
         return (rew + self.gamma_bar * torch.where(terminal, 0.0, v)).view(b, NUM_ACTIONS)
 
-    def decide(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> Decision:
-        """The best lookahead action (or a random one) of every live row."""
+    def decide(
+        self,
+        robot: np.ndarray,
+        humans: np.ndarray,
+        live: np.ndarray | None = None,
+        mask: np.ndarray | None = None,
+    ) -> Decision:
+        """The best lookahead action (or a random one) of every live row (``mask``: humans present)."""
         if live is not None and not np.all(live):  # stateless: act on the live rows alone
-            self.last_decision = self._on_live(self.decide, robot, humans, live)
+            self.last_decision = self._on_live(self.decide, robot, humans, live, mask)
             return self.last_decision
-        values = self.lookahead_values(robot, humans)
+        values = self.lookahead_values(robot, humans, mask)
         actions = self._explore(values.argmax(-1).cpu().numpy())
         value = (
             values.gather(1, torch.as_tensor(actions, device=self.device)[:, None]).squeeze(1).cpu().numpy()
@@ -183,7 +143,7 @@ class ValueLookaheadPolicy(_EpsilonGreedy):
         return self.last_decision
 
 
-class QPlanningPolicy(_EpsilonGreedy):
+class QPlanningPolicy(EpsilonGreedy):
     """Q network + eq. 25 tree search over a state predictor (RGL, SG-DQN, MIBE).
 
     Args:
@@ -241,14 +201,15 @@ class QPlanningPolicy(_EpsilonGreedy):
         self.q_fn = network_q_fn(net)
         self.reward_fn = environment_reward_fn(reward_config, env_config)
         self.gamma_bar = discount_per_step(gamma, env_config)
-        self.device = _device(net)
+        self.device = net_device(net)
         self.hidden: torch.Tensor | None = None
         """Memory after the last state of each running episode, ``(B, N + 1, H)``; None = zeros."""
         self.memory = memory if getattr(net, "recurrent", False) else "episode"
         self.window = window
-        self.past: tuple[np.ndarray, np.ndarray] | None = None
+        self.past: tuple[np.ndarray, ...] | None = None
         """``window`` mode: the ``window - 1`` states before the current one, ``(B, W - 1, 9)`` and
-        ``(B, W - 1, N, 5)``; rows of NaN mark an episode start (filled with its first state)."""
+        ``(B, W - 1, N, 5)``, with their masks ``(B, W - 1, N)``; rows of NaN mark an episode start
+        (filled with its first state)."""
         self.last_plan: PlanResult | None = None
 
     def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
@@ -257,7 +218,7 @@ class QPlanningPolicy(_EpsilonGreedy):
             if indices is None:
                 self.past = None
             else:
-                self.past = (self.past[0].copy(), self.past[1].copy())
+                self.past = tuple(p.copy() for p in self.past)
                 self.past[0][np.asarray(indices)] = np.nan
         if indices is None or self.hidden is None:
             if indices is None:
@@ -266,23 +227,29 @@ class QPlanningPolicy(_EpsilonGreedy):
         self.hidden = self.hidden.clone()
         self.hidden[torch.as_tensor(np.asarray(indices), device=self.hidden.device)] = 0.0
 
-    def decide(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> Decision:
-        """The planned action (or a random one) of every live row.
+    def decide(
+        self,
+        robot: np.ndarray,
+        humans: np.ndarray,
+        live: np.ndarray | None = None,
+        mask: np.ndarray | None = None,
+    ) -> Decision:
+        """The planned action (or a random one) of every live row (``mask``: humans present).
 
         With ``live``, only running episodes are planned for; the others keep their memory.
         """
         if live is None or np.all(live):
-            self.last_decision = self._decide(robot, humans)
+            self.last_decision = self._decide(robot, humans, mask)
             return self.last_decision
         idx = np.nonzero(live)[0]
         full, full_past = self.hidden, self.past
 
-        def on_rows(robot_rows: np.ndarray, human_rows: np.ndarray) -> Decision:
+        def on_rows(robot_rows: np.ndarray, human_rows: np.ndarray, _: None, mask_rows: Any) -> Decision:
             self.hidden = None if full is None else full[torch.as_tensor(idx)]
-            self.past = None if full_past is None else (full_past[0][idx], full_past[1][idx])
-            return self._decide(robot_rows, human_rows)
+            self.past = None if full_past is None else tuple(p[idx] for p in full_past)
+            return self._decide(robot_rows, human_rows, mask_rows)
 
-        self.last_decision = self._on_live(on_rows, robot, humans, live)
+        self.last_decision = self._on_live(on_rows, robot, humans, live, mask)
         if len(idx):
             new = self.hidden
             if new is not None:
@@ -294,28 +261,37 @@ class QPlanningPolicy(_EpsilonGreedy):
                 merged_past = (
                     self._start_past(robot, humans)
                     if full_past is None
-                    else (full_past[0].copy(), full_past[1].copy())
+                    else tuple(p.copy() for p in full_past)
                 )
-                merged_past[0][idx], merged_past[1][idx] = self.past
+                for whole, part in zip(merged_past, self.past, strict=True):
+                    whole[idx] = part
                 self.past = merged_past
         return self.last_decision
 
-    def _start_past(self, robot: np.ndarray, humans: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _start_past(self, robot: np.ndarray, humans: np.ndarray) -> tuple[np.ndarray, ...]:
         """An empty window (every row at an episode start) for this batch."""
         k = self.window - 1
         return (
             np.full((len(robot), k, robot.shape[-1]), np.nan),
             np.zeros((len(robot), k, *humans.shape[1:])),
+            np.ones((len(robot), k, humans.shape[1]), dtype=bool),
         )
 
-    def _window_memory(self, robot: np.ndarray, humans: np.ndarray) -> torch.Tensor | None:
-        """``window`` mode: the memory after the ``window - 1`` previous states; shifts the window."""
+    def _window_memory(
+        self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray | None
+    ) -> torch.Tensor | None:
+        """``window`` mode: the memory after the ``window - 1`` previous states; shifts the window.
+
+        The window keeps each state's mask of present humans with it (all True without masks).
+        """
         robot, humans = np.asarray(robot, dtype=float), np.asarray(humans, dtype=float)
+        present = np.ones(humans.shape[:2], dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         if self.past is None or len(self.past[0]) != len(robot):
             self.past = self._start_past(robot, humans)
-        past_r, past_h = self.past
+        past_r, past_h, past_m = self.past
         start = np.isnan(past_r[:, 0, 0])  # episode start: pad with the current (first) state
         past_r[start], past_h[start] = robot[start, None], humans[start, None]
+        past_m[start] = present[start, None]
         hidden = None
         if self.window > 1:
             b, k = past_r.shape[:2]
@@ -324,19 +300,23 @@ class QPlanningPolicy(_EpsilonGreedy):
                 torch.as_tensor(
                     past_h.reshape(b * k, *past_h.shape[2:]), dtype=torch.float32, device=self.device
                 ),
+                None if past_m.all() else past_m.reshape(b * k, -1),
             )
+            seen = None if f.mask is None else f.mask.reshape(b, k, -1)
             with torch.inference_mode():
                 hidden = self.net.memory_after(
-                    f.robot.reshape(b, k, -1), f.humans.reshape(b, k, *f.humans.shape[1:])
+                    f.robot.reshape(b, k, -1), f.humans.reshape(b, k, *f.humans.shape[1:]), seen
                 )
             self.past = (
                 np.concatenate([past_r[:, 1:], robot[:, None]], 1),
                 np.concatenate([past_h[:, 1:], humans[:, None]], 1),
+                np.concatenate([past_m[:, 1:], present[:, None]], 1),
             )
         return hidden
 
-    def _decide(self, robot: np.ndarray, humans: np.ndarray) -> Decision:
+    def _decide(self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray | None = None) -> Decision:
         check_state(robot, humans)
+        seen = as_mask(mask, humans, self.device)  # checked before the memory moves on
         if self.hidden is not None and self.hidden.shape[0] != robot.shape[0]:
             raise ValueError(
                 f"batch of {robot.shape[0]} but hidden state for {self.hidden.shape[0]}; "
@@ -349,7 +329,7 @@ class QPlanningPolicy(_EpsilonGreedy):
         wrap = np.inf
         if self.memory == "window" and self.past is not None and len(self.past[0]) == len(robot):
             wrap = np.fmin.reduce(heading_wrap_margin(self.past[0]), axis=1, initial=np.inf)  # the memory's
-        hidden = self._window_memory(robot, humans) if self.memory == "window" else self.hidden
+        hidden = self._window_memory(robot, humans, mask) if self.memory == "window" else self.hidden
         result = plan(
             self.q_fn,
             self.predictor,
@@ -359,6 +339,7 @@ class QPlanningPolicy(_EpsilonGreedy):
             width=c.width,
             depth=depth,
             gamma_bar=self.gamma_bar,
+            mask=seen,
             hidden=hidden,
             dt=self.env_config.time_step,
             blend=self.blend,

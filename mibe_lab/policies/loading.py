@@ -71,3 +71,20 @@ def policy_from_checkpoint(
         memory=memory or config.train.memory,
         window=config.train.history,
     )
+
+
+def sensed_humans(method: str, config: EnvConfig, checkpoint: str | Path | None = None) -> int:
+    """How many pedestrians a policy sees in a real crowd: the humans it was trained among.
+
+    A learned policy's checkpoint says (5 in general_dense, 10 in dense); ORCA sees as many
+    neighbours as ``config.orca_max_neighbors`` (RVO2's, 10).
+
+    Raises:
+        ValueError: a learned method without a checkpoint.
+        CheckpointError: a missing or corrupt checkpoint.
+    """
+    if method == "orca":
+        return config.orca_max_neighbors
+    if checkpoint is None:
+        raise ValueError(f"method {method!r} is learned: its checkpoint says how many humans it sees")
+    return checkpoint_config(load_checkpoint(checkpoint, method=method)).env.num_humans

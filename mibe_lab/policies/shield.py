@@ -43,7 +43,9 @@ TOLERANCE = 1e-9
 """m; a robot that holds its distance exactly must not fail the test on rounding."""
 
 
-def predict_humans(humans: np.ndarray, steps: int, dt: float, predictor: Any = None) -> np.ndarray:
+def predict_humans(
+    humans: np.ndarray, steps: int, dt: float, predictor: Any = None, mask: np.ndarray | None = None
+) -> np.ndarray:
     """Predicted human positions at the knots of the sweep.
 
     Args:
@@ -52,6 +54,7 @@ def predict_humans(humans: np.ndarray, steps: int, dt: float, predictor: Any = N
         dt: time step, s.
         predictor: None for constant velocity, or a state predictor ``(B, N, 5) -> (B, N, 5)``
             (``mibe_lab.nets.state_predictor``, torch), rolled out ``steps`` times.
+        mask: ``(B, N)`` bool, the humans present (None: all), passed to the predictor.
 
     Returns:
         ``(B, S + 1, N, 2)`` positions, m, at ``S + 1`` evenly spaced times from now to the horizon:
@@ -61,10 +64,11 @@ def predict_humans(humans: np.ndarray, steps: int, dt: float, predictor: Any = N
         start = humans[..., :2]
         return np.stack([start, start + humans[..., 2:4] * (steps * dt)], 1)
     h = torch.as_tensor(humans, dtype=torch.float32)
+    m = None if mask is None else torch.as_tensor(mask, dtype=torch.bool)
     knots = [h[..., :2]]
     with torch.no_grad():
         for _ in range(steps):
-            h = predictor(h, None)
+            h = predictor(h, m)
             knots.append(h[..., :2])
     return torch.stack(knots, 1).double().numpy()
 
@@ -246,13 +250,27 @@ class Shielded:
         )
         return out
 
-    def act(self, robot: np.ndarray, humans: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
+    def act(
+        self,
+        robot: np.ndarray,
+        humans: np.ndarray,
+        live: np.ndarray | None = None,
+        mask: np.ndarray | None = None,
+    ) -> np.ndarray:
         """The wrapped policy's velocities ``(B, 2)`` where they pass, the shield's choice elsewhere.
 
         Every velocity returned is at most v_pref fast (the policy's own is capped there: float32
-        ORCA may overshoot it by ~1e-8 m/s).
+        ORCA may overshoot it by ~1e-8 m/s). ``mask`` ``(B, N)`` marks the humans present (None:
+        all); the others constrain nothing.
         """
-        velocity = np.asarray(self.policy.act(robot, humans, live=live), dtype=float)
+        if mask is None:
+            velocity = np.asarray(self.policy.act(robot, humans, live=live), dtype=float)
+        else:
+            mask = np.asarray(mask, dtype=bool)
+            if mask.shape != humans.shape[:2]:
+                want = humans.shape[:2]
+                raise ValueError(f"mask has shape {mask.shape}; expected {want} (B, N) like humans")
+            velocity = np.asarray(self.policy.act(robot, humans, live=live, mask=mask), dtype=float)
         start = time.perf_counter()
         check_state(robot, humans)
         b = len(robot)
@@ -263,26 +281,36 @@ class Shielded:
         own_margin = decision_margins(self.policy, b)
         if len(idx):
             out = velocity.copy()
-            out[idx] = self._shield(robot[idx], humans[idx], velocity[idx], idx, own_margin[idx])
+            rows = None if mask is None else mask[idx]
+            out[idx] = self._shield(robot[idx], humans[idx], velocity[idx], idx, own_margin[idx], rows)
             velocity = out
         self._calls += 1
         self._seconds += time.perf_counter() - start
         return velocity
 
     def _shield(
-        self, robot: np.ndarray, humans: np.ndarray, own: np.ndarray, idx: np.ndarray, own_margin: np.ndarray
+        self,
+        robot: np.ndarray,
+        humans: np.ndarray,
+        own: np.ndarray,
+        idx: np.ndarray,
+        own_margin: np.ndarray,
+        mask: np.ndarray | None,
     ) -> np.ndarray:
         c, e = self.config, self.env_config
         speed, v_pref = np.sqrt((own**2).sum(-1, keepdims=True)), robot[:, 7:8]
         own = np.where(speed > v_pref + TOLERANCE, own * v_pref / np.maximum(speed, 1e-12), own)
         candidates = np.concatenate([own[:, None], self._action_velocities(robot)], 1)  # (L, 82, 2)
-        knots = predict_humans(humans, c.horizon_steps, e.time_step, self.predictor)
+        knots = predict_humans(humans, c.horizon_steps, e.time_step, self.predictor, mask)
         clearance = sweep_clearance(robot, candidates, knots, humans[..., 4], c.horizon_steps * e.time_step)
         current = (
             np.sqrt(((humans[..., :2] - robot[:, None, :2]) ** 2).sum(-1))
             - humans[..., 4]
             - robot[:, None, 4]
         )
+        if mask is not None:  # a human not present constrains nothing
+            clearance = np.where(mask[:, None, :], clearance, np.inf)
+            current = np.where(mask, current, np.inf)
         distances = (e.d_safe + c.margin, c.margin)
         ranking = np.full(candidates.shape[:2], -np.inf)
         ranking[:, 0] = np.inf
@@ -290,7 +318,7 @@ class Shielded:
         first &= np.isfinite(own).all(-1)
         need = np.nonzero(~first)[0]
         if len(need):
-            ranking[need, 1:] = self._ranking(robot, humans, own, need)
+            ranking[need, 1:] = self._ranking(robot, humans, own, need, mask)
         choice, tier = choose(clearance, current, ranking, distances)
         self.last_choice[idx], self.last_tier[idx] = choice, tier
         self.last_margin[idx] = np.minimum(
@@ -314,11 +342,17 @@ class Shielded:
         return velocities(every, robot[:, None], frame=frame, kinematics=kinematics, v_pref=v_pref)[0]
 
     def _ranking(
-        self, robot: np.ndarray, humans: np.ndarray, own: np.ndarray, rows: np.ndarray
+        self,
+        robot: np.ndarray,
+        humans: np.ndarray,
+        own: np.ndarray,
+        rows: np.ndarray,
+        mask: np.ndarray | None,
     ) -> np.ndarray:
         """``(R, 81)`` the policy's preference over its actions on ``rows`` (larger is better)."""
         if isinstance(self.policy, ValueLookaheadPolicy):
-            return self.policy.lookahead_values(robot[rows], humans[rows]).cpu().double().numpy()
+            seen = None if mask is None else mask[rows]
+            return self.policy.lookahead_values(robot[rows], humans[rows], seen).cpu().double().numpy()
         if isinstance(self.policy, QPlanningPolicy) and self.policy.last_plan is not None:
             q = self.policy.last_plan.q.detach().cpu().double().numpy()
             if len(q) == len(robot):  # the plan covers the live rows, in order

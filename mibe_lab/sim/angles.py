@@ -138,6 +138,10 @@ def _atan2(y: float, x: float) -> float:
     return _PI - (z - _PI_LO)
 
 
+atan2_scalar = _atan2
+"""The compiled scalar ``atan2(y, x)``, for other compiled kernels to call (``fused_replay``)."""
+
+
 @numba.vectorize(["float64(float64, float64)"], cache=True)
 def _atan2_ufunc(y: float, x: float) -> float:
     return _atan2(y, x)

@@ -156,14 +156,18 @@ def start_steps(line: Timeline, time_limit: float = TIME_LIMIT) -> np.ndarray:
     return np.flatnonzero(in_focus[: max(last, 0)] >= MIN_PEOPLE)
 
 
-def sample_episode(line: Timeline, seed: int, time_limit: float = TIME_LIMIT) -> Episode:
+def sample_episode(
+    line: Timeline, seed: int, time_limit: float = TIME_LIMIT, candidates: np.ndarray | None = None
+) -> Episode:
     """The episode of ``seed`` on ``line`` (the module docstring says how it is drawn).
+
+    ``candidates`` are ``start_steps(line, time_limit)`` where the caller has them already.
 
     Raises:
         ValueError: the scene has no start step with ``MIN_PEOPLE`` in focus, or no clear route
             was found in ``MAX_TRIES`` draws.
     """
-    candidates = start_steps(line, time_limit)
+    candidates = start_steps(line, time_limit) if candidates is None else candidates
     if not len(candidates):
         raise ValueError(
             f"scene {line.scene!r} has no step with {MIN_PEOPLE} pedestrians in its focus region and "
@@ -213,6 +217,8 @@ class Sensed:
     """``(B, k)`` bool, True where a pedestrian fills the slot."""
     in_range: np.ndarray
     """``(B,)`` pedestrians within the sensing range."""
+    columns: np.ndarray
+    """``(B, k)`` which pedestrian (index on the ``positions`` axis) fills each slot, -1 where none."""
 
     @property
     def crowded(self) -> np.ndarray:
@@ -259,4 +265,5 @@ def sense(
     humans[..., :2] = np.where(mask[..., None], positions[b, order], 0.0)
     humans[..., 2:4] = np.where(mask[..., None], velocities[b, order], 0.0)
     humans[..., 4] = np.where(mask, radius, 0.0)
-    return Sensed(humans, mask, np.isfinite(distance).sum(1))
+    columns = np.where(mask, order, -1)
+    return Sensed(humans, mask, np.isfinite(distance).sum(1), columns)

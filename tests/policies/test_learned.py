@@ -372,3 +372,44 @@ def test_window_memory_restarts_at_reset_and_follows_live_rows():
         QPlanningPolicy(
             a.net, a.predictor, a.env_config, RewardConfig(), PlanConfig(), gamma=0.9, memory="forever"
         )
+
+
+@pytest.mark.parametrize("name", ["cadrl", "lstm_rl", "sarl", "rgl", "sg_dqn", "mibe"])
+def test_a_masked_human_is_not_seen(name):
+    """Acting with a masked slot (holding a human on the robot's path) equals acting without it."""
+    from mibe_lab.config import GENERAL_DENSE
+    from mibe_lab.nets import make_network
+    from mibe_lab.nets.state_predictor import StatePredictor
+
+    torch.manual_seed(0)
+    robots, humans = _states(steps=4, b=2)
+    blocker = np.array([0.0, 0.0, 0.0, 0.0, 0.3])  # garbage in the masked slot: right ahead of the robot
+    padded = np.concatenate([humans, np.broadcast_to(blocker, (*humans.shape[:2], 1, 5))], 2)
+    mask = np.ones(padded.shape[:3], dtype=bool)
+    mask[..., -1] = False
+    net = make_network(name).eval()
+    predictor = StatePredictor(GENERAL_DENSE.time_step).eval()
+
+    def policy():
+        if net.kind == "value":
+            return ValueLookaheadPolicy(net, GENERAL_DENSE, RewardConfig(), gamma=GAMMA)
+        return QPlanningPolicy(
+            net,
+            predictor,
+            GENERAL_DENSE,
+            RewardConfig(),
+            PlanConfig(width=2, depth=2),
+            gamma=GAMMA,
+            memory="window",
+        )
+
+    alone, masked = policy(), policy()
+    alone.reset(2)
+    masked.reset(2)
+    for t in range(robots.shape[1]):
+        want = alone.decide(robots[:, t], humans[:, t])
+        got = masked.decide(robots[:, t], padded[:, t], None, mask[:, t])
+        np.testing.assert_array_equal(got.action, want.action)
+        np.testing.assert_allclose(got.value, want.value, rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match="mask has shape"):
+        masked.decide(robots[:, 0], padded[:, 0], None, mask[:1, 0])
