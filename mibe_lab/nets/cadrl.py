@@ -16,7 +16,8 @@ Choices:
 
 * **Padding.** The minimum runs over present humans only. A scene with no present human has no pair
   to evaluate, and no number would be honest (0 would be a value CrowdNav never trained for), so
-  ``value`` raises ``ValueError`` for it.
+  ``value`` raises ``ValueError`` for it (``needs_a_human``); the lookahead policy then shows it a
+  standing human out of reach (``policies.learned.ValueLookaheadPolicy``).
 """
 
 from __future__ import annotations
@@ -34,10 +35,14 @@ MLP_DIMS = (150, 100, 100, 1)
 class CADRL(ValueNetwork):
     """Pairwise value MLP, minimum over humans.
 
+    ``needs_a_human``: ``value`` needs at least one present human per sample.
+
     Args:
         config: unused (CADRL keeps CrowdNav's sizes); accepted for a uniform constructor.
         mlp_dims: widths of the value MLP after the 13 joint-state inputs.
     """
+
+    needs_a_human = True
 
     def __init__(self, config: NetConfig | None = None, mlp_dims: tuple[int, ...] = MLP_DIMS) -> None:
         super().__init__()

@@ -84,6 +84,8 @@ class ValueLookaheadPolicy(EpsilonGreedy):
         m = as_mask(mask, humans, self.device)
         r = torch.as_tensor(robot, dtype=torch.float32, device=self.device)
         h = torch.as_tensor(humans, dtype=torch.float32, device=self.device)
+        if m is not None and getattr(self.net, "needs_a_human", False):
+            h, m = self._out_of_reach(r, h, m)
         b = h.shape[0]
         next_h = h.clone()
         next_h[..., :2] += h[..., 2:4] * self.env_config.time_step  # constant velocity
@@ -119,6 +121,25 @@ class ValueLookaheadPolicy(EpsilonGreedy):
         terminal = events.collision | events.success
         self._wrap_margin = heading_wrap_margin(next_r).view(b, NUM_ACTIONS).min(1).values
         return (rew + self.gamma_bar * torch.where(terminal, 0.0, v)).view(b, NUM_ACTIONS)
+
+    def _out_of_reach(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor) -> tuple:
+        """A network that needs a human (CADRL) sees one where nobody is: standing, out of reach.
+
+        It stands ``EnvConfig.sensing_range`` behind the robot (away from the goal), in slot 0: a
+        pair that cannot interact within the lookahead, so that its value is the pair value of an
+        empty scene's robot.
+        """
+        empty = ~mask.any(1)
+        if not bool(empty.any()):
+            return humans, mask
+        humans, mask = humans.clone(), mask.clone()
+        away = robot[empty, :2] - robot[empty, 5:7]
+        away = away / away.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+        phantom = torch.zeros((int(empty.sum()), 5), dtype=humans.dtype, device=humans.device)
+        phantom[:, :2] = robot[empty, :2] + self.env_config.sensing_range * away
+        phantom[:, 4] = self.env_config.human_radius
+        humans[empty, 0], mask[empty, 0] = phantom, True
+        return humans, mask
 
     def decide(
         self,

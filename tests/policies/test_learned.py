@@ -413,3 +413,21 @@ def test_a_masked_human_is_not_seen(name):
         np.testing.assert_allclose(got.value, want.value, rtol=1e-5, atol=1e-5)
     with pytest.raises(ValueError, match="mask has shape"):
         masked.decide(robots[:, 0], padded[:, 0], None, mask[:1, 0])
+
+
+def test_cadrl_with_nobody_in_sight_values_a_standing_human_out_of_reach():
+    from mibe_lab.config import GENERAL_DENSE
+    from mibe_lab.nets import make_network
+
+    torch.manual_seed(0)
+    net = make_network("cadrl").eval()
+    policy = ValueLookaheadPolicy(net, GENERAL_DENSE, RewardConfig(), gamma=GAMMA)
+    robot, humans = scene(((1.0, 0.0, -0.5, 0.0), (-1.0, 1.0, 0.5, 0.0)), b=2)
+    mask = np.array([[False, False], [True, False]])
+    got = policy.lookahead_values(robot, humans, mask)
+    phantom = humans.copy()
+    phantom[0, 0] = [0.0, -4.0 - GENERAL_DENSE.sensing_range, 0.0, 0.0, GENERAL_DENSE.human_radius]
+    want = policy.lookahead_values(robot, phantom, np.array([[True, False], [True, False]]))
+    torch.testing.assert_close(got, want)
+    with pytest.raises(ValueError, match="at least one present human"):
+        net.value(torch.zeros(1, 1, 6), torch.zeros(1, 1, 1, 7), torch.zeros(1, 1, 1, dtype=torch.bool))
