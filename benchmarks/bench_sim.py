@@ -7,8 +7,11 @@ humans, event detection and resets of finished episodes (a stationary robot poli
 by timeout or collision as in training loops, or the ORCA robot). The timers and the CrowdNav
 figures are ``mibe_lab.cli.bench``'s; ``--cpu avx2`` turns off the AVX-512 paths (``AVX2`` there).
 Then per scene: the ORCA robot's decision at batch 1, one gymnasium ``env.step`` (reward included)
-and a reset's cost per episode at batch 256. ``benchmarks/README.md`` keeps the figures and their
-ratios to the targets and to CrowdNav.
+and a reset's cost per episode at batch 256. Last, per real-crowd scene (``mibe_lab.sim.real_crowd``,
+replay mode, a still robot seeing 5, resets included): env-steps/s at batch 1 and 256, beside the
+simulator's full step with as many humans as the recording has on the scene on average (5 circle
+crossers, the rest square crossers). ``benchmarks/README.md`` keeps the figures and their ratios to
+the targets and to CrowdNav.
 """
 
 from __future__ import annotations
@@ -33,8 +36,10 @@ from mibe_lab.cli.bench import (
     timeit,
     use_cpu,
 )
-from mibe_lab.config import scenario_config
+from mibe_lab.config import REAL_SCENES, scenario_config
 from mibe_lab.sim.crowd import CrowdSim
+from mibe_lab.sim.real_crowd import RealCrowdSim
+from mibe_lab.sim.replay import timeline
 
 BATCHES = (1, 16, 256)
 
@@ -59,6 +64,39 @@ def bench_reset(humans: int, batch: int = 256) -> float:
         first[0] += batch
 
     return 1e6 * timeit(one) / batch
+
+
+def still_loop(sim: CrowdSim | RealCrowdSim, batch: int) -> float:
+    """Env-steps per second of a still robot in ``sim``, finished episodes reset as they end."""
+    sim.reset(np.arange(batch))
+    next_seed = [batch]
+    still = np.zeros((batch, 2))
+
+    def one_step() -> None:
+        sim.step(still)
+        if sim.done.any():
+            idx = np.nonzero(sim.done)[0]
+            sim.reset(np.arange(next_seed[0], next_seed[0] + len(idx)), idx)
+            next_seed[0] += len(idx)
+
+    return batch / timeit(one_step)
+
+
+def present_on_average(scene: str) -> int:
+    """The recording's mean number of pedestrians on the scene (over steps with anybody), rounded."""
+    present = np.isfinite(timeline(scene).positions[..., 0]).sum(1)
+    return int(round(present[present > 0].mean()))
+
+
+def bench_replay(scene: str, batch: int) -> float:
+    """Env-steps/s of a replayed scene (``still_loop``)."""
+    return still_loop(RealCrowdSim(scenario_config(scene), batch), batch)
+
+
+def bench_simulated(humans: int, batch: int) -> float:
+    """Env-steps/s of the simulator with ``humans`` humans (5 circle, the rest square crossers)."""
+    config = scenario_config("dense", num_square_humans=max(humans - 5, 0))
+    return still_loop(CrowdSim(config, batch), batch)
 
 
 def compile_time() -> float:
@@ -108,6 +146,16 @@ def main() -> None:
             f"{humans:>6} {robot_act_us(humans):>29.1f} {env_step_us(humans):>14.1f} "
             f"{bench_reset(humans):>34.1f}"
         )
+    head = f"{'scene':>6} {'on scene':>9} {'batch':>6} {'replayed env-steps/s':>21}"
+    print(f"{head} {'simulated, same humans':>23}")
+    for scene in REAL_SCENES:
+        humans = present_on_average(scene)
+        for batch in (1, 256):
+            try:
+                simulated = f"{bench_simulated(humans, batch):>23,.0f}"
+            except ValueError:  # the square cannot place that many humans apart
+                simulated = f"{'placement fails':>23}"
+            print(f"{scene:>6} {humans:>9} {batch:>6} {bench_replay(scene, batch):>21,.0f} {simulated}")
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ supply an episode.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -56,8 +57,10 @@ HUMAN_RADIUS = 0.3
 """The radius a recorded pedestrian is given, m (the simulator's)."""
 RECORDING_GAP = 10.0
 """Seconds between the end of one recording and the start of the next on a scene's timeline."""
-MAX_TRIES = 1000
+MAX_TRIES = 1024
 """Draws of a start step and route before ``sample_episode`` gives up."""
+DRAWS = 64
+"""Start steps and routes ``sample_episode`` draws at once (a multiple divides ``MAX_TRIES``)."""
 
 
 @dataclass(frozen=True)
@@ -175,17 +178,19 @@ def sample_episode(
         )
     rng = np.random.default_rng(seed)
     x0, x1, y0, y1 = line.focus
-    for _ in range(MAX_TRIES):
-        step = int(rng.choice(candidates))
-        start = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
-        angle = rng.uniform(-np.pi, np.pi)
-        goal = start + ROUTE_LENGTH * np.array([np.cos(angle), np.sin(angle)])
-        if not line.in_focus(goal):
-            continue
-        people = line.positions[step][line.present(step)]
-        if len(people) and np.hypot(*(people - start).T).min() < START_CLEARANCE:
-            continue
-        return Episode(int(seed), step, start, goal)
+    for _ in range(0, MAX_TRIES, DRAWS):  # most draws fail the goal test: draw them together
+        steps = candidates[rng.integers(len(candidates), size=DRAWS)]
+        sx, sy = rng.uniform(x0, x1, DRAWS), rng.uniform(y0, y1, DRAWS)
+        angle = rng.uniform(-math.pi, math.pi, DRAWS)
+        # the C library's cos and sin, one by one: NumPy's vector loops round by the CPU
+        gx = sx + ROUTE_LENGTH * np.array([math.cos(a) for a in angle])
+        gy = sy + ROUTE_LENGTH * np.array([math.sin(a) for a in angle])
+        for i in np.flatnonzero((gx >= x0) & (gx <= x1) & (gy >= y0) & (gy <= y1)):
+            start, step = np.array([sx[i], sy[i]]), int(steps[i])
+            people = line.positions[step][line.present(step)]
+            if len(people) and np.hypot(*(people - start).T).min() < START_CLEARANCE:
+                continue
+            return Episode(int(seed), step, start, np.array([gx[i], gy[i]]))
     raise ValueError(
         f"scene {line.scene!r}: no route of {ROUTE_LENGTH} m in the focus region {line.focus} "
         f"clear of pedestrians in {MAX_TRIES} draws (seed {seed})"
