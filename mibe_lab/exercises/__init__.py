@@ -15,6 +15,7 @@ from mibe_lab.exercises.network import check_dueling_q
 from mibe_lab.exercises.orca import check_permitted
 from mibe_lab.exercises.planning import check_eq25_blend
 from mibe_lab.exercises.quickstart import check_wilson_interval
+from mibe_lab.exercises.real_crowds import check_nearest_in_range
 from mibe_lab.exercises.rewards import check_safety_reward
 from mibe_lab.exercises.shield import check_shield_choice, check_swept_clearance
 from mibe_lab.exercises.temporal import check_gru_cell
@@ -30,6 +31,7 @@ __all__ = [
     "check_eq25_blend",
     "check_gru_cell",
     "check_lookahead_action",
+    "check_nearest_in_range",
     "check_permitted",
     "check_repulsive_force",
     "check_safety_reward",

@@ -1,4 +1,4 @@
-"""Worked answers to the notebooks' exercises, one function per exercise (notebooks 00-12).
+"""Worked answers to the notebooks' exercises, one function per exercise (notebooks 00-14).
 
 Each notebook gives the student a stub that raises ``NotImplementedError`` and a checker from
 ``mibe_lab.exercises``; the cell after it runs the same checker on the answer here, so the notebook
@@ -130,3 +130,13 @@ def discounted_return(rewards, gamma_bar: float) -> float:
     for r in reversed(list(rewards)):
         total = r + gamma_bar * total
     return float(total)
+
+
+# --- 14 real crowds ------------------------------------------------------------------------------
+def nearest_in_range(robot_xy, positions, k: int, sensing_range: float) -> np.ndarray:
+    """The ``k`` nearest present pedestrians within ``sensing_range`` of the robot, nearest first."""
+    positions = np.asarray(positions, float)
+    distance = np.hypot(positions[:, 0] - robot_xy[0], positions[:, 1] - robot_xy[1])
+    visible = np.flatnonzero(np.isfinite(distance) & (distance <= sensing_range))
+    nearest = visible[np.argsort(distance[visible], kind="stable")]  # ties: the lower index first
+    return nearest[:k]

@@ -83,3 +83,26 @@ def on_live_rows(
     if len(idx):
         out[idx] = act(robot[idx], humans[idx], *(r[idx] for r in rows))
     return out
+
+
+class Standing:
+    """A robot that never moves: what walks into it says how the crowd treats an obstacle.
+
+    Replayed people (``mibe_lab.sim.real_crowd``, ``replay`` mode) walk through it; ORCA humans who
+    see it walk around it.
+    """
+
+    name = "standing"
+
+    def reset(self, batch_size: int, indices: np.ndarray | None = None) -> None:
+        """No memory."""
+
+    def act(
+        self,
+        robot: np.ndarray,
+        humans: np.ndarray,
+        live: np.ndarray | None = None,
+        mask: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Velocity 0 for every row."""
+        return np.zeros((len(robot), 2))

@@ -38,12 +38,13 @@ import numpy as np
 
 from mibe_lab import settings
 from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
-from mibe_lab.config import HUMAN_MODES, REAL_SCENES, scenario_config
+from mibe_lab.behaviour import summary as behaviour_summary
+from mibe_lab.config import HUMAN_MODES, METHODS, REAL_SCENES, scenario_config
 from mibe_lab.evaluate import EpisodeRecords, run_episodes
 from mibe_lab.naming import checkpoint_path, method_of, shipped_base
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.loading import sensed_humans
-from mibe_lab.results.files import ablation_seed_names, results_dir, seed_names
+from mibe_lab.results.files import TABLE_NAMES, ablation_seed_names, read_table, results_dir, seed_names
 from mibe_lab.results.stored import checkpoint_sha
 from mibe_lab.stats import wilson_interval
 
@@ -67,7 +68,8 @@ COLUMNS = (
     "checkpoint_sha",
 )
 SOCIAL = ("intimate_fraction", "personal_fraction", "min_ttc", "path_ratio", "mean_jerk", "slow_fraction")
-"""The behaviour metrics a table shows (pooled over episodes: the mean; ``min_ttc``: the median)."""
+"""The behaviour metrics a table shows, pooled over the episodes as ``behaviour.summary`` pools them
+(shares weighted by steps, the path ratio over successes, ``min_ttc`` the median)."""
 
 
 @dataclass(frozen=True)
@@ -231,9 +233,10 @@ def summary(per_run: dict[str, list[dict[str, str]]]) -> dict[str, Any]:
     out["nav_time"] = statistics.fmean(times) if times else float("nan")
     steps = sum(round(float(r["time"]) / 0.25) + 1 for r in every)
     out["crowded_share"] = sum(int(r["crowded_steps"]) for r in every) / steps
-    for key in SOCIAL:
-        values = np.array([float(r[key]) for r in every])
-        out[key] = float(np.median(values) if key == "min_ttc" else np.nanmean(values))
+    columns = {k: np.array([float(r[k]) for r in every]) for k in BEHAVIOUR}
+    states = np.array([round(float(r["time"]) / 0.25) for r in every])
+    moved = behaviour_summary(columns, states, np.array([r["outcome"] == "success" for r in every]))
+    out.update({key: moved[key] for key in SOCIAL})
     return out
 
 
@@ -259,8 +262,13 @@ NOTE = {
 }
 
 
-def table_markdown(mode: str, table: dict[str, dict[str, dict[str, Any]]]) -> str:
-    """``table_real_<mode>.md``: every scene's rows, all five scenes first."""
+def table_markdown(
+    mode: str, table: dict[str, dict[str, dict[str, Any]]], share: tuple[int, int] | None = None
+) -> str:
+    """``table_real_<mode>.md``: every scene's rows, all five scenes first.
+
+    ``share``: ``(evaluations stored, planned)``, said first when the study is not complete.
+    """
 
     def cell(s: dict[str, Any], key: str) -> str:
         lo, hi = s[f"pooled_{key}_ci"]
@@ -272,10 +280,13 @@ def table_markdown(mode: str, table: dict[str, dict[str, dict[str, Any]]]) -> st
         f"# Real crowds ({mode}): every shipped policy among recorded pedestrians",
         "",
         f"Humans: {NOTE[mode]}. Rates: mean ± sd over the training seeds, then the pooled 95% Wilson "
-        "interval over every seed's episodes. Social metrics pooled over the episodes (min TTC: the median). "
+        "interval over every seed's episodes. Social metrics pooled over the episodes (shares weighted by "
+        "steps, path ratio over successes, min TTC the median). "
         "`crowded`: share of states with more pedestrians in sensing range than the policy sees "
         "(5 for general_dense checkpoints, 10 for dense ones and ORCA).",
     ]
+    if share is not None and share[0] < share[1]:
+        lines += ["", f"**Incomplete: {share[0]} of the {share[1]} evaluations are stored so far.**"]
     order = ["all", *[s for s in REAL_SCENES if s in table]]
     for where in order:
         lines += [
@@ -302,7 +313,8 @@ def write_tables(mode: str, folder: Path | None = None) -> Path:
     folder = Path(folder or results_dir())
     table = real_table(read_rows(mode, folder))
     md = folder / f"table_real_{mode}.md"
-    md.write_text(table_markdown(mode, table))
+    share = stored_share(mode, folder) if folder == results_dir() else None
+    md.write_text(table_markdown(mode, table, share))
     keys = sorted({k for rows in table.values() for s in rows.values() for k in s})
     with (folder / f"table_real_{mode}.csv").open("w", newline="") as handle:
         writer = csv.writer(handle)
@@ -311,6 +323,29 @@ def write_tables(mode: str, folder: Path | None = None) -> Path:
             for row, s in sorted(rows.items()):
                 writer.writerow([where, row, *(_csv(s[k]) for k in keys)])
     return md
+
+
+def stored_share(mode: str, folder: Path | None = None) -> tuple[int, int]:
+    """``(evaluations stored, evaluations the study plans)`` in ``mode``."""
+    rows, jobs = read_rows(mode, folder), study_jobs(mode)
+    return sum(is_stored(j, rows) for j in jobs), len(jobs)
+
+
+def ranking(mode: str, source: str = "general_dense", folder: Path | None = None) -> dict[str, Any]:
+    """The methods trained in ``source`` (and ORCA), ranked by pooled success over the real scenes.
+
+    Returns ``rows`` (method -> its ``summary`` over all five scenes, best first), ``simulated``
+    (the same methods ranked by success on ``source``'s own test crowds, Table 1 or 2) and
+    ``same_order`` (whether the learned methods keep their simulated order).
+    """
+    table = real_table(read_rows(mode, folder)).get("all", {})
+    labels = {m: m if m == "orca" else f"{m} ({source})" for m in METHODS}
+    rows = {m: table[label] for m, label in labels.items() if label in table}
+    best = dict(sorted(rows.items(), key=lambda kv: -kv[1]["pooled_success"]))
+    simulated_table = read_table(TABLE_NAMES[source])
+    learned = [m for m in best if m != "orca" and m in simulated_table]
+    simulated = sorted(learned, key=lambda m: -simulated_table[m]["success_rate"])
+    return {"rows": best, "simulated": simulated, "same_order": learned == simulated}
 
 
 def _csv(value: Any) -> str:

@@ -47,6 +47,10 @@ CASES = {  # checker: (worked solution, a typical wrong answer)
     "check_lookahead_action": (S.lookahead_action, lambda r, v, t, g: int(np.argmax(r + g * v))),
     "check_episode_safety": (S.episode_safety, lambda m, d: S.episode_safety(m, d - 1e-3)),  # >= for >
     "check_discounted_return": (S.discounted_return, lambda r, g: g * S.discounted_return(r, g)),
+    "check_nearest_in_range": (
+        S.nearest_in_range,
+        lambda xy, p, k, r: S.nearest_in_range(xy, p, k, np.inf),  # forgets the sensing range
+    ),
 }
 
 

@@ -331,3 +331,13 @@ def test_the_one_call_replay_step_repeats_the_step_by_parts():
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
         for name in ("robot", "humans", "mask", "slots", "crowd", "steps", "done", "crowded_steps"):
             np.testing.assert_array_equal(getattr(fused, name), getattr(parts, name), err_msg=name)
+
+
+def test_replayed_people_walk_into_a_standing_robot_and_seeing_orca_humans_do_not():
+    from mibe_lab.policies.base import Standing
+
+    rates = {}
+    for mode, visible in (("replay", False), ("orca", True)):
+        config = scenario_config("zara2", human_mode=mode, robot_visible=visible)
+        rates[mode] = compute_metrics(run_episodes(Standing(), config, 20, batch_size=20))["collision_rate"]
+    assert rates["replay"] > 0.5 and rates["orca"] <= 0.05
