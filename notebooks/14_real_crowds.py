@@ -126,7 +126,10 @@ for mode, visible in (("replay", False), ("orca", False), ("orca", True)):
 # a pedestrian keeps its slot while it stays among the nearest, as a tracker's identity would, so a
 # recurrent network's memory follows one person. The tree search's state predictor is out of its
 # training distribution here too: it learned ORCA humans, not people. The explorer below shows one
-# test episode at a time: every pedestrian on the scene in grey, those the robot sees in colour.
+# test episode at a time: every pedestrian on the scene in grey, those the robot sees in colour; an
+# episode is run when first asked for, so a new scene, episode, method or mode takes a second. (The
+# controls need a live kernel: until the cell has run, a line of text such as `VBox(children=(HBox(...`
+# stands where they will be.)
 
 # %%
 real_crowd_explorer()
