@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
@@ -60,3 +61,39 @@ def test_the_study_stores_each_evaluation_resumes_and_writes_its_table(tmp_path,
     md = study.write_tables("orca", tmp_path).read_text()
     assert "| orca | 1 |" in md and "| sarl (general_dense) | 1 |" in md and "## zara1" in md
     assert (tmp_path / "table_real_orca.csv").read_text().startswith("scene,row,")
+
+
+def stored(source, run, scene, outcomes, unsafe=0, separation=0.5):
+    rows = []
+    for i, outcome in enumerate(outcomes):
+        row = {k: "0.5" for k in BEHAVIOUR}
+        row.update(source=source, run=run, scene=scene, seed=str(2_000_000 + i), outcome=outcome)
+        row.update(time="10.00", min_separation=f"{separation:.6f}", unsafe_steps=str(unsafe))
+        row.update(crowded_steps="0", checkpoint_sha="x")
+        rows.append(row)
+    return rows
+
+
+def test_real_claims_judge_the_simulated_order_and_the_safety_family(tmp_path):
+    from mibe_lab.naming import run_name
+    from mibe_lab.results import real_claims
+
+    rng = np.random.default_rng(0)
+    rows = {}
+    for k in range(3):
+        for scene in ("eth", "zara1"):
+            for method, p_success, unsafe in (("sg_dqn", 0.95, 4), ("lstm_rl", 0.3, 4), ("mibe", 0.6, 0)):
+                run = run_name(method, k)
+                outcomes = np.where(rng.random(40) < p_success, "success", "collision")
+                rows[("general_dense", run, scene)] = stored("general_dense", run, scene, outcomes, unsafe)
+    study.write_rows("replay", rows, tmp_path)
+    ranking = real_claims.ranking_claim("replay", "general_dense", tmp_path)
+    first = ranking[0]
+    assert (first["above"], first["below"]) == ("sg_dqn", "lstm_rl") and first["verdict"] == "holds"
+    assert first["paired"].seeds == 3 and first["paired"].pairs == 240
+    safety = real_claims.safety_claim("replay", "general_dense", tmp_path)
+    assert safety["others"] == ["lstm_rl", "sg_dqn"] and safety["level"] == pytest.approx(0.975)
+    assert safety["safety"]["verdict"] == "holds"  # no unsafe step against 4 of 41
+    assert safety["separation"]["verdict"] == "not resolved"  # the same separations everywhere
+    text = real_claims.claims_markdown("replay", tmp_path)
+    assert "| sg_dqn > lstm_rl |" in text and "a family of 2 per metric" in text

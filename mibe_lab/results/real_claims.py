@@ -1,0 +1,166 @@
+"""Paired claims among real crowds, judged by the rules of the paper's claims (``results.verdicts``).
+
+For each human mode and each simulated scene whose checkpoints act (``real_crowds.SOURCES``), on
+the stored episodes of the real-crowd study (``real_crowds``), every run of a method against the
+same training seed of the other, on the same episodes (matched by scene and episode seed):
+
+* **Does the simulator's ranking survive?** The learned methods in their order by success on the
+  simulated test crowds (Table 1 or 2); each adjacent pair, A above B, is an ordering judged on
+  the paired success difference A - B among real people (``verdicts.order_verdict``).
+* **Does MIBE-DRL's safety advantage survive?** "Safest" as the simulator's claim is judged: the
+  per-episode safety rate and minimum separation of MIBE-DRL minus each other method's (ORCA
+  included), each a family of the other methods (``verdicts.family_verdict``, Bonferroni).
+
+``claims_markdown(mode)`` writes both; ``python -m mibe_lab.results.real_claims`` rewrites
+``claims_real_<mode>.md`` for both modes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from mibe_lab.config import HUMAN_MODES, LEARNED_METHODS
+from mibe_lab.naming import SEEDS, run_name
+from mibe_lab.results.files import TABLE_NAMES, read_table, results_dir
+from mibe_lab.results.pairing import Paired, paired
+from mibe_lab.results.real_crowds import NOTE, SOURCES, read_rows, stored_share
+from mibe_lab.results.verdicts import family_level, family_verdict, order_verdict, provisional
+
+SAFETY_METRICS = ("safety", "separation")
+"""The paired metrics of the safety claim (``pairing.METRICS``)."""
+
+
+def real_episodes(mode: str, source: str, folder: Path | None = None) -> dict[str, list[dict[str, Any]]]:
+    """``{run label: episodes}`` of ``source``'s runs and ORCA, each episode keyed by (scene, seed).
+
+    The episodes carry what ``pairing.paired_differences`` reads (seed, outcome, time, the steps
+    within ``d_safe``, minimum separation), over all five scenes together.
+    """
+    out: dict[str, list[dict[str, Any]]] = {}
+    for (src, run, scene), rows in read_rows(mode, folder).items():
+        if src != source and run != "orca":
+            continue
+        out.setdefault(run, []).extend(
+            {
+                "seed": (scene, int(r["seed"])),
+                "outcome": r["outcome"],
+                "time": float(r["time"]),
+                "unsafe_steps": int(r["unsafe_steps"]),
+                "min_separation": float(r["min_separation"]),
+            }
+            for r in rows
+        )
+    return out
+
+
+def runs_of(episodes: dict, method: str) -> dict[int, str]:
+    """Training seed -> run label in ``episodes`` (ORCA's one run stands for every seed)."""
+    if method == "orca":
+        return dict.fromkeys(SEEDS, "orca") if "orca" in episodes else {}
+    return {k: run_name(method, k) for k in SEEDS if run_name(method, k) in episodes}
+
+
+def ranking_claim(mode: str, source: str, folder: Path | None = None) -> list[dict[str, Any]]:
+    """Each adjacent pair of the simulated success ranking, judged on real crowds (module docstring)."""
+    episodes = real_episodes(mode, source, folder)
+    simulated = read_table(TABLE_NAMES[source])
+    order = sorted(
+        (m for m in LEARNED_METHODS if m in simulated and runs_of(episodes, m)),
+        key=lambda m: -simulated[m]["success_rate"],
+    )
+    rows = []
+    for above, below in zip(order, order[1:], strict=False):
+        comparison = paired(episodes, runs_of(episodes, above), runs_of(episodes, below), "success")
+        verdict = provisional(order_verdict(*comparison.interval), comparison.seeds)
+        rows.append({"above": above, "below": below, "paired": comparison, "verdict": verdict})
+    return rows
+
+
+def safety_claim(mode: str, source: str, folder: Path | None = None) -> dict[str, Any]:
+    """MIBE-DRL minus every other method on each ``SAFETY_METRICS``, a Bonferroni family each."""
+    episodes = real_episodes(mode, source, folder)
+    mibe = runs_of(episodes, "mibe")
+    others = [m for m in ("orca", *LEARNED_METHODS) if m != "mibe" and runs_of(episodes, m)]
+    level = family_level(max(len(others), 1))
+    out: dict[str, Any] = {"others": others, "level": level}
+    for metric in SAFETY_METRICS:
+        pairs: dict[str, tuple[Paired, Paired]] = {}
+        for other in others:
+            plain = paired(episodes, mibe, runs_of(episodes, other), metric)
+            adjusted = paired(episodes, mibe, runs_of(episodes, other), metric, level=level)
+            pairs[other] = (plain, adjusted)
+        seeds = min((p.seeds for p, _ in pairs.values()), default=0)
+        verdict = family_verdict([a.interval for _, a in pairs.values()]) if mibe else "not resolved"
+        out[metric] = {"pairs": pairs, "verdict": provisional(verdict, seeds)}
+    return out
+
+
+def claims_markdown(mode: str, folder: Path | None = None) -> str:
+    """``claims_real_<mode>.md``: both claims for both sources' checkpoints."""
+    stored, planned = stored_share(mode, folder)
+    lines = [
+        f"# Real crowds ({mode}): do the simulator's claims survive?",
+        "",
+        f"Humans: {NOTE[mode]}. Every comparison pairs training seed k of one method with seed k of the "
+        "other on the same episodes of the five scenes (ORCA's one run meets every seed); intervals as in "
+        "`comparison.md` (the bootstrap over episodes widened to the t interval over seed means).",
+    ]
+    if stored < planned:
+        lines += ["", f"**Incomplete: {stored} of the {planned} evaluations are stored so far.**"]
+    for source in SOURCES:
+        lines += ["", f"## {source} checkpoints", "", "### Does the simulator's ranking survive?", ""]
+        ranking = ranking_claim(mode, source, folder)
+        if not ranking:
+            lines.append("No pair of learned methods has stored episodes yet.")
+        else:
+            lines += [
+                f"Order by success on the simulated test crowds ({TABLE_NAMES[source]}); each adjacent "
+                "pair A > B judged on the paired success difference A - B among real people.",
+                "",
+                "| A > B (simulator) | success A - B, real crowds | verdict |",
+                "|---|---|---|",
+            ]
+            lines += [
+                f"| {r['above']} > {r['below']} | {r['paired'].text(signed=True)} | {r['verdict']} |"
+                for r in ranking
+            ]
+        safety = safety_claim(mode, source, folder)
+        lines += ["", "### Does MIBE-DRL's safety advantage survive?", ""]
+        if not safety["others"] or "mibe" not in {r for r in real_episodes(mode, source, folder)}:
+            lines.append("MIBE-DRL or its comparisons have no stored episodes yet.")
+            continue
+        lines += [
+            f"MIBE-DRL minus each other method; a family of {len(safety['others'])} per metric "
+            f"(adjusted intervals at {100 * safety['level']:.2f}%).",
+            "",
+            "| metric | other | MIBE-DRL - other (95%) | adjusted | family verdict |",
+            "|---|---|---|---|---|",
+        ]
+        for metric in SAFETY_METRICS:
+            for i, (other, (plain, adjusted)) in enumerate(safety[metric]["pairs"].items()):
+                lo, hi = adjusted.interval
+                verdict = safety[metric]["verdict"] if i == 0 else ""
+                lines.append(
+                    f"| {metric if i == 0 else ''} | {other} | {plain.text(signed=True)} | "
+                    f"[{lo:+.3f}, {hi:+.3f}] | {verdict} |"
+                )
+    return "\n".join(lines) + "\n"
+
+
+def write_claims(mode: str, folder: Path | None = None) -> Path:
+    """Write ``claims_real_<mode>.md`` into ``folder`` (default ``data/results``); its path."""
+    path = Path(folder or results_dir()) / f"claims_real_{mode}.md"
+    path.write_text(claims_markdown(mode, folder))
+    return path
+
+
+def main() -> int:
+    """``python -m mibe_lab.results.real_claims``: both modes' claims from the stored episodes."""
+    for mode in HUMAN_MODES:
+        print(f"wrote {write_claims(mode)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
