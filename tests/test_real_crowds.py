@@ -35,9 +35,11 @@ def test_a_row_is_the_seed_mean_and_sd_with_a_pooled_interval():
 
 def test_the_study_covers_orca_and_every_shipped_run_once():
     jobs = study.study_jobs("replay", ("eth",))
-    runs = [(j.source, j.run) for j in jobs]
+    runs = [(j.source, j.label) for j in jobs]
     assert len(runs) == len(set(runs)) and ("general_dense", "orca") in runs
     assert ("dense", "mibe_seed2") in runs and ("general_dense", "mibe_plain_position") in runs
+    assert ("dense", "mibe (shield)") in runs and ("dense", "mibe_seed1 (shield)") not in runs
+    assert study.RealJob.from_key("dense", "sarl (shield)", "eth", "replay").row == "sarl (dense) (shield)"
     assert study.RealJob("dense", "sarl_seed1", "eth", "replay").row == "sarl (dense)"
     assert study.RealJob("dense", "sarl", "eth", "replay").config().num_humans == 10
     assert study.RealJob("general_dense", "sarl", "eth", "replay").config().num_humans == 5
@@ -97,3 +99,19 @@ def test_real_claims_judge_the_simulated_order_and_the_safety_family(tmp_path):
     assert safety["separation"]["verdict"] == "not resolved"  # the same separations everywhere
     text = real_claims.claims_markdown("replay", tmp_path)
     assert "| sg_dqn > lstm_rl |" in text and "a family of 2 per metric" in text
+
+
+def test_the_shield_claim_pairs_a_run_with_and_without_it(tmp_path):
+    from mibe_lab.results import real_claims
+
+    rows = {}
+    for scene in ("eth", "hotel"):
+        plain = ["collision"] * 20 + ["success"] * 20
+        rows[("general_dense", "sarl", scene)] = stored("general_dense", "sarl", scene, plain)
+        shielded = stored("general_dense", "sarl (shield)", scene, ["success"] * 40)
+        rows[("general_dense", "sarl (shield)", scene)] = shielded
+    study.write_rows("replay", rows, tmp_path)
+    (claim,) = real_claims.shield_claim("replay", "general_dense", tmp_path)
+    assert claim["method"] == "sarl" and claim["verdict"] == "holds (1 seed)"
+    assert claim["paired"].estimate == pytest.approx(0.5) and claim["rate"] == 0.0
+    assert 0 <= claim["simulated"] <= 1  # the shipped simulated shield table's row

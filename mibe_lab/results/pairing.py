@@ -28,7 +28,7 @@ def seed_runs(episodes: dict, scene: str, name: str, planning: bool | None = Non
     return {k: label for k, label in labels.items() if label in episodes}
 
 
-METRICS = ("success", "time", "safety", "separation")
+METRICS = ("success", "collision", "time", "safety", "separation")
 """What ``paired_differences`` can compare."""
 
 
@@ -53,7 +53,8 @@ def paired_differences(
 ) -> dict[int, np.ndarray]:
     """Per training seed that both have, the differences A - B on each test crowd both met.
 
-    ``metric``: ``"success"`` (1 for a success, else 0: every crowd), ``"time"`` (navigation
+    ``metric``: ``"success"`` (1 for a success, else 0: every crowd), ``"collision"`` (1 for a
+    collision, else 0: every crowd), ``"time"`` (navigation
     time: only the crowds where both runs succeeded), ``"safety"`` (the episode's share of steps
     with every human beyond ``d_safe``: every crowd) or ``"separation"`` (the episode's minimum
     separation, m: every crowd). Crowds are matched by their seed.
@@ -65,8 +66,8 @@ def paired_differences(
         a = {e["seed"]: e for e in episodes[runs_a[k]]}
         b = {e["seed"]: e for e in episodes[runs_b[k]]}
         crowds = sorted(a.keys() & b.keys())
-        if metric == "success":
-            d = [float(a[c]["outcome"] == "success") - float(b[c]["outcome"] == "success") for c in crowds]
+        if metric in ("success", "collision"):
+            d = [float(a[c]["outcome"] == metric) - float(b[c]["outcome"] == metric) for c in crowds]
         elif metric == "time":
             both = [c for c in crowds if a[c]["outcome"] == b[c]["outcome"] == "success"]
             d = [a[c]["time"] - b[c]["time"] for c in both]

@@ -10,8 +10,11 @@ same training seed of the other, on the same episodes (matched by scene and epis
 * **Does MIBE-DRL's safety advantage survive?** "Safest" as the simulator's claim is judged: the
   per-episode safety rate and minimum separation of MIBE-DRL minus each other method's (ORCA
   included), each a family of the other methods (``verdicts.family_verdict``, Bonferroni).
+* **Does the shield keep its collision rate?** Each learned method's seed-0 run with and without
+  the shield: the ordering "fewer collisions with it", on the paired collision difference
+  (without minus with), and the shielded collision rate beside the simulator's.
 
-``claims_markdown(mode)`` writes both; ``python -m mibe_lab.results.real_claims`` rewrites
+``claims_markdown(mode)`` writes the three; ``python -m mibe_lab.results.real_claims`` rewrites
 ``claims_real_<mode>.md`` for both modes.
 """
 
@@ -22,9 +25,9 @@ from typing import Any
 
 from mibe_lab.config import HUMAN_MODES, LEARNED_METHODS
 from mibe_lab.naming import SEEDS, run_name
-from mibe_lab.results.files import TABLE_NAMES, read_table, results_dir
+from mibe_lab.results.files import SHIELD_TABLES, TABLE_NAMES, read_table, results_dir
 from mibe_lab.results.pairing import Paired, paired
-from mibe_lab.results.real_crowds import NOTE, SOURCES, read_rows, stored_share
+from mibe_lab.results.real_crowds import NOTE, SHIELD_MARK, SOURCES, read_rows, stored_share
 from mibe_lab.results.verdicts import family_level, family_verdict, order_verdict, provisional
 
 SAFETY_METRICS = ("safety", "separation")
@@ -96,6 +99,23 @@ def safety_claim(mode: str, source: str, folder: Path | None = None) -> dict[str
     return out
 
 
+def shield_claim(mode: str, source: str, folder: Path | None = None) -> list[dict[str, Any]]:
+    """Per learned method with both rows: collisions without minus with the shield (seed 0)."""
+    episodes = real_episodes(mode, source, folder)
+    simulated = read_table(SHIELD_TABLES[source]) if source in SHIELD_TABLES else {}
+    rows = []
+    for method in LEARNED_METHODS:
+        shielded = method + SHIELD_MARK
+        if method not in episodes or shielded not in episodes:
+            continue
+        comparison = paired(episodes, {0: method}, {0: shielded}, "collision")
+        rate = sum(e["outcome"] == "collision" for e in episodes[shielded]) / len(episodes[shielded])
+        sim = simulated.get(method, {}).get("collision_rate", float("nan"))  # its rows: the shielded
+        verdict = provisional(order_verdict(*comparison.interval), comparison.seeds)
+        rows.append(dict(method=method, paired=comparison, rate=rate, simulated=sim, verdict=verdict))
+    return rows
+
+
 def claims_markdown(mode: str, folder: Path | None = None) -> str:
     """``claims_real_<mode>.md``: both claims for both sources' checkpoints."""
     stored, planned = stored_share(mode, folder)
@@ -124,6 +144,22 @@ def claims_markdown(mode: str, folder: Path | None = None) -> str:
             lines += [
                 f"| {r['above']} > {r['below']} | {r['paired'].text(signed=True)} | {r['verdict']} |"
                 for r in ranking
+            ]
+        lines += ["", "### Does the shield keep its collision rate?", ""]
+        shield = shield_claim(mode, source, folder)
+        if not shield:
+            lines.append("No method has stored episodes with and without the shield yet.")
+        else:
+            lines += [
+                "Seed-0 runs; collisions without minus with the shield (positive: it removes some).",
+                "",
+                "| method | collisions removed | shielded, real | shielded, simulated | verdict |",
+                "|---|---|---|---|---|",
+            ]
+            lines += [
+                f"| {r['method']} | {r['paired'].text(signed=True)} | {r['rate']:.3f} | {r['simulated']:.3f} "
+                f"| {r['verdict']} |"
+                for r in shield
             ]
         safety = safety_claim(mode, source, folder)
         lines += ["", "### Does MIBE-DRL's safety advantage survive?", ""]

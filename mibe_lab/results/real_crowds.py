@@ -2,9 +2,10 @@
 
 Rows (``study_jobs``): ORCA, and every shipped run of both simulated scenes (the six methods and
 the three ablation networks, every training seed, each acting as it was trained: tree search for
-those trained with it). A ``general_dense`` checkpoint sees the nearest 5 pedestrians, a ``dense``
-one the nearest 10, ORCA 10 (``policies.loading.sensed_humans``). Every row meets the same
-``EPISODES`` episodes of each of ``REAL_SCENES`` (test seeds), in each of ``HUMAN_MODES``:
+those trained with it), and each learned method's seed-0 run wrapped in the safety shield. A
+``general_dense`` checkpoint sees the nearest 5 pedestrians, a ``dense`` one the nearest 10, ORCA
+10 (``policies.loading.sensed_humans``). Every row meets the same ``EPISODES`` episodes of each of
+``REAL_SCENES`` (test seeds), in each of ``HUMAN_MODES``:
 
 * ``replay``: the recorded people, who cannot react: every collision is the robot's fault;
 * ``orca``: ORCA humans seeded from the recording, who cannot see the robot (the simulator's rule).
@@ -39,15 +40,18 @@ import numpy as np
 from mibe_lab import settings
 from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
 from mibe_lab.behaviour import summary as behaviour_summary
-from mibe_lab.config import HUMAN_MODES, METHODS, REAL_SCENES, scenario_config
+from mibe_lab.config import HUMAN_MODES, LEARNED_METHODS, METHODS, REAL_SCENES, ShieldConfig, scenario_config
 from mibe_lab.evaluate import EpisodeRecords, run_episodes
 from mibe_lab.naming import checkpoint_path, method_of, shipped_base
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.loading import sensed_humans
+from mibe_lab.policies.shield import Shielded
 from mibe_lab.results.files import TABLE_NAMES, ablation_seed_names, read_table, results_dir, seed_names
 from mibe_lab.results.stored import checkpoint_sha
 from mibe_lab.stats import wilson_interval
 
+SHIELD_MARK = " (shield)"
+"""What marks a shielded run in the stored episodes and the tables."""
 SOURCES = ("general_dense", "dense")
 """The simulated scenes whose checkpoints the study takes."""
 EPISODES = 200
@@ -82,11 +86,30 @@ class RealJob:
     """``orca`` or a shipped checkpoint name (method, ablation network, seed copy)."""
     scene: str
     mode: str
+    shield: bool = False
+    """Wrapped in the safety shield (``policies.shield``, its default ``ShieldConfig``)."""
+
+    @property
+    def label(self) -> str:
+        """The ``run`` column of the stored episodes: the run, `` (shield)`` when shielded."""
+        return self.run + SHIELD_MARK * self.shield
+
+    @property
+    def key(self) -> tuple[str, str, str]:
+        """Where the stored episodes keep it: ``(source, label, scene)``."""
+        return (self.source, self.label, self.scene)
 
     @property
     def row(self) -> str:
-        """The table row: the method or ablation network and where it was trained."""
-        return "orca" if self.run == "orca" else f"{shipped_base(self.run)} ({self.source})"
+        """The table row: the method or ablation network, where it was trained, and the shield."""
+        name = "orca" if self.run == "orca" else f"{shipped_base(self.run)} ({self.source})"
+        return name + SHIELD_MARK * self.shield
+
+    @classmethod
+    def from_key(cls, source: str, label: str, scene: str, mode: str) -> RealJob:
+        """The job stored under ``(source, label, scene)``."""
+        shield = label.endswith(SHIELD_MARK)
+        return cls(source, label.removesuffix(SHIELD_MARK), scene, mode, shield)
 
     @property
     def checkpoint(self) -> Path | None:
@@ -109,7 +132,9 @@ def study_jobs(mode: str, scenes: tuple[str, ...] = REAL_SCENES) -> list[RealJob
         groups = list(seed_names(source).values()) + list(ablation_seed_names(source).values())
         runs += [(source, run) for names in groups for run in names if run != "orca"]
     runs = list(dict.fromkeys(runs))  # MIBE-DRL is both a method and the full ablation network
-    return [RealJob(source, run, scene, mode) for scene in scenes for source, run in runs]
+    jobs = [RealJob(source, run, scene, mode) for scene in scenes for source, run in runs]
+    shielded = [(s, m) for s in SOURCES for m in LEARNED_METHODS if checkpoint_path(s, m).exists()]
+    return jobs + [RealJob(s, m, scene, mode, True) for scene in scenes for s, m in shielded]
 
 
 def evaluate_real(job: RealJob, episodes: int = EPISODES) -> tuple[RealJob, EpisodeRecords, str]:
@@ -120,6 +145,8 @@ def evaluate_real(job: RealJob, episodes: int = EPISODES) -> tuple[RealJob, Epis
     config = job.config()
     kwargs = {} if job.checkpoint is None else {"checkpoint": job.checkpoint}
     policy = make_policy(method_of(job.run), config, **kwargs)
+    if job.shield:
+        policy = Shielded(policy, config, ShieldConfig())
     records = run_episodes(policy, config, episodes, batch_size=BATCH)
     return job, records, "-" if job.checkpoint is None else checkpoint_sha(job.checkpoint)
 
@@ -146,7 +173,7 @@ def episode_rows(job: RealJob, records: EpisodeRecords, sha: str) -> list[dict[s
     for i in range(len(records.seeds)):
         row = {
             "source": job.source,
-            "run": job.run,
+            "run": job.label,
             "scene": job.scene,
             "seed": str(int(records.seeds[i])),
             "outcome": str(records.outcome[i]),
@@ -178,7 +205,7 @@ def write_rows(
 
 def is_stored(job: RealJob, rows: dict, episodes: int = EPISODES) -> bool:
     """``job``'s episodes are stored, for the weights shipped now."""
-    eps = rows.get((job.source, job.run, job.scene), [])
+    eps = rows.get(job.key, [])
     sha = "-" if job.checkpoint is None else checkpoint_sha(job.checkpoint)
     return len(eps) == episodes and all(r["checkpoint_sha"] == sha for r in eps)
 
@@ -197,10 +224,10 @@ def run_study(
     report(f"real crowds, {mode}: {len(todo)} evaluations to run")
 
     def keep(job: RealJob, records: EpisodeRecords, sha: str) -> None:
-        rows[(job.source, job.run, job.scene)] = episode_rows(job, records, sha)
+        rows[job.key] = episode_rows(job, records, sha)
         write_rows(mode, rows, folder)
         success = float(np.mean(records.outcome == "success"))
-        report(f"{job.scene:6} {job.source:13} {job.run:24} success {success:.3f}")
+        report(f"{job.scene:6} {job.source:13} {job.label:33} success {success:.3f}")
 
     if jobs_n <= 1:
         for job in todo:
@@ -246,7 +273,7 @@ def real_table(
     """``{scene or "all": {row: summary}}`` of stored episodes (every real scene and all five together)."""
     groups: dict[tuple[str, str], dict[str, list[dict[str, str]]]] = {}
     for (source, run, scene), eps in rows.items():
-        job = RealJob(source, run, scene, "replay")
+        job = RealJob.from_key(source, run, scene, "replay")
         for where in (scene, "all"):
             groups.setdefault((where, job.row), {}).setdefault(run, []).extend(eps)
     out: dict[str, dict[str, dict[str, Any]]] = {}
