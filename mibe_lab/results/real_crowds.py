@@ -58,19 +58,10 @@ EPISODES = 200
 """Episodes per real scene, mode and run."""
 BATCH = 25
 """Episodes simulated together (fixed: batched products round alike on a re-run)."""
-COLUMNS = (
-    "source",
-    "run",
-    "scene",
-    "seed",
-    "outcome",
-    "time",
-    "min_separation",
-    "unsafe_steps",
-    "crowded_steps",
-    *BEHAVIOUR,
-    "checkpoint_sha",
-)
+# fmt: off
+COLUMNS = ("source", "run", "scene", "seed", "outcome", "time", "min_separation", "unsafe_steps",
+           "crowded_steps", *BEHAVIOUR, "checkpoint_sha")
+# fmt: on
 SOCIAL = ("intimate_fraction", "personal_fraction", "min_ttc", "path_ratio", "mean_jerk", "slow_fraction")
 """The behaviour metrics a table shows, pooled over the episodes as ``behaviour.summary`` pools them
 (shares weighted by steps, the path ratio over successes, ``min_ttc`` the median)."""
@@ -137,6 +128,13 @@ def study_jobs(mode: str, scenes: tuple[str, ...] = REAL_SCENES) -> list[RealJob
     return jobs + [RealJob(s, m, scene, mode, True) for scene in scenes for s, m in shielded]
 
 
+def weights(job: RealJob) -> str:
+    """What ``job`` acts with: its checkpoint's sha (``-`` for ORCA), and the shield's settings."""
+    sha = "-" if job.checkpoint is None else checkpoint_sha(job.checkpoint)
+    shield = ShieldConfig()
+    return sha + (f"+shield:{shield.horizon_steps}:{shield.margin}" if job.shield else "")
+
+
 def evaluate_real(job: RealJob, episodes: int = EPISODES) -> tuple[RealJob, EpisodeRecords, str]:
     """``job``'s episodes, and the sha of the weights they used (``-`` for ORCA)."""
     import torch
@@ -148,7 +146,7 @@ def evaluate_real(job: RealJob, episodes: int = EPISODES) -> tuple[RealJob, Epis
     if job.shield:
         policy = Shielded(policy, config, ShieldConfig())
     records = run_episodes(policy, config, episodes, batch_size=BATCH)
-    return job, records, "-" if job.checkpoint is None else checkpoint_sha(job.checkpoint)
+    return job, records, weights(job)
 
 
 def episodes_path(mode: str, folder: Path | None = None) -> Path:
@@ -206,7 +204,7 @@ def write_rows(
 def is_stored(job: RealJob, rows: dict, episodes: int = EPISODES) -> bool:
     """``job``'s episodes are stored, for the weights shipped now."""
     eps = rows.get(job.key, [])
-    sha = "-" if job.checkpoint is None else checkpoint_sha(job.checkpoint)
+    sha = weights(job)
     return len(eps) == episodes and all(r["checkpoint_sha"] == sha for r in eps)
 
 
