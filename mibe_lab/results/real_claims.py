@@ -14,8 +14,9 @@ same training seed of the other, on the same episodes (matched by scene and epis
   the shield: the ordering "fewer collisions with it", on the paired collision difference
   (without minus with), and the shielded collision rate beside the simulator's.
 
-``claims_markdown(mode)`` writes the three; ``python -m mibe_lab.results.real_claims`` rewrites
-``claims_real_<mode>.md`` for both modes.
+``claims_markdown(mode)`` writes the three; ``write_figure(mode)`` draws one replayed crowd with
+every method's path; ``python -m mibe_lab.results.real_claims`` rewrites ``claims_real_<mode>.md``
+and ``fig_real_<mode>.png`` for both modes.
 """
 
 from __future__ import annotations
@@ -24,11 +25,15 @@ from pathlib import Path
 from typing import Any
 
 from mibe_lab.config import HUMAN_MODES, LEARNED_METHODS
+from mibe_lab.evaluate import run_case
 from mibe_lab.naming import SEEDS, run_name
+from mibe_lab.policies import make_policy
 from mibe_lab.results.files import SHIELD_TABLES, TABLE_NAMES, read_table, results_dir
 from mibe_lab.results.pairing import Paired, paired
-from mibe_lab.results.real_crowds import NOTE, SHIELD_MARK, SOURCES, read_rows, stored_share
+from mibe_lab.results.real_crowds import NOTE, SHIELD_MARK, SOURCES, RealJob, read_rows, stored_share
+from mibe_lab.results.tables import save_figure
 from mibe_lab.results.verdicts import family_level, family_verdict, order_verdict, provisional
+from mibe_lab.viz.real_crowd_plot import plot_real_comparison
 
 SAFETY_METRICS = ("safety", "separation")
 """The paired metrics of the safety claim (``pairing.METRICS``)."""
@@ -184,6 +189,27 @@ def claims_markdown(mode: str, folder: Path | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+FIGURE_SCENE, FIGURE_CASE = "univ", 0
+"""The study figure's episode: test episode 0 of univ, the densest scene (40 people on average)."""
+
+
+def write_figure(mode: str, folder: Path | None = None) -> Path:
+    """``fig_real_<mode>.png``: ``FIGURE_CASE`` of ``FIGURE_SCENE`` for ORCA and every method.
+
+    Each learned method acts with its seed-0 ``general_dense`` checkpoint.
+    """
+    jobs = [RealJob("general_dense", m, FIGURE_SCENE, mode) for m in ("orca", *LEARNED_METHODS)]
+    episodes = {}
+    for job in jobs:
+        if job.run == "orca" or job.checkpoint.exists():
+            config = job.config()
+            kwargs = {} if job.checkpoint is None else {"checkpoint": job.checkpoint}
+            episodes[job.run] = run_case(make_policy(job.run, config, **kwargs), config, FIGURE_CASE)
+    path = Path(folder or results_dir()) / f"fig_real_{mode}.png"
+    save_figure(plot_real_comparison(episodes, FIGURE_SCENE, mode), path)
+    return path
+
+
 def write_claims(mode: str, folder: Path | None = None) -> Path:
     """Write ``claims_real_<mode>.md`` into ``folder`` (default ``data/results``); its path."""
     path = Path(folder or results_dir()) / f"claims_real_{mode}.md"
@@ -194,7 +220,7 @@ def write_claims(mode: str, folder: Path | None = None) -> Path:
 def main() -> int:
     """``python -m mibe_lab.results.real_claims``: both modes' claims from the stored episodes."""
     for mode in HUMAN_MODES:
-        print(f"wrote {write_claims(mode)}")
+        print(f"wrote {write_claims(mode)} and {write_figure(mode)}")
     return 0
 
 

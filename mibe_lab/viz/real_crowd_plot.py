@@ -4,6 +4,7 @@
   drawn, ``mibe_lab.sim.replay``) and the pedestrians present at one step;
 * ``real_episode(scene, case, method, mode)``: one test episode of a method among the recorded
   people (``mibe_lab.evaluate.run_case`` on the real scene), recorded for drawing; cached;
+* ``plot_real_comparison``: one episode, one panel per method (the study's figure);
 * ``real_episode_view`` / ``real_crowd_explorer``: that episode at one time, every pedestrian on the
   scene in grey, the ones the robot sees in colour (the nearest within range: the set the
   simulator's slots hold, ``RealCrowdSim``), its sensing range as a circle.
@@ -138,4 +139,33 @@ def real_crowd_explorer(scene: str = "zara1", method: str = "mibe") -> widgets.V
     return slider_explorer(real_episode_view, controls, caption=caption)
 
 
-__all__ = ["caption", "plot_tracks", "real_crowd_explorer", "real_episode", "real_episode_view"]
+def plot_real_comparison(episodes: dict[str, Any], scene: str, mode: str) -> Figure:
+    """One replayed episode, one panel per method: every pedestrian's path in grey, the robot's in black.
+
+    ``episodes`` maps a method to the ``EpisodeRecords`` of its run of the episode (``run_case``
+    with ``record=True``; the crowd recorded whole).
+    """
+    names = list(episodes)
+    cols = min(4, len(names))
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.9 * rows), squeeze=False)
+    for ax, name in zip(axes.flat, names, strict=False):
+        records = episodes[name]
+        robot, crowd = records.robot_path[0], records.human_path[0]
+        for j in range(crowd.shape[1]):
+            ax.plot(*crowd[:, j, :2].T, color="0.7", lw=0.8)
+            here = np.flatnonzero(np.isfinite(crowd[:, j, 0]))
+            if len(here):
+                ax.plot(*crowd[here[-1], j, :2], "o", color="0.6", ms=3)
+        ax.plot(*robot[:, :2].T, color=ROBOT_COLOR, lw=1.8)
+        ax.add_patch(Circle(tuple(robot[-1, :2]), robot[-1, 4], fc="0.25", ec=ROBOT_COLOR, zorder=4))
+        ax.plot(*robot[0, 5:7], ls="", marker="*", ms=11, color=GOAL_COLOR, mec="black", mew=0.6, zorder=4)
+        centre = (robot[0, :2] + robot[0, 5:7]) / 2
+        ax.set(xlim=(centre[0] - 6, centre[0] + 6), ylim=(centre[1] - 5, centre[1] + 5), aspect="equal")
+        ax.set_title(f"{name}: {records.outcome[0]} at {records.time[0]:.2f} s", fontsize=9)
+        ax.tick_params(labelsize=7)
+    for ax in axes.flat[len(names) :]:
+        ax.axis("off")
+    fig.suptitle(f"{scene}, {mode}: the same replayed crowd, every method (pedestrians grey, ends dotted)")
+    fig.tight_layout()
+    return fig
