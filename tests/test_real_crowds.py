@@ -52,7 +52,7 @@ def test_the_study_stores_each_evaluation_resumes_and_writes_its_table(tmp_path,
         study.RealJob("general_dense", "orca", "zara1", "orca"),
         study.RealJob("general_dense", "sarl", "zara1", "orca"),
     ]
-    monkeypatch.setattr(study, "study_jobs", lambda mode, scenes: jobs)
+    monkeypatch.setattr(study, "study_jobs", lambda mode, scenes=(): jobs)
     said: list[str] = []
     rows = study.run_study("orca", folder=tmp_path, episodes=3, report=said.append)
     assert said[0].endswith("2 evaluations to run") and len(rows) == 2
@@ -115,3 +115,23 @@ def test_the_shield_claim_pairs_a_run_with_and_without_it(tmp_path):
     assert claim["method"] == "sarl" and claim["verdict"] == "holds (1 seed)"
     assert claim["paired"].estimate == pytest.approx(0.5) and claim["rate"] == 0.0
     assert 0 <= claim["simulated"] <= 1  # the shipped simulated shield table's row
+
+
+def test_reproduce_takes_the_stored_study_and_checks_its_first_batch(tmp_path, monkeypatch):
+    from mibe_lab.results import real_claims
+
+    jobs = [study.RealJob("general_dense", "orca", real_claims.FIGURE_SCENE, "replay")]
+    monkeypatch.setattr(study, "study_jobs", lambda mode, scenes=(): jobs)
+    monkeypatch.setattr(real_claims, "study_jobs", lambda mode: jobs)
+    monkeypatch.setattr(real_claims, "write_figure", lambda mode, out: out / "fig.png")
+    stored = tmp_path / "stored"
+    study.run_study("replay", folder=stored, episodes=study.BATCH, report=lambda _: None)
+    assert real_claims.reproduce_real(tmp_path / "out", stored, episodes=study.BATCH) == 0
+    assert (tmp_path / "out" / "table_real_replay.md").exists()
+    assert (tmp_path / "out" / "claims_real_replay.md").exists()
+    rows = study.read_rows("replay", stored)
+    key = jobs[0].key
+    rows[key][0]["outcome"] = "timeout" if rows[key][0]["outcome"] != "timeout" else "success"
+    study.write_rows("replay", rows, stored)
+    with pytest.raises(RuntimeError, match="no longer repeat"):
+        real_claims.reproduce_real(tmp_path / "again", stored, episodes=study.BATCH)

@@ -30,7 +30,22 @@ from mibe_lab.naming import SEEDS, run_name
 from mibe_lab.policies import make_policy
 from mibe_lab.results.files import SHIELD_TABLES, TABLE_NAMES, read_table, results_dir
 from mibe_lab.results.pairing import Paired, paired
-from mibe_lab.results.real_crowds import NOTE, SHIELD_MARK, SOURCES, RealJob, read_rows, stored_share
+from mibe_lab.results.real_crowds import (
+    BATCH,
+    EPISODES,
+    NOTE,
+    SHIELD_MARK,
+    SOURCES,
+    RealJob,
+    episode_rows,
+    evaluate_real,
+    is_stored,
+    read_rows,
+    stored_share,
+    study_jobs,
+    write_rows,
+    write_tables,
+)
 from mibe_lab.results.tables import save_figure
 from mibe_lab.results.verdicts import family_level, family_verdict, order_verdict, provisional
 from mibe_lab.viz.real_crowd_plot import plot_real_comparison
@@ -215,6 +230,47 @@ def write_claims(mode: str, folder: Path | None = None) -> Path:
     path = Path(folder or results_dir()) / f"claims_real_{mode}.md"
     path.write_text(claims_markdown(mode, folder))
     return path
+
+
+CHECKED = ("orca", *LEARNED_METHODS)
+"""The rows ``reproduce_real`` re-runs a first batch of (seed 0, ``general_dense``, one scene)."""
+
+
+def reproduce_real(
+    out: Path, stored: Path | None = None, mode: str = "replay", episodes: int = EPISODES
+) -> int:
+    """The real-crowd tables, claims and figure of ``mode`` in ``out``, from ``stored``'s episodes.
+
+    The study takes hours, so ``make reproduce`` takes its rows from ``stored`` (default
+    ``data/results``) where they were written with the weights shipped now, and re-runs the first
+    batch (``real_crowds.BATCH`` episodes on ``FIGURE_SCENE``) of ORCA and each method's seed-0
+    ``general_dense`` run, which must repeat them. Returns how many evaluations are missing.
+
+    Raises:
+        RuntimeError: a re-run batch differs from the stored episodes (the simulator or a policy
+            changed since they were written: run ``python -m mibe_lab.results.real_crowds`` again).
+    """
+    rows = read_rows(mode, Path(stored or results_dir()))
+    jobs = study_jobs(mode)
+    kept = {j.key: rows[j.key] for j in jobs if is_stored(j, rows, episodes)}
+    for method in CHECKED:
+        job = RealJob("general_dense", method, FIGURE_SCENE, mode)
+        if job.key not in kept:
+            continue
+        _, records, sha = evaluate_real(job, BATCH)
+        fresh = [(r["seed"], r["outcome"], r["time"]) for r in episode_rows(job, records, sha)]
+        old = [(r["seed"], r["outcome"], r["time"]) for r in kept[job.key][:BATCH]]
+        if fresh != old:
+            raise RuntimeError(
+                f"{mode} {FIGURE_SCENE} {job.label}: its first {BATCH} episodes no longer repeat the stored "
+                "ones; run `python -m mibe_lab.results.real_crowds` again"
+            )
+    out.mkdir(parents=True, exist_ok=True)
+    write_rows(mode, kept, out)
+    write_tables(mode, out)
+    write_claims(mode, out)
+    write_figure(mode, out)
+    return len(jobs) - len(kept)
 
 
 def main() -> int:

@@ -312,7 +312,9 @@ def table_markdown(
     ]
     if share is not None and share[0] < share[1]:
         lines += ["", f"**Incomplete: {share[0]} of the {share[1]} evaluations are stored so far.**"]
-    order = ["all", *[s for s in REAL_SCENES if s in table]]
+    order = [s for s in ("all", *REAL_SCENES) if s in table]
+    if not order:
+        lines += ["", "No evaluation is stored yet: `python -m mibe_lab.results.real_crowds` runs the study."]
     for where in order:
         lines += [
             "",
@@ -338,7 +340,7 @@ def write_tables(mode: str, folder: Path | None = None) -> Path:
     folder = Path(folder or results_dir())
     table = real_table(read_rows(mode, folder))
     md = folder / f"table_real_{mode}.md"
-    share = stored_share(mode, folder) if folder == results_dir() else None
+    share = stored_share(mode, folder)
     md.write_text(table_markdown(mode, table, share))
     keys = sorted({k for rows in table.values() for s in rows.values() for k in s})
     with (folder / f"table_real_{mode}.csv").open("w", newline="") as handle:

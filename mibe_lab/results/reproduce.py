@@ -55,6 +55,7 @@ from mibe_lab.results.files import (
     run_budget,
     seed_names,
 )
+from mibe_lab.results.real_claims import reproduce_real
 from mibe_lab.results.stored import checkpoint_sha, journal, stored_evaluations, with_drawn_paths
 from mibe_lab.results.tables import (
     BEHAVIOUR_SCENES,
@@ -331,6 +332,12 @@ def reproduce(
         text = claims_markdown(out)
         (out / "claims.md").write_text(text + "\n")
         print(f"\nthe paper's claims against these tables (mibe_lab.results.claims)\n{text}")
+    if "general_dense" in scenes:
+        missing = reproduce_real(out, stored)
+        print(
+            f"real crowds (replay): tables, claims and figure from the stored study, its first batch re-run "
+            f"({missing} evaluations not stored yet: python -m mibe_lab.results.real_crowds)"
+        )
     shutil.rmtree(journal_dir, ignore_errors=True)
     print(
         f"\n{len(results) - len(reused)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
