@@ -59,11 +59,12 @@ def is_seed_copy(name: str) -> bool:
 def method_of(name: str) -> str:
     """The method a shipped name belongs to.
 
-    Ablation networks and seed copies of MIBE-DRL are ``mibe``; ``sg_dqn_seed1`` is ``sg_dqn``; a
-    method's own name is itself.
+    Ablation networks, MIBE-DRL's variants (``mibe_<variant>``, the direction study's extension)
+    and seed copies of MIBE-DRL are ``mibe``; ``sg_dqn_seed1`` is ``sg_dqn``; a method's own name
+    is itself.
     """
     base = shipped_base(name)
-    return "mibe" if base in ABLATIONS else base
+    return "mibe" if base in ABLATIONS or base.startswith("mibe_") else base
 
 
 def ablation_name(multi_interaction: bool, reward_kind: str) -> str:

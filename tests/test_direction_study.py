@@ -69,6 +69,7 @@ def _ship(root, scene, variant, seed, outcomes, times):
 
 def test_stage_two_and_the_choice_follow_the_fixed_rule(tmp_path):
     assert ds.stage_two(tmp_path) == () and ds.plan(tmp_path) == ds.STAGE_ONE
+    assert ds.extension_plan(tmp_path) == ()
     # stage 1: progress and unit solve everything, progress faster; the paper loses one crowd
     quality = {"progress": (1.0, 10.0), "unit": (1.0, 11.0), "paper": (0.5, 9.0)}
     for variant in ds.VARIANTS:
@@ -91,6 +92,14 @@ def test_stage_two_and_the_choice_follow_the_fixed_rule(tmp_path):
     text = ds.report(tmp_path)
     assert "Chosen for the campaign's protocol: `unit` (method name `mibe_unit`)" in text
     assert "| 1 | paper |" in text.split("## dense")[1] and "Not finished yet" not in text
+    extension = ds.extension_plan(tmp_path)
+    assert [(s.scene, s.name, s.seed) for s in extension] == [
+        (scene, name, seed)
+        for seed, name in ((0, "mibe_unit"), (1, "mibe_unit_seed1"), (2, "mibe_unit_seed2"))
+        for scene in ("general_dense", "dense")
+    ]
+    assert all(s.episodes == 10_000 and s.method == "mibe" for s in extension)
+    assert extension[0].overrides == ('reward.attraction="unit"',)
 
 
 def test_a_shipped_score_is_not_trained_again(tmp_path):

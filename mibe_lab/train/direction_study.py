@@ -30,7 +30,8 @@ pooled held-out success, then shorter mean navigation time (``recipe_study.rank`
 Test crowds are never touched. ``python -m mibe_lab.train.direction_study [--jobs 2]`` trains what is
 missing (resumable; stage 2 starts once stage 1 is shipped), ships each run's logs and score into
 ``data/direction_study/<run>/`` and rewrites ``data/results/direction_study.md``; ``--report`` only
-rewrites the report.
+rewrites the report; ``--extension`` trains the chosen variant with the campaign's protocol
+(``extension_plan``, resumable) and ships its checkpoints.
 """
 
 from __future__ import annotations
@@ -43,9 +44,10 @@ from typing import Any
 import numpy as np
 
 from mibe_lab import settings
+from mibe_lab.naming import SEEDS as CAMPAIGN_SEEDS
 from mibe_lab.naming import run_name, shipped_base
 from mibe_lab.stats import normal_interval
-from mibe_lab.train.plan import RunSpec, retrain
+from mibe_lab.train.plan import PROTOCOL_EPISODES, RunSpec, retrain
 from mibe_lab.train.recipe_study import (
     HELD_OUT,
     HELD_OUT_OFFSET,
@@ -123,6 +125,28 @@ def chosen(data_dir: Path | None = None) -> str | None:
 def extension_name(variant: str) -> str:
     """The method name the chosen variant ships under: ``mibe_`` + the variant, spelled as a name."""
     return "mibe_" + variant.replace("+", "_").replace(".", "")
+
+
+EXTENSION_RUNS = Path("runs/extension")
+"""Where the chosen variant's campaign runs train."""
+
+
+def extension_plan(data_dir: Path | None = None) -> tuple[RunSpec, ...]:
+    """The chosen variant with the campaign's protocol: 3 seeds x 2 scenes, ``PROTOCOL_EPISODES`` each.
+
+    Empty while stage 2 is unfinished. The runs ship as checkpoints under ``extension_name`` (its
+    seed copies ``<name>_seed<k>``), beside MIBE-DRL's, never replacing them.
+    """
+    variant = chosen(data_dir)
+    if variant is None:
+        return ()
+    overrides = tuple(f"{k}={json.dumps(v)}" for k, v in VARIANTS[variant].items())
+    name = extension_name(variant)
+    return tuple(
+        RunSpec(scene, run_name(name, seed), PROTOCOL_EPISODES, seed, overrides, learner="mibe")
+        for seed in CAMPAIGN_SEEDS
+        for scene in ("general_dense", "dense")
+    )
 
 
 def finish_run(spec: RunSpec, folder: Path, data_dir: Path | None = None) -> Path:
@@ -228,7 +252,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=Path, default=RUNS)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--report", action="store_true", help="only rewrite the report")
+    parser.add_argument(
+        "--extension", action="store_true", help="train the chosen variant with the campaign's protocol"
+    )
     args = parser.parse_args(argv)
+    if args.extension:
+        todo = extension_plan()
+        if not todo:
+            raise SystemExit("the direction study has not chosen a variant yet: finish stage 2 first")
+        retrain(EXTENSION_RUNS if args.runs == RUNS else args.runs, args.jobs, plan=todo)
+        return 0
     try:
         if not args.report:
             ran: tuple[RunSpec, ...] = ()
