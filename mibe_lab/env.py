@@ -5,7 +5,8 @@
   with ``NEXT_STEP`` autoreset (the step after an episode ends returns the new episode's first
   observation with reward 0).
 
-Observation: ``{"robot": (9,), "humans": (N, 5)}`` world-frame arrays (``mibe_lab.state``); action:
+Observation: ``{"robot": (9,), "humans": (N, 5)}`` world-frame arrays (``mibe_lab.state``), and in a
+real-crowd scene ``"mask": (N,)``, 1 where a slot holds a pedestrian the robot sees; action:
 ``Discrete(81)`` (``mibe_lab.sim.actions``). An episode that ends in a collision or success is
 ``terminated``; one that runs out of time is ``truncated`` (it could have gone on). The reward is
 ``mibe_lab.inductive_bias.rewards.reward`` with the configured kind: the same function planners use.
@@ -26,16 +27,18 @@ from mibe_lab.inductive_bias.rewards import reward as reward_fn
 from mibe_lab.sim.actions import NUM_ACTIONS, action_velocities, holonomic_action
 from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.sim.events import StepEvents
+from mibe_lab.sim.real_crowd import RealCrowdSim, simulator
 from mibe_lab.state import HUMAN_DIM, ROBOT_DIM
 
 
-def _observation_space(num_humans: int) -> spaces.Dict:
-    return spaces.Dict(
-        {
-            "robot": spaces.Box(-np.inf, np.inf, (ROBOT_DIM,), np.float64),
-            "humans": spaces.Box(-np.inf, np.inf, (num_humans, HUMAN_DIM), np.float64),
-        }
-    )
+def _observation_space(config: EnvConfig) -> spaces.Dict:
+    fields = {
+        "robot": spaces.Box(-np.inf, np.inf, (ROBOT_DIM,), np.float64),
+        "humans": spaces.Box(-np.inf, np.inf, (config.num_humans, HUMAN_DIM), np.float64),
+    }
+    if config.real:  # which slots hold a pedestrian the robot sees
+        fields["mask"] = spaces.MultiBinary(config.num_humans)
+    return spaces.Dict(fields)
 
 
 def _infos(events: StepEvents, sim: CrowdSim) -> dict[str, np.ndarray]:
@@ -54,13 +57,14 @@ class _BatchStepper:
 
     def __init__(self, config: EnvConfig, reward_config: RewardConfig, batch: int) -> None:
         self.config, self.reward_config = config, reward_config
-        self.sim = CrowdSim(config, batch)
+        self.sim = simulator(config, batch)
 
     def step(self, actions: np.ndarray | int) -> tuple[np.ndarray, StepEvents]:
         """One step; ``actions`` is ``(B,)`` indices, or one checked ``int`` at batch 1."""
         c = self.config
         # CrowdSim.step puts its results in new arrays, so these stay the states before the step
         before_robot, before_humans = self.sim.robot, self.sim.humans
+        seen = getattr(self.sim, "mask", None)  # a real crowd: the slots the robot saw
         if type(actions) is int and c.kinematics == "holonomic":
             velocity, theta = holonomic_action(actions, self.sim.robot[:, 8], c.v_pref)
         else:
@@ -75,6 +79,7 @@ class _BatchStepper:
             self.sim.humans,
             events,
             c.time_step,
+            mask=seen,
             validate=False,
         )  # the sim's own
         return np.asarray(rewards, dtype=np.float64), events
@@ -88,16 +93,19 @@ class CrowdNavEnv(gym.Env):
     def __init__(self, config: EnvConfig | None = None, reward_config: RewardConfig | None = None):
         self.config = config or EnvConfig()
         self._stepper = _BatchStepper(self.config, reward_config or RewardConfig(), 1)
-        self.observation_space = _observation_space(self.config.num_humans)
+        self.observation_space = _observation_space(self.config)
         self.action_space = spaces.Discrete(NUM_ACTIONS)
 
     @property
-    def sim(self) -> CrowdSim:
-        """The underlying one-episode ``CrowdSim``."""
+    def sim(self) -> CrowdSim | RealCrowdSim:
+        """The underlying one-episode simulator (``CrowdSim``, or ``RealCrowdSim`` for a real scene)."""
         return self._stepper.sim
 
     def _obs(self) -> dict[str, np.ndarray]:
-        return {"robot": self.sim.robot[0].copy(), "humans": self.sim.humans[0].copy()}
+        obs = {"robot": self.sim.robot[0].copy(), "humans": self.sim.humans[0].copy()}
+        if self.config.real:
+            obs["mask"] = self.sim.mask[0].astype(np.int8)
+        return obs
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode; its crowd is drawn from ``self.np_random`` (seeded by ``seed``)."""
@@ -138,7 +146,7 @@ class CrowdNavVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.config = config or EnvConfig()
         self._stepper = _BatchStepper(self.config, reward_config or RewardConfig(), self.num_envs)
-        self.single_observation_space = _observation_space(self.config.num_humans)
+        self.single_observation_space = _observation_space(self.config)
         self.single_action_space = spaces.Discrete(NUM_ACTIONS)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -146,12 +154,15 @@ class CrowdNavVectorEnv(VectorEnv):
         self._seed_rng = np.random.default_rng()
 
     @property
-    def sim(self) -> CrowdSim:
-        """The underlying batched ``CrowdSim``."""
+    def sim(self) -> CrowdSim | RealCrowdSim:
+        """The underlying batched simulator (``CrowdSim``, or ``RealCrowdSim`` for a real scene)."""
         return self._stepper.sim
 
     def _obs(self) -> dict[str, np.ndarray]:
-        return {"robot": self.sim.robot.copy(), "humans": self.sim.humans.copy()}
+        obs = {"robot": self.sim.robot.copy(), "humans": self.sim.humans.copy()}
+        if self.config.real:
+            obs["mask"] = self.sim.mask.astype(np.int8)
+        return obs
 
     def _new_seeds(self, count: int) -> np.ndarray:
         return self._seed_rng.integers(0, 2**31 - 1, size=count)

@@ -25,7 +25,7 @@ from mibe_lab import behaviour as moves
 from mibe_lab.config import NUM_ROOT_SEEDS, PHASE_SEEDS, SEED_STRIDE, EnvConfig
 from mibe_lab.policies.base import Policy, decision_margins
 from mibe_lab.rollout import rollout
-from mibe_lab.sim.real_crowd import simulator
+from mibe_lab.sim.real_crowd import check_supply, simulator
 from mibe_lab.stats import cluster_ratio_interval, normal_interval, wilson_interval
 
 METRIC_KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "nav_time_std", "safe_rate")
@@ -97,6 +97,8 @@ def run_episodes(
     if batch_size < 1:
         raise ValueError(f"batch_size={batch_size!r}; must be >= 1")
     seeds = episode_seeds(phase, episodes, seed)
+    if config.real:
+        check_supply(config, episodes)
     parts: list[EpisodeRecords] = []
     for start in range(0, episodes, batch_size):
         parts.append(_run_batch(policy, config, seeds[start : start + batch_size], record))

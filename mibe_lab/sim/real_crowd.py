@@ -44,7 +44,15 @@ from mibe_lab.sim.angles import atan2
 from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.sim.events import StepEvents
 from mibe_lab.sim.orca import orca_velocities
-from mibe_lab.sim.replay import GRACE_STEPS, Episode, Timeline, sample_episode, start_steps, timeline
+from mibe_lab.sim.replay import (
+    GRACE_STEPS,
+    MIN_PEOPLE,
+    Episode,
+    Timeline,
+    sample_episode,
+    start_steps,
+    timeline,
+)
 from mibe_lab.state import HUMAN_DIM, ROBOT_DIM
 
 ARRIVAL = 0.3
@@ -364,6 +372,21 @@ class RealCrowdSim:
         self.steps += live
         self.done |= flags[0] | flags[1] | flags[2]
         return events
+
+
+def check_supply(config: EnvConfig, episodes: int) -> None:
+    """Raise ``ValueError`` when ``config``'s real scene cannot supply ``episodes`` episodes.
+
+    A scene supplies as many as it has start steps (``replay.start_steps``): more would have to
+    repeat crowds.
+    """
+    line = timeline(config.scenario, config.time_step)
+    supply = len(start_steps(line, config.time_limit))
+    if episodes > supply:
+        raise ValueError(
+            f"episodes={episodes!r}; scene {config.scenario!r} supplies at most {supply} "
+            f"(its start steps with {MIN_PEOPLE} pedestrians in focus and {config.time_limit} s left)"
+        )
 
 
 def simulator(config: EnvConfig, batch_size: int) -> CrowdSim | RealCrowdSim:

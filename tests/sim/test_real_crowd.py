@@ -13,7 +13,7 @@ from mibe_lab.evaluate import compute_metrics, run_episodes
 from mibe_lab.policies.orca import OrcaPolicy
 from mibe_lab.sim import real_crowd, recordings
 from mibe_lab.sim.crowd import CrowdSim
-from mibe_lab.sim.replay import GRACE_STEPS, Episode, Timeline
+from mibe_lab.sim.replay import GRACE_STEPS, Episode, Timeline, start_steps
 
 DT = 0.25
 CONFIG = scenario_config("hotel", time_limit=5.0)  # 20 steps
@@ -341,3 +341,26 @@ def test_replayed_people_walk_into_a_standing_robot_and_seeing_orca_humans_do_no
         config = scenario_config("zara2", human_mode=mode, robot_visible=visible)
         rates[mode] = compute_metrics(run_episodes(Standing(), config, 20, batch_size=20))["collision_rate"]
     assert rates["replay"] > 0.5 and rates["orca"] <= 0.05
+
+
+def test_more_episodes_than_a_scene_supplies_are_refused():
+    config = scenario_config("zara1")
+    supply = len(start_steps(real_crowd.timeline("zara1")))
+    with pytest.raises(ValueError, match=f"supplies at most {supply}"):
+        run_episodes(OrcaPolicy(config), config, supply + 1)
+
+
+def test_the_gymnasium_env_runs_a_real_scene_with_its_mask():
+    from gymnasium.utils.env_checker import check_env
+
+    from mibe_lab.env import CrowdNavEnv, CrowdNavVectorEnv
+
+    env = CrowdNavEnv(scenario_config("zara1"))
+    check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    assert obs["mask"].shape == (5,) and env.observation_space.contains(obs)
+    vector = CrowdNavVectorEnv(3, scenario_config("eth"))
+    obs, _ = vector.reset(seed=1)
+    for _ in range(5):
+        obs, reward, *_ = vector.step(np.zeros(3, dtype=int))
+    assert obs["mask"].shape == (3, 5) and np.isfinite(reward).all()
