@@ -84,9 +84,12 @@ def test_stage_two_and_the_choice_follow_the_fixed_rule(tmp_path):
     ]
     assert ds.chosen(tmp_path) is None
     # dense: every variant solves every crowd; the paper is fastest but is only the reference
-    for variant, time in (("progress", 15.0), ("unit", 12.0), ("paper", 8.0)):
+    for variant, time in (("progress", 15.0), ("unit", 12.0)):
         for seed in ds.SEEDS:
             _ship(tmp_path, "dense", variant, seed, ["success", "success"], [time, time])
+    assert ds.chosen(tmp_path) == "unit"  # the reference's runs cannot change the candidates' order
+    for seed in ds.SEEDS:
+        _ship(tmp_path, "dense", "paper", seed, ["success", "success"], [8.0, 8.0])
     # pooled time: progress (10 + 15) / 2 = 12.5, unit (11 + 12) / 2 = 11.5; the paper is never chosen
     assert ds.chosen(tmp_path) == "unit"
     text = ds.report(tmp_path)

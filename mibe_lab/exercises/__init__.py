@@ -5,7 +5,7 @@ hint, or that all passed) and returns True only when all pass, and reports a stu
 ``NotImplementedError`` as "not implemented yet". Worked answers: ``mibe_lab.exercises.solutions``.
 """
 
-from mibe_lab.exercises.ablation import check_discounted_return
+from mibe_lab.exercises.ablation import check_paired_gain
 from mibe_lab.exercises.angular_grid import check_angular_grid
 from mibe_lab.exercises.apf import check_repulsive_force
 from mibe_lab.exercises.attention import check_attention_weights
@@ -24,7 +24,6 @@ from mibe_lab.exercises.training import check_double_dqn_target
 __all__ = [
     "check_angular_grid",
     "check_attention_weights",
-    "check_discounted_return",
     "check_double_dqn_target",
     "check_dueling_q",
     "check_episode_safety",
@@ -32,6 +31,7 @@ __all__ = [
     "check_gru_cell",
     "check_lookahead_action",
     "check_nearest_in_range",
+    "check_paired_gain",
     "check_permitted",
     "check_repulsive_force",
     "check_safety_reward",

@@ -124,12 +124,31 @@ def episode_safety(min_separation, d_safe: float) -> tuple[float, float, float]:
 
 
 # --- 12 ablation ---------------------------------------------------------------------------------
-def discounted_return(rewards, gamma_bar: float) -> float:
-    """``sum_k gamma_bar**k r_k``, accumulated backwards."""
-    total = 0.0
-    for r in reversed(list(rewards)):
-        total = r + gamma_bar * total
-    return float(total)
+def paired_gain(with_switch, without_switch) -> tuple[float, int, int]:
+    """Mean paired success difference over the same crowds, and the crowds only one run solved."""
+    a = np.asarray(with_switch, dtype=bool)
+    b = np.asarray(without_switch, dtype=bool)
+    gain = float(np.mean(a.astype(float) - b.astype(float)))
+    return gain, int(np.sum(a & ~b)), int(np.sum(b & ~a))
+
+
+# --- 13 safety shield ----------------------------------------------------------------------------
+def swept_clearance(p_robot, v_robot, p_human, v_human, radius_sum: float, horizon: float) -> float:
+    """Minimum surface distance over ``[0, horizon]`` of two discs at constant velocity (closed form)."""
+    d = np.subtract(p_human, p_robot)  # relative position now
+    w = np.subtract(v_human, v_robot)  # relative velocity
+    t = 0.0 if w @ w == 0 else float(np.clip(-(d @ w) / (w @ w), 0.0, horizon))
+    return float(np.linalg.norm(d + w * t)) - radius_sum
+
+
+def shield_choice(clearance, current, ranking, distances) -> int:
+    """The candidate the shield takes: the best ranked of the first test any passes, else the widest."""
+    for distance in distances:
+        passes = (clearance >= np.minimum(distance, current) - 1e-9).all(-1)
+        if passes.any():
+            return int(np.where(passes, ranking, -np.inf).argmax())
+    widest = clearance.min(-1)
+    return int(np.where(widest >= widest.max() - 1e-9, ranking, -np.inf).argmax())
 
 
 # --- 14 real crowds ------------------------------------------------------------------------------

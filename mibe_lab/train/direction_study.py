@@ -111,15 +111,18 @@ def plan(data_dir: Path | None = None) -> tuple[RunSpec, ...]:
 
 
 def chosen(data_dir: Path | None = None) -> str | None:
-    """The variant to train with the campaign's protocol, or None while stage 2 is unfinished."""
-    variants = stage_two(data_dir)
+    """The variant to train with the campaign's protocol, or None while stage 2 is unfinished.
+
+    The reference is never chosen, so only the candidates' runs decide: the choice does not wait
+    for the reference's (they cannot change the candidates' order).
+    """
+    candidates = [v for v in stage_two(data_dir) if v != REFERENCE]
     groups = load_scores(data_dir)
-    if not variants or any(
-        len(groups.get((scene, v), [])) < len(SEEDS) for v in variants for scene in ("general_dense", "dense")
-    ):
+    scenes = ("general_dense", "dense")
+    if not candidates or any(len(groups.get((sc, v), [])) < len(SEEDS) for v in candidates for sc in scenes):
         return None
-    pooled = {v: summarize(groups[("general_dense", v)] + groups[("dense", v)]) for v in variants}
-    return next(v for v in rank(pooled) if v != REFERENCE)
+    pooled = {v: summarize(groups[("general_dense", v)] + groups[("dense", v)]) for v in candidates}
+    return rank(pooled)[0]
 
 
 def extension_name(variant: str) -> str:

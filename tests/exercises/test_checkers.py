@@ -46,7 +46,7 @@ CASES = {  # checker: (worked solution, a typical wrong answer)
     ),
     "check_lookahead_action": (S.lookahead_action, lambda r, v, t, g: int(np.argmax(r + g * v))),
     "check_episode_safety": (S.episode_safety, lambda m, d: S.episode_safety(m, d - 1e-3)),  # >= for >
-    "check_discounted_return": (S.discounted_return, lambda r, g: g * S.discounted_return(r, g)),
+    "check_paired_gain": (S.paired_gain, lambda a, b: (float(np.mean(a)), 0, 0)),  # unpaired, no counts
     "check_nearest_in_range": (
         S.nearest_in_range,
         lambda xy, p, k, r: S.nearest_in_range(xy, p, k, np.inf),  # forgets the sensing range
@@ -55,7 +55,7 @@ CASES = {  # checker: (worked solution, a typical wrong answer)
 
 
 def test_every_exported_checker_is_tested():
-    shield = {"check_shield_choice", "check_swept_clearance"}  # tests/policies/test_shield.py
+    shield = {"check_shield_choice", "check_swept_clearance"}  # tests/policies/test_shield.py, on solutions
     assert set(exercises.__all__) - shield == set(CASES)
 
 

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from mibe_lab.config import EnvConfig, PlanConfig, RewardConfig, ShieldConfig, scenario_config
 from mibe_lab.evaluate import compute_metrics, run_episodes
-from mibe_lab.exercises import check_shield_choice, check_swept_clearance
+from mibe_lab.exercises import check_shield_choice, check_swept_clearance, solutions
 from mibe_lab.nets.state_predictor import ConstantVelocityPredictor
 from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
 from mibe_lab.policies.orca import OrcaPolicy
@@ -430,34 +430,19 @@ def test_cli_evaluate_with_shield(tmp_path, capsys):
 # ---- the notebook's exercise checkers --------------------------------------------------------
 
 
-def swept_clearance_solution(p_robot, v_robot, p_human, v_human, radius_sum, horizon):
-    dp, dv = np.subtract(p_human, p_robot), np.subtract(v_human, v_robot)
-    t = 0.0 if dv @ dv == 0 else float(np.clip(-(dp @ dv) / (dv @ dv), 0.0, horizon))
-    return float(np.linalg.norm(dp + dv * t)) - radius_sum
-
-
-def shield_choice_solution(clearance, current, ranking, distances):
-    for distance in distances:
-        passes = (clearance >= np.minimum(distance, current) - 1e-9).all(-1)
-        if passes.any():
-            return int(np.where(passes, ranking, -np.inf).argmax())
-    worst = clearance.min(-1)
-    return int(np.where(worst >= worst.max() - 1e-9, ranking, -np.inf).argmax())
-
-
 def test_checkers_pass_solutions_and_explain_mistakes(capsys):
     def stub(*args):
         raise NotImplementedError
 
     assert not check_swept_clearance(stub) and "not implemented" in capsys.readouterr().out
-    assert check_swept_clearance(swept_clearance_solution)
-    assert not check_swept_clearance(lambda *a: swept_clearance_solution(*a) + a[4])
+    assert check_swept_clearance(solutions.swept_clearance)
+    assert not check_swept_clearance(lambda *a: solutions.swept_clearance(*a) + a[4])
     assert "subtract radius_sum" in capsys.readouterr().out
     assert not check_shield_choice(stub)
-    assert check_shield_choice(shield_choice_solution)
+    assert check_shield_choice(solutions.shield_choice)
 
     def ignores_the_gap_rule(clearance, current, ranking, distances):
-        return shield_choice_solution(clearance, np.full_like(current, np.inf), ranking, distances)
+        return solutions.shield_choice(clearance, np.full_like(current, np.inf), ranking, distances)
 
     capsys.readouterr()
     assert not check_shield_choice(ignores_the_gap_rule)
