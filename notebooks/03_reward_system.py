@@ -144,6 +144,31 @@ for i, outcome in enumerate(records.outcome):
           + f"{row['mibe']['direction'].sum():+10.3f}")
 
 # %% [markdown]
+# Read the `mibe` column against the outcomes: the cell below compares the best successful episode
+# with the best collision, from the same returns.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+config = RewardConfig()
+returns = [episode_reward_terms(config, records.robot_path[i], records.human_path[i], dt,
+                                timed_out=o == "timeout")["total"].sum() for i, o in enumerate(records.outcome)]
+won = max((i for i, o in enumerate(records.outcome) if o == "success"), key=lambda i: returns[i])
+hit = max((i for i, o in enumerate(records.outcome) if o == "collision"), key=lambda i: returns[i])
+print(f"best success: episode {won}, {records.time[won]:.2f} s, return {returns[won]:+.3f}")
+print(f"best collision: episode {hit}, after {records.time[hit]:.2f} s, return {returns[hit]:+.3f}")
+print(f"a success scores below an early collision: {returns[won] < returns[hit]}; the collision "
+      f"penalty tau = {config.tau}, a step's direction cost at most zeta = {config.zeta}")
+
+# %% [markdown]
+# **Under eq. 24 an ORCA robot that arrives scores below one that crashes early.** The collision
+# penalty $\tau$ is paid once; the direction cost is paid on every step the robot's heading leaves
+# the APF direction, so a long route off the field costs more than a short one into a person.
+# A learner that maximises this return is paid
+# less to arrive than to keep its heading on the field, step after step: it learns to move *with*
+# the field, and where the field points into people, to slow down and wait rather than go around.
+# That is what the trained MIBE-DRL does (lesson 12's behaviour table and the README's diagnosis
+# measure it), and what the direction study (`mibe_lab.train.direction_study`) varies.
+#
 # The direction term dominates ORCA's MIBE returns. Per step it can cost up to $\zeta = 0.1$, four
 # times the progress a full-speed step earns ($\vartheta \cdot 1 \cdot 0.25 = 0.025$), and ORCA
 # does not follow the APF: with $\delta = \phi = 1$ the $1/d_i^3$ push of a pedestrian 0.5 m away

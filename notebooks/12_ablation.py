@@ -39,7 +39,14 @@ from mibe_lab import settings
 from mibe_lab.evaluate import format_table
 from mibe_lab.naming import ABLATIONS
 from mibe_lab.results.claims import claims
-from mibe_lab.results.files import ABLATION_FIELDS, read_table, results_dir, training_log, training_summary
+from mibe_lab.results.files import (
+    ABLATION_FIELDS,
+    read_episodes,
+    read_table,
+    results_dir,
+    training_log,
+    training_summary,
+)
 from mibe_lab.viz.curves import plot_logs
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.results_plot import ablation_explorer, ablation_view, plot_metric_bars
@@ -238,29 +245,40 @@ for label, name, planning in (("ORCA", "orca", None), ("SG-DQN (its own reward)"
 #   search.
 #
 # ## Exercises
-# 1. **The discounted return.** Write `discounted_return(rewards, gamma_bar)`:
-#    $\sum_k \bar\gamma^k r_k$ over one episode's rewards, the first step undiscounted (what the
-#    learner maximises, and what `rewards.discounted_terms` sums per term). `check_discounted_return`
-#    checks it.
+# 1. **The effect of one switch, paired.** The ablation rows meet the same test crowds, so a switch's
+#    effect is best read crowd by crowd. Write `paired_gain(with_switch, without_switch)` for two
+#    runs' per-crowd successes (arrays of True/False on the same crowds): the mean of (success with)
+#    minus (success without), and the numbers of crowds that only the run with the switch solved and
+#    that only the run without it solved (`check_paired_gain` checks it). The solution applies it to
+#    the shipped rows of tree search (Action) on the full network.
 # 2. Find a test case where tree search changes the outcome of the baseline network
 #    (`ablation_view(..., network=False, reward=False, action=...)` for cases 0-19).
 # 3. Which switch changes the safety rate most in the dense scene, and is that difference larger
 #    than the intervals?
 
 # %%
-from mibe_lab.exercises import check_discounted_return, solutions
+from mibe_lab.exercises import check_paired_gain, solutions
 
 
-def discounted_return(rewards, gamma_bar):
+def paired_gain(with_switch, without_switch):
     raise NotImplementedError  # your code here
 
 
-passed = check_discounted_return(discounted_return)
+passed = check_paired_gain(paired_gain)
 
 # %% [markdown]
 # ### Solution
-# A worked answer is `mibe_lab.exercises.solutions.discounted_return`; the hidden cell below checks it with the same checker (expand it once you have tried).
+# A worked answer is `mibe_lab.exercises.solutions.paired_gain`; the hidden cell below checks it with
+# the same checker and applies it to the shipped general_dense episodes of the full network with
+# tree search against the same runs acting greedily (expand it once you have tried).
 
 # %% jupyter={"source_hidden": true}
 # NBVAL_CHECK_OUTPUT
-assert check_discounted_return(solutions.discounted_return)
+assert check_paired_gain(solutions.paired_gain)
+episodes = read_episodes("general_dense")
+for seed_name in ("mibe", "mibe_seed1", "mibe_seed2"):
+    runs = {"tree search": seed_name, "greedy": f"{seed_name} (greedy)"}  # the full network plans anyway
+    won = {k: [e["outcome"] == "success" for e in episodes[label]] for k, label in runs.items()}
+    gain, only_with, only_without = solutions.paired_gain(won["tree search"], won["greedy"])
+    print(f"{seed_name}: tree search minus greedy {gain:+.3f} over {len(won['greedy'])} crowds; "
+          f"solved only with it {only_with}, only without it {only_without}")

@@ -39,7 +39,7 @@ import torch
 from mibe_lab import settings
 from mibe_lab.config import ShieldConfig, scenario_config
 from mibe_lab.evaluate import compute_metrics, format_table, run_case, run_episodes
-from mibe_lab.exercises import check_shield_choice, check_swept_clearance
+from mibe_lab.exercises import check_shield_choice, check_swept_clearance, solutions
 from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.shield import Shielded, choose, predict_humans, sweep_clearance
@@ -352,7 +352,7 @@ for scene, config in (("general_dense", GENERAL), ("dense", DENSE)):
 # 3. **(Open)** Try `ShieldConfig(prediction="learned")` and a horizon of 8 on the dense validation
 #    crowds. When does a better crowd model help a shield, and what does it cost per decision?
 #
-# Each checker says what is wrong; the solutions follow.
+# Each checker says what is wrong.
 
 # %%
 def swept_clearance(p_robot, v_robot, p_human, v_human, radius_sum, horizon):
@@ -368,24 +368,10 @@ verdicts = [check_swept_clearance(swept_clearance), check_shield_choice(shield_c
 
 # %% [markdown]
 # ### Solutions
+# Worked answers are `mibe_lab.exercises.solutions.swept_clearance` and `shield_choice`; the hidden
+# cell below checks them with the same checkers (expand it once you have tried).
 
-# %%
+# %% jupyter={"source_hidden": true}
 # NBVAL_CHECK_OUTPUT
-def swept_clearance(p_robot, v_robot, p_human, v_human, radius_sum, horizon):
-    d = np.subtract(p_human, p_robot)  # relative position now
-    w = np.subtract(v_human, v_robot)  # relative velocity
-    t = 0.0 if w @ w == 0 else float(np.clip(-(d @ w) / (w @ w), 0.0, horizon))
-    return float(np.linalg.norm(d + w * t)) - radius_sum
-
-
-def shield_choice(clearance, current, ranking, distances):
-    for distance in distances:
-        passes = (clearance >= np.minimum(distance, current) - 1e-9).all(-1)
-        if passes.any():
-            return int(np.where(passes, ranking, -np.inf).argmax())
-    widest = clearance.min(-1)
-    return int(np.where(widest >= widest.max() - 1e-9, ranking, -np.inf).argmax())
-
-
-assert check_swept_clearance(swept_clearance)
-assert check_shield_choice(shield_choice)
+assert check_swept_clearance(solutions.swept_clearance)
+assert check_shield_choice(solutions.shield_choice)
