@@ -206,6 +206,43 @@ for layer, row in enumerate(chi_now[:, 0]):
     print(f"  layer {layer + 1}:", np.round(row, 3))
 
 # %% [markdown]
+# Is the most attended human the nearest? The cell below puts each human's weight beside what the
+# robot could measure about it now: its surface distance, how fast it closes in on the robot (the
+# relative velocity along the line between them, positive when approaching), and its bearing from
+# the robot's way to the goal.
+
+# %%
+rel = humans[:, :2] - robot[:2]
+dist = np.hypot(rel[:, 0], rel[:, 1])
+closing = -((humans[:, 2:4] - robot[2:4]) * rel).sum(-1) / dist
+goal_way = np.arctan2(robot[6] - robot[1], robot[5] - robot[0])
+bearing = np.degrees((np.arctan2(rel[:, 1], rel[:, 0]) - goal_way + np.pi) % (2 * np.pi) - np.pi)
+print("human  surface distance (m)  closing speed (m/s)  bearing from the goal way (deg)  layer 1  layer 2")
+for i in range(len(humans)):
+    print(f"{i + 1:5d}  {dist[i] - humans[i, 4] - robot[4]:20.2f}  {closing[i]:19.2f}  {bearing[i]:31.0f}"
+          f"  {chi_now[0, 0, i + 1]:7.3f}  {chi_now[1, 0, i + 1]:7.3f}")
+gap = dist - humans[:, 4] - robot[4]
+meet = np.where(closing > 0, gap / np.maximum(closing, 1e-9), np.inf)  # s until the gap closes
+top = int(chi_now[1, 0, 1:].argmax())
+print(f"layer 1: largest weight / smallest {chi_now[0, 0].max() / chi_now[0, 0].min():.2f}; "
+      f"layer 2: {chi_now[1, 0].max() / chi_now[1, 0].min():.2f}")
+print(f"layer 2 peaks on human {top + 1}: "
+      + "; ".join(f"{what}: {'yes' if top == int(k) else f'no (human {int(k) + 1})'}" for what, k in (
+          ("the nearest", gap.argmin()), ("the most directly ahead", np.abs(bearing).argmin()),
+          ("the fastest closing", closing.argmax()), ("the soonest to meet", meet.argmin()))))
+
+# %% [markdown]
+# The second layer need not peak on the nearest human, and the cell above says whom it picks in
+# this scene and how selective each layer is. Two things make a far choice unsurprising. The
+# weights are computed from each node's *features after the GRU memory and the first layer*, not
+# from the current distance, so where a human is heading, how fast, and who is around it count: a
+# human straight ahead on the robot's way, closing fast, is the one the robot meets first even from
+# farther away. And the Q head reads the weighted *sum* of the nodes, so a weight is also a
+# proportion in a mixture, not only a measure of concern. Read attention as what the network mixes,
+# not as an explanation of its choice (an attention layer's weights are known to be a poor guide to
+# what a model relies on); lesson 12's ablation, which removes the whole module, is the test of
+# whether it helps.
+#
 # Left and middle: the robot's row $\chi_{0,n}$ of each attention layer (eq. 10) as edges over the
 # scene, wider and darker for more weight. Right: the 81 Q values in the robot's frame, the goal
 # straight up: each ring is one of the 5 speeds (0.13 to 1 m/s), each wedge one of the 16 headings,
