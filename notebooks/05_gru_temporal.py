@@ -77,11 +77,12 @@ config = scenario_config("general_dense", robot_start=(0.0, -20.0), robot_goal=(
 episodes = settings.fast_or(200, 60)
 sim = CrowdSim(config, episodes)
 sim.reset(np.arange(episodes))
-positions = [sim.humans[..., :2].copy()]
+states = [sim.humans[..., :4].copy()]
 while not sim.done.all():
     sim.step(np.zeros((episodes, 2)))  # the parked robot stands still
-    positions.append(sim.humans[..., :2].copy())
-positions = np.stack(positions, 1)  # (episodes, T + 1, N, 2)
+    states.append(sim.humans[..., :4].copy())
+states = np.stack(states, 1)  # (episodes, T + 1, N, 4): position and velocity
+positions = states[..., :2]
 print("positions", positions.shape[1:], "per episode;", "every episode ran to the time limit:",
       bool((sim.steps == config.max_steps).all()))
 
@@ -93,10 +94,11 @@ print("positions", positions.shape[1:], "per episode;", "every episode ran to th
 K = 4
 inputs, targets, owner = [], [], []
 for t in range(K - 1, positions.shape[1] - 1):
-    inputs.append(positions[:, t - K + 1:t + 1])  # (E, K, N, 2)
+    inputs.append(states[:, t - K + 1:t + 1])  # (E, K, N, 4)
     targets.append(positions[:, t + 1] - positions[:, t])  # (E, N, 2)
     owner.append(np.arange(episodes))
-inputs = torch.tensor(np.concatenate(inputs), dtype=torch.float32)
+with_velocity = torch.tensor(np.concatenate(inputs), dtype=torch.float32)
+inputs = with_velocity[..., :2]  # positions only, for now
 targets = torch.tensor(np.concatenate(targets), dtype=torch.float32)
 owner = np.concatenate(owner)
 train, test = owner < int(0.8 * episodes), owner >= int(0.8 * episodes)
@@ -113,10 +115,10 @@ print(f"{int(train.sum())} training and {int(test.sum())} test windows of shape 
 # The robot node is fed zeros and ignored. Same seed, same optimiser, same number of updates.
 
 # %%
-def train_forecaster(frames, updates, seed=0):
+def train_forecaster(frames, updates, seed=0, inputs=inputs):
     """Train TemporalModule + linear read-out on the last `frames` frames; return (model, test MSE)."""
     torch.manual_seed(seed)
-    net = TemporalModule(NetConfig(embed_dim=32, hidden_dim=32), robot_dim=2, human_dim=2)
+    net = TemporalModule(NetConfig(embed_dim=32, hidden_dim=32), robot_dim=2, human_dim=inputs.shape[-1])
     head = torch.nn.Linear(32, 2)
     optimiser = torch.optim.Adam([*net.parameters(), *head.parameters()], lr=3e-3)
 
@@ -179,16 +181,39 @@ plt.show()
 # information about where a person is heading, because goals are random and re-sampled on arrival.
 # The GRU, reading the same frames in sequence, recovers the velocity and comes close to the
 # constant-velocity extrapolation; its error spikes only where a human reached a goal and turned
-# towards a new one, which no history can foresee. In MIBE-DRL velocities are part of each state already; the memory
-# adds what a snapshot still lacks, such as turning and slowing, and it is why the method is trained
-# on history windows from the replay buffer.
+# towards a new one, which no history can foresee.
+
+# %% [markdown]
+# ## With the velocities MIBE-DRL sees
+# Positions alone are not what MIBE-DRL gets: every human's state already holds its velocity (the
+# motion over the last step). The same experiment on position and velocity asks what memory adds
+# *then*, against constant velocity read from the current state alone.
+
+# %%
+one_frame_v, mse_one_v = train_forecaster(1, updates, inputs=with_velocity)
+gru_v, mse_gru_v = train_forecaster(K, updates, inputs=with_velocity)
+observed = with_velocity[test][:, -1, :, 2:4] * config.time_step  # the state's velocity x dt
+constant_v = ((observed - targets[test]) ** 2).sum(-1).mean().item()
+with_v = {"one frame": mse_one_v, "GRU, 4 frames": mse_gru_v, "constant velocity": constant_v}
+for name, value in with_v.items():
+    print(f"{name:18s} test MSE {value:.5f} m^2  (RMSE {100 * value ** 0.5:4.1f} cm)")
+print(f"GRU / one frame: {mse_gru_v / mse_one_v:.3f} (positions only: {mse_gru / mse_one:.3f})")
+
+# %% [markdown]
+# Read the two ratios together. From positions, memory is what makes a forecast possible at all.
+# Once the state holds the velocity, a single frame already knows where a pedestrian is heading,
+# and what a few frames add is what the last velocity cannot say: a turn or a slowing that has
+# begun. The cell above prints how much that is in this crowd, whose ORCA humans walk straight
+# between goals. Lesson 12's ablation weighs the memory together with the rest of the
+# multi-interaction network.
 #
 # ## Summary
 # * Eq. 7-8: each agent's state is embedded by $F$ and folded into a GRU memory
 #   $M^t = G(M^{t-1}, F(s^t))$; robot and humans share $G$, so all memories live in one space.
 # * `TemporalModule.step` (online) and `forward_window` (training) compute the same thing.
 # * From positions alone, memory is what makes a forecast possible: the GRU beats a one-frame model
-#   by an order of magnitude in test MSE.
+#   by the ratio printed above. With the velocities MIBE-DRL's states hold, a single frame already
+#   forecasts well, and memory adds only what the last velocity cannot say (turns, slowing).
 
 # %% [markdown]
 # ## Exercises
