@@ -41,8 +41,9 @@ from IPython.display import Markdown, display
 
 from mibe_lab import settings
 from mibe_lab.evaluate import format_table
-from mibe_lab.results.claims import claims, claims_markdown
+from mibe_lab.results.claims import claims
 from mibe_lab.results.files import read_episodes, read_table, results_dir
+from mibe_lab.results.reading import headline, seeds_table
 from mibe_lab.results.reproduce import BATCH, evaluate_job, plan_jobs
 from mibe_lab.results.tables import stored_outcomes
 from mibe_lab.results.verdicts import verdict_summary
@@ -53,6 +54,18 @@ compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 torch.set_num_threads(1)
 print("fast mode:", settings.FAST)
+
+# %% [markdown]
+# ## The verdict first
+# Generated from the shipped tables (`mibe_lab.results.reading.headline`, the README's first
+# paragraph); the rest of this lesson shows where it comes from.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+display(Markdown(headline(results_dir()).split("\n\n![")[0]))
+
+# %% [markdown]
+# ![MIBE-DRL's speed along the route against the same network trained with the position reward alone](../data/results/fig_speed_along_route.png)
 
 # %% [markdown]
 # ## Table 1: general dense scene (5 humans who keep walking)
@@ -96,12 +109,15 @@ plot_metric_bars(table2, keys=("success_rate", "nav_time", "safe_rate", "nav_tim
 # as the mean ± sd over the seeds shipped (the `seeds` column says how many), the pooled rate over
 # all their test episodes, and every run's episodes, updates and wall time. The spread across seeds
 # says how much of a gap between two methods a single run can show by chance.
+#
+# The compact view below gives success, time and safety as mean ± sd over the seeds for both scenes;
+# the full seed tables, with pooled intervals and every run's budget, are
+# [`table1_seeds_general_dense.md`](../data/results/table1_seeds_general_dense.md) and
+# [`table2_seeds_dense.md`](../data/results/table2_seeds_dense.md).
 
 # %%
 # NBVAL_CHECK_OUTPUT
-for name in ("table1_seeds_general_dense.md", "table2_seeds_dense.md"):
-    seeds_md = results_dir() / name
-    display(Markdown(seeds_md.read_text()) if seeds_md.exists() else Markdown(f"*no {name} shipped*"))
+display(Markdown(seeds_table(results_dir())))
 
 # %% [markdown]
 # ## The SARL paper's setting
@@ -148,14 +164,9 @@ for job in [j for j in plan_jobs("general_dense") if j.planning is None and "_se
 # pairs it used. A decided verdict that rests on one training seed is marked *(1 seed)*: the
 # bootstrap can then resample only the crowds, so it compares those two trained networks, not the
 # two methods.
-# `data/results/comparison.md` discusses where and why we differ.
-
-# %%
-# NBVAL_CHECK_OUTPUT
-display(Markdown(claims_markdown()))
-
-# %% [markdown]
-# The same claims sorted by verdict (`results.verdicts.verdict_summary`), by the written rules of
+# Each claim with its comparisons and intervals is in [`claims.md`](../data/results/claims.md);
+# [`comparison.md`](../data/results/comparison.md) discusses where and why we differ. Below, the
+# claims sorted by verdict (`results.verdicts.verdict_summary`), by the written rules of
 # `mibe_lab.results.verdicts`. A claim over a family ("MIBE-DRL first" against six methods) judges
 # each comparison at level $1 - 0.05/m$ (Bonferroni), so that all $m$ hold together at 95%; both
 # intervals are shown. The t quantile is 4.3 with three seeds and 12.7 with two, so a paired interval
@@ -171,15 +182,20 @@ display(Markdown(verdict_summary(claims())))
 # seeds' mean differences: half-width $t_{0.975}(k-1)\,s/\sqrt{k}$, where $s$ is the standard
 # deviation of those means across seeds. A true gap $g$ is resolved once the half-width is below
 # $|g|$ (`stats.seeds_to_resolve`). Each claim has its own $s$: the spread of *its* comparison's
-# seed means. Below, each paired claim's gap (the published size, or else our estimate) at its own
-# spread.
+# seed means. Below, for each paired claim, the seeds its hardest comparison needs (the gap: the
+# published size, or else our estimate) at that comparison's own spread; `claims.md` lists every
+# comparison's.
 
 # %%
 # NBVAL_CHECK_OUTPUT
-for claim in claims():
-    for (name, raw, _), (_, gap, k) in zip(claim.comparisons, claim.seeds_needed, strict=True):
-        print(f"{claim.claim.split(' (')[0][:58]:58s} {name:20s} s = {raw.seed_sd:6.3f}  "
-              f"gap {gap:+7.3f}: {'more than 1000' if k is None else k} seeds")
+for claim in claims():  # one line per claim: its hardest comparison
+    rows = [(k is None, k or 0, name, raw.seed_sd, gap)
+            for (name, raw, _), (_, gap, k) in zip(claim.comparisons, claim.seeds_needed, strict=True)]
+    if rows:
+        never, k, name, sd, gap = max(rows)
+        need = "more than 1000" if never else str(k)
+        print(f"{claim.claim.split(' (')[0][:58]:58s} {need:>14s} seeds (against {name}: gap {gap:+.3f}, "
+              f"s = {sd:.3f})")
 
 # %% [markdown]
 # ## Summary
