@@ -157,61 +157,21 @@ axes[0, 0].legend(*axes[0, 0].get_legend_handles_labels(), fontsize=7, loc="lowe
 plt.show()
 
 # %% [markdown]
-# How long each one trained, and where its best validation (the shipped weights) came. Wall times are
-# for two runs side by side on a 2-core laptop CPU.
+# How long each method's seed-0 run trained, and where its best validation (the shipped weights)
+# came. Wall times are for two runs side by side on a 2-core laptop CPU. Every run's budget, the
+# other seeds and the ablation networks included, is in the seed tables
+# ([`table1_seeds_general_dense.md`](../data/results/table1_seeds_general_dense.md),
+# [`table2_seeds_dense.md`](../data/results/table2_seeds_dense.md)).
 
 # %%
 # NBVAL_CHECK_OUTPUT
 print(f"{'scene':13s} {'checkpoint':20s} {'episodes':>8s} {'env steps':>9s} {'updates':>7s} {'wall':>6s}"
       f" {'best val':>8s} {'at ep.':>6s} {'at min':>6s}")
 for scene in scenes:
-    for name in shipped_names(scene):
+    for name in [m for m in LEARNED_METHODS if m in shipped_names(scene)]:
         s = training_summary(scene, name)
         print(f"{scene:13s} {name:20s} {s['episodes']:8d} {s['env_steps']:9d} {s['updates']:7d} "
               f"{s['wall_min']:5.1f}m {s['best_val_success']:8.2f} {s['best_episode']:6d} {s['best_wall_min']:6.1f}")
-
-# %% [markdown]
-# ## The recipe study: decided on validation crowds
-# Several choices of MIBE-DRL's recipe are not pinned down by the paper. `mibe_lab.train.recipe_study`
-# changes one at a time from the recipe every earlier run used (`BASE`) and trains each variant for
-# the same 4000 episodes (the whole $\epsilon$ schedule) on two training seeds:
-#
-# | variant | what changes |
-# |---|---|
-# | `centre` | $d_i$, $d_{huma}$ of the APF between centres instead of surfaces (notebook 02) |
-# | `literal` | a collision step pays eq. 19-23 as written (progress + $\tau$ + safety), not $\tau$ alone (notebook 03) |
-# | `window` | the GRU acts on the 4-state training window instead of carrying its memory through the episode |
-# | `huber` | Huber (smooth L1) instead of squared TD error |
-# | `lr3e-4` | Adam learning rate $3\cdot10^{-4}$ instead of $10^{-3}$ |
-# | `updates2` | two gradient updates per batched step instead of one |
-# | `window+lr3e-4`, `window+updates2` | the window memory with the best other factor of each scene |
-# | `window8` | the window memory over 8 states instead of 4 (planned) |
-#
-# Each run picks `best.pt` on its own validation crowds *as it is tested* (tree search $w=2$, $d=5$,
-# its memory), and is then scored on 200 held-out validation crowds no run chose on. Variants rank by
-# pooled success (Wilson 95% interval), then by navigation time. The test crowds are not used. The
-# table below is `data/results/recipe_study.md`, rebuilt from the shipped scores
-# (`python -m mibe_lab.train.recipe_study --report`).
-
-# %%
-from IPython.display import Markdown
-
-from mibe_lab.train.recipe_study import report
-
-Markdown(report())
-
-# %% [markdown]
-# **What it decided.** On general_dense (2 seeds per one-factor variant) every change except the
-# centre reading beat the old recipe's 0.915 pooled success, and the centre reading was no faster: the
-# surface reading of $d_{huma}$ is not what makes MIBE-DRL slow here. The memory has to be the window
-# (the only memory under which the network acts on what it trains on), and on its own it scored 0.970
-# on general_dense but only 0.675 on dense (seeds 0.59 and 0.76), below the old recipe's 0.805.
-# Two gradient updates per batched step were the one factor near the top in both scenes; with the
-# window memory they scored 1.000 and 0.870 (one seed each). The package default is that: window
-# memory and `updates_per_step = 2`, for every method (one update ratio for all). Everything else stays
-# as it was, and every variant stays a config switch (`--set`). The spread between seeds is as large as
-# most gaps between variants, so the ranking below the top is not settled; more seeds, and the longer
-# window, are the next runs.
 
 # %% [markdown]
 # ## Reading the curves
@@ -225,50 +185,14 @@ Markdown(report())
 #   2000 ORCA episodes, so their first validation is already far from zero.
 
 # %% [markdown]
-# ## Did 10,000 episodes suffice?
-# A method that is still improving when its budget ends would gain from longer training, and an
-# equal budget would then favour whichever method learns fastest. `results.late_trend` asks each
-# shipped run, on its validation crowds only: how did the mean of its last 5 validations differ
-# from the 5 before? The cell prints which episodes those are. A run still learning shows a
-# positive success change and a negative time change. The runs are the independent units, so the
-# mean change over a scene's runs gets a t interval (`results.reading.late_trends`, with
-# `stats.mean_interval`). A run with fewer than 10 validations (a short run of your own) is left out.
-# The cell also prints the mean success of the last 5 validations: where it sits near 1, success
-# has no room left to rise, and only the time can show a plateau.
-
-# %%
-# NBVAL_CHECK_OUTPUT
-from mibe_lab.results.reading import late_trends
-
-for scene in scenes:
-    names = [n for n in shipped_names(scene) if len(training_log(scene, n)) >= 10]
-    t = late_trends(scene)
-    print(f"{scene}: {t['runs']} of {len(shipped_names(scene))} runs have 10 validations; for "
-          f"{t['runs_with_these_windows']} of them the last 5 are episodes {t['last'][0]:,}-{t['last'][1]:,} "
-          f"and the 5 before {t['before'][0]:,}-{t['before'][1]:,}")
-    for key, unit in (("success_change", ""), ("time_change", " s")):
-        mean, (low, high) = t[key]
-        print(f"  {key:15s} {mean:+.3f} [{low:+.3f}, {high:+.3f}]{unit}")
-    last = [float(r["success_rate"]) for n in names for r in training_log(scene, n)[-5:]]
-    print(f"  mean validation success of the last 5 validations: {sum(last) / len(last):.3f}")
-
-# %% [markdown]
-# **What it says.** Read the printed intervals: where the success change and the time change both
-# contain 0, validation is flat at the end of the runs, and training longer at this recipe would not
-# by itself separate the methods. Where the last validations' mean success is near 1 (general_dense),
-# success cannot show a plateau at all, and only the time speaks. What the shipped weights are is
-# then decided by the best-validation rule. The runs of an earlier protocol, stopped by a wall-time
-# budget, were the opposite case (many stopped before their tenth validation, still rising); they are
-# why every run now trains the same number of episodes.
-
-# %% [markdown]
 # ## Summary
 # * One loop trains every learned method: batched collection with epsilon-greedy exploration, a replay
 #   buffer of history windows, two gradient steps per batched step, validation on fixed crowds and
 #   resumable checkpoints.
 # * Q methods regress double-DQN targets with the discount of eq. 4; value methods regress $V$.
 # * Every method gets the same experience (10,000 episodes); what is not pinned down by the paper
-#   (memory, update ratio) was decided on validation crowds by the recipe study.
+#   (memory, update ratio) was decided on validation crowds by the recipe study, and whether 10,000
+#   episodes sufficed is checked on validation too: both are in the appendix, notebook 15.
 # * Validation curves are noisy and some runs drift: the shipped weights are the best validation
 #   checkpoint, and the test tables (notebook 11) are the numbers to read.
 #
