@@ -47,6 +47,7 @@ from mibe_lab.results.files import (
     training_log,
     training_summary,
 )
+from mibe_lab.results.reading import cumulative_table
 from mibe_lab.viz.curves import plot_logs
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.results_plot import ablation_explorer, ablation_view, plot_metric_bars
@@ -82,14 +83,15 @@ plot_metric_bars(table4, keys=("success_rate", "nav_time", "safe_rate"), title="
 # %% [markdown]
 # ## Over the training seeds
 # Tables 3-4 above are the seed-0 models. Each of the four networks is trained with seeds 0, 1 and 2
-# (`mibe_lab.train.plan.PLAN`); the seed tables give every row as the mean ± sd over the seeds shipped,
-# the pooled rate over all their test episodes, and each run's episodes, updates and wall time.
+# (`mibe_lab.train.plan.PLAN`). Below, the paper's four cumulative rows (baseline, +Network, +Reward,
+# +Action) as mean ± sd over the seeds, both scenes; the full seed tables, with all eight switch
+# combinations, pooled intervals and each run's budget, are
+# [`table3_seeds_ablation_general_dense.md`](../data/results/table3_seeds_ablation_general_dense.md)
+# and [`table4_seeds_ablation_dense.md`](../data/results/table4_seeds_ablation_dense.md).
 
 # %%
 # NBVAL_CHECK_OUTPUT
-for name in ("table3_seeds_ablation_general_dense.md", "table4_seeds_ablation_dense.md"):
-    seeds_md = results_dir() / name
-    display(Markdown(seeds_md.read_text()) if seeds_md.exists() else Markdown(f"*no {name} shipped*"))
+display(Markdown(cumulative_table(results_dir())))
 
 # %% [markdown]
 # ## The paper's ablation claims, checked
