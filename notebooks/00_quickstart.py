@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 00 · Quickstart: a robot among pedestrians who cannot see it
 #
+# **What you will learn:** what the package is, how a scene, a policy and an evaluation fit together, and where each lesson goes. **Needs:** nothing but Python and basic RL. **Time:** about 25 minutes.
+#
 # This package reproduces **MIBE-DRL** (*model inductive bias enhanced deep reinforcement learning*)
 # and the methods it is compared with, in a CrowdNav-compatible simulator. This first notebook runs
 # the simulator, watches an episode and evaluates the model-driven baseline, ORCA.

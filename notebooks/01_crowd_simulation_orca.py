@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 01 · Crowd simulation with ORCA
 #
+# **What you will learn:** how ORCA picks a velocity from half-planes, and why a robot the humans cannot see breaks its reciprocity. **Needs:** lesson 00. **Time:** about 40 minutes.
+#
 # Every pedestrian in this package's experiments is an **ORCA** agent (Optimal Reciprocal
 # Collision Avoidance, van den Berg et al. 2011), as in CrowdNav: each step, each human picks the
 # velocity closest to the one that leads straight to its goal among the velocities that cannot

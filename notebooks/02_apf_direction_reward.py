@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 02 · The APF direction reward (eq. 12-17)
 #
+# **What you will learn:** the artificial potential field (eq. 12-16) and the direction reward built on it (eq. 17). **Needs:** lesson 00. **Time:** about 30 minutes.
+#
 # Most crowd-navigation rewards only look at *where* the robot is: near the goal is good, near a
 # person is bad. MIBE-DRL adds a reward for *which way it moves*. A classical model, the
 # **artificial potential field** (APF), already knows a sensible direction: the goal pulls, every

@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 03 · The reward system (eq. 18-24)
 #
+# **What you will learn:** every term of MIBE-DRL's reward (eq. 18-24) along recorded episodes, against CrowdNav's and SG-D3QN's rewards, and what a reward teaches. **Needs:** lesson 02. **Time:** about 25 minutes.
+#
 # MIBE-DRL rewards each step with two parts: the **direction reward** of notebook 02, which judges
 # the direction the robot moved in, and a **position reward**, which judges where it got to. Here we
 # take recorded ORCA episodes, score every step with every term, and put the paper's reward next to

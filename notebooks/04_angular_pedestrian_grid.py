@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 04 · The angular pedestrian grid (eq. 5-6)
 #
+# **What you will learn:** the angular pedestrian grid (eq. 5-6): how each human's neighbours are counted in sectors. **Needs:** lesson 00. **Time:** about 25 minutes.
+#
 # Pedestrians avoid each other, so how a person will move depends on who is around *them*, not only
 # on who is around the robot. CADRL and SARL describe each human by their own state alone. MIBE-DRL
 # appends to each human's state a compact picture of their neighbourhood, the **angular pedestrian

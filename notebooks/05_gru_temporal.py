@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 05 · Temporal interaction: why memory matters (eq. 7-8)
 #
+# **What you will learn:** what a GRU memory (eq. 7-8) adds to a crowd's states, measured in a small forecasting experiment. **Needs:** lesson 04. **Time:** about 30 minutes.
+#
 # A single snapshot of a crowd says where everyone *is*, not where they are *going*. MIBE-DRL
 # therefore runs every agent's state through a fully connected embedding $F$ and a GRU $G$ whose
 # hidden state $M$ is carried from one control step to the next (eq. 7-8):

@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 06 · Spatial interaction: graph attention (eq. 9-11)
 #
+# **What you will learn:** graph attention (eq. 9-11): how much each agent weighs every other. **Needs:** lesson 05. **Time:** about 30 minutes.
+#
 # After the APG (notebook 04) and the GRU (notebook 05) every agent has a memory $M^t$. The spatial
 # interaction module lets the agents look at each other: the robot and the humans are the nodes of
 # a graph, and each node $m$ takes a weighted mix of the others, the weights $\chi_{m,n}$ learned

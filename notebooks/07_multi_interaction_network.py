@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 07 · The multi-interaction network, assembled (Fig. 2a)
 #
+# **What you will learn:** how the grid, the memory and the attention assemble into MIBE-DRL's network, shape by shape, and what the trained one attends to. **Needs:** lessons 04-06. **Time:** about 35 minutes.
+#
 # Notebooks 04-06 built MIBE-DRL's three model priors one at a time. The paper's *multi-interaction
 # network* (Fig. 2a) chains them and reads Q values off the robot's node:
 #

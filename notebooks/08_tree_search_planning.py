@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 08 · Action strategy: a tree search over Q (eq. 25)
 #
+# **What you will learn:** the tree search of eq. 25: how width and depth trade latency for foresight, and whether foresight pays. **Needs:** lessons 03 and 07. **Time:** about 35 minutes.
+#
 # A Q network scores each action by what it expects from the state it sees now. MIBE-DRL adds
 # foresight (the paper's "Action" prior, Fig. 6): treat the network's Q as the first planning
 # step, expand the **top $w$** actions, move the robot by each, predict the crowd with a learned

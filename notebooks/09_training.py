@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 09 · Training: one DQN loop for every learned method
 #
+# **What you will learn:** the DQN loop every learned method trains with, a short live run, interrupting and resuming, and the shipped learning curves. **Needs:** lessons 07-08. **Time:** about 25 minutes.
+#
 # Notebooks 02-08 built MIBE-DRL's pieces; this one trains them. Every learned method (CADRL,
 # LSTM-RL, SARL, RGL, SG-DQN, MIBE-DRL) goes through the same loop in `mibe_lab.train.trainer`:
 #

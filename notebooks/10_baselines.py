@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 10 · The baselines: six ways to read a crowd
 #
+# **What you will learn:** the six methods the paper compares with: each one's network, reward and way of acting, on the same test crowd. **Needs:** lesson 09. **Time:** about 25 minutes.
+#
 # The paper compares MIBE-DRL with one model-driven method and five learned ones. All of them see the
 # same robot-centric state (notebook 07) and choose among the same 81 actions; they differ in three
 # places, the same three where MIBE-DRL adds its inductive biases:

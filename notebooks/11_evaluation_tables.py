@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 11 · Evaluation: Tables 1-2 and Figs 7-8
 #
+# **What you will learn:** the verdict on the paper's claims, the metrics and intervals behind Tables 1-2, and how many seeds a claim needs. **Needs:** lesson 10. **Time:** about 25 minutes.
+#
 # Every method meets the **same 500 test crowds** of each scene (fixed seeds, `mibe_lab.evaluate.
 # PHASE_SEEDS["test"]`, never used while training), and is scored by the paper's metrics:
 #

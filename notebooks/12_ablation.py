@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 12 · Ablation: what each inductive bias buys (Tables 3-4, Fig. 9)
 #
+# **What you will learn:** what each inductive bias (Network, Reward, Action) buys, and why the direction reward slows the robot. **Needs:** lessons 03 and 11. **Time:** about 30 minutes.
+#
 # MIBE-DRL adds a model's inductive bias in three places. Each can be switched off on its own:
 #
 # | switch | on (MIBE-DRL) | off (ablation baseline) | config |

@@ -15,6 +15,8 @@
 # %% [markdown]
 # # 13 · A safety shield: the paper's limitation, measured
 #
+# **What you will learn:** a safety shield for any policy: swept-disc tests over a short horizon, why one step is not enough, and what it costs. **Needs:** lesson 11. **Time:** about 40 minutes.
+#
 # The paper closes by conceding that its robot "still has a probability of collision". Every learned
 # method here collides too, some of the time. A **shield** is the oldest answer from safe control: let
 # the policy decide, then veto its decision when a simple model of the world says it is about to hurt

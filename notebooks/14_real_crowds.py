@@ -18,7 +18,7 @@
 # **What you will learn:** what the ETH and UCY recordings are; how a replayed episode is drawn from
 # them; why replayed people cannot react, and what that makes a collision mean; what a policy trained
 # on 5 or 10 simulated humans sees among dozens of real ones; how every shipped policy fares there.
-# **Needs:** lessons 01 (ORCA humans) and 11 (the metrics and their intervals). **Time:** about 30 minutes.
+# **Needs:** lessons 01 (ORCA humans) and 11 (the metrics and their intervals). **Time:** about 25 minutes.
 #
 # Every other number in this course comes from one synthetic crowd: ORCA humans who cannot see the
 # robot, crossing a circle or a square. The paper names this as its third limitation ("the

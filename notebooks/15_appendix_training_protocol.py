@@ -17,7 +17,7 @@
 #
 # **What you will learn:** how the parts of MIBE-DRL's recipe the paper leaves open were chosen on
 # validation crowds, and how to tell from validation alone whether a fixed budget of 10,000
-# episodes was enough. **Needs:** lesson 09 (the training loop). **Time:** about 15 minutes.
+# episodes was enough. **Needs:** lesson 09 (the training loop). **Time:** about 20 minutes.
 #
 # Both questions are about the protocol rather than the method, so they sit here, after the
 # course: lesson 09 shows the loop every method trains with, this appendix why its settings are

@@ -8,13 +8,14 @@ notebooks-sync`` carries an edit either way and strips run metadata.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import jupytext
 import nbformat
 import pytest
 
-from mibe_lab.viz.notebook import RUN_METADATA, RUN_NOTEBOOK_METADATA, strip_run_metadata
+from mibe_lab.viz.notebook import RUN_METADATA, RUN_NOTEBOOK_METADATA, lesson_minutes, strip_run_metadata
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 IPYNB = sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))
@@ -86,3 +87,23 @@ def test_strip_run_metadata_drops_stored_widget_state():
     assert strip_run_metadata(notebook)
     assert notebook["metadata"] == {"kernelspec": {"name": "python3"}}
     assert not strip_run_metadata(notebook)
+
+
+HEADER = re.compile(
+    r"\*\*What you will learn:\*\* .+\*\*Needs:\*\* .+\*\*Time:\*\* about (\d+) minutes\.", re.S
+)
+
+
+@pytest.mark.parametrize("path", IPYNB, ids=lambda p: p.name)
+def test_each_lesson_opens_with_what_it_teaches_needs_and_takes(path):
+    notebook = json.loads(path.read_text())
+    first = "".join(notebook["cells"][0]["source"])
+    said = HEADER.search(first)
+    assert said, f"{path.name}: the first cell lacks 'What you will learn / Needs / Time'"
+    assert int(said.group(1)) == lesson_minutes(notebook) <= 45, path.name
+
+
+def test_the_readme_states_the_course_s_total_time():
+    total = sum(lesson_minutes(json.loads(p.read_text())) for p in IPYNB)
+    readme = (NOTEBOOKS.parent / "README.md").read_text()
+    assert f"about {total / 60:.1f} hours" in readme and total <= 8 * 60

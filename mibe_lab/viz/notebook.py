@@ -2,13 +2,15 @@
 
 ``compact_figures()`` (called once in every notebook's first cell) makes each inline matplotlib
 figure a PNG at ``dpi`` with an adaptive 256-colour palette: line art and text look the same, and
-a notebook's stored outputs shrink several times (the 13 notebooks stay under 2 MB,
+a notebook's stored outputs shrink several times (the notebooks stay under 2 MB,
 ``tests/test_notebook_sources.py``).
 
 ``python -m mibe_lab.viz.notebook strip notebooks/*.ipynb`` removes what changes on every run
 without meaning anything (cell execution timings, and the widget state an executed notebook
 stores); ``make notebooks-sync`` runs it after
-``jupytext --sync``. A file is rewritten only when something was removed.
+``jupytext --sync``. A file is rewritten only when something was removed. ``lesson_minutes``
+estimates the time a lesson takes a student (its header states it; ``tests/test_notebook_sources.py``
+keeps the two equal).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import argparse
 import base64
 import io
 import json
+import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -55,6 +58,27 @@ def compact_figures(dpi: float = COMPACT_DPI, colors: int = 256) -> None:
         return
     formatter = shell.display_formatter.formatters["image/png"]
     formatter.for_type(Figure, lambda fig: base64.b64encode(png_bytes(fig, dpi, colors)).decode("ascii"))
+
+
+READING_WPM = 120
+"""Words a minute a student reads the lessons' prose at (technical text with equations)."""
+CODE_LINES_PER_MINUTE = 15
+"""Code lines a minute a student reads and runs, outputs included."""
+EXERCISE_MINUTES = 10
+"""Minutes for a lesson's exercise."""
+
+
+def lesson_minutes(notebook: dict[str, Any]) -> int:
+    """A lesson's time, rounded up to 5 minutes: what its header and the README say.
+
+    Its prose at ``READING_WPM``, its code at ``CODE_LINES_PER_MINUTE`` and its exercise
+    (``EXERCISE_MINUTES``).
+    """
+    cells = notebook["cells"]
+    words = sum(len("".join(c["source"]).split()) for c in cells if c["cell_type"] == "markdown")
+    code = sum(len("".join(c["source"]).splitlines()) for c in cells if c["cell_type"] == "code")
+    minutes = words / READING_WPM + code / CODE_LINES_PER_MINUTE + EXERCISE_MINUTES
+    return int(5 * math.ceil(minutes / 5))
 
 
 def strip_run_metadata(notebook: dict[str, Any]) -> bool:
