@@ -28,6 +28,19 @@
 # $s_0^t = [p_0^t, v_0^t, r_0, g^t, v_{pref}, \theta_0^t]$ and each human's state (eq. 2)
 # $s_i^t = [p_i^t, v_i^t, r_i]$. In the library these are arrays `robot (B, 9)` and
 # `humans (B, N, 5)`: `B` episodes are always simulated at once.
+#
+# **The map of the course.** MIBE-DRL adds three *inductive biases* to a deep Q-learner, and the
+# paper's ablation (lesson 12) switches them on one at a time:
+#
+# | bias | what it is | equations | lessons |
+# |---|---|---|---|
+# | **Network** | the multi-interaction network: angular pedestrian grid, GRU memory, graph attention | eq. 5-11 | 04, 05, 06, 07 |
+# | **Reward** | the APF direction reward on top of the position reward | eq. 12-24 | 02, 03 |
+# | **Action** | a tree search over the learned Q values | eq. 25 | 08 |
+#
+# Around them: the simulator (01), the training loop (09), the six methods it is compared with
+# (10), the evaluation and the verdict (11), the ablation (12), and two questions beyond the paper:
+# a safety shield (13) and real crowds (14).
 
 # %%
 # %matplotlib inline
@@ -36,7 +49,8 @@ import numpy as np
 
 from mibe_lab import settings
 from mibe_lab.config import scenario_config
-from mibe_lab.evaluate import compute_metrics, format_table, run_episodes
+from mibe_lab.evaluate import compute_metrics, format_table, run_case, run_episodes
+from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import make_policy
 from mibe_lab.sim.crowd import CrowdSim
 from mibe_lab.state import HUMAN_FIELDS, ROBOT_FIELDS
@@ -46,6 +60,21 @@ from mibe_lab.viz.trajectories import animate_episode, plot_trajectory, save_gif
 compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 print("fast mode:", settings.FAST)
+
+# %% [markdown]
+# ## A trained MIBE-DRL robot
+# Before any detail, the end product: the shipped MIBE-DRL checkpoint (`data/checkpoints/
+# general_dense/mibe.pt`, trained with `mibe-lab train`) driving the robot through the first test
+# crowd of the general dense scene, with its tree search. The rest of the course builds every part
+# of it.
+
+# %%
+general = scenario_config("general_dense")
+mibe = make_policy("mibe", general, checkpoint=checkpoint_path("general_dense", "mibe"))
+trained = run_case(mibe, general, 0)
+ax = plot_trajectory(trained.robot_path[0], trained.human_path[0], trained.turning_points[0],
+                     title=f"MIBE-DRL, test case 0: {trained.outcome[0]} in {trained.time[0]:.2f} s")
+plt.show()
 
 # %% [markdown]
 # ## The scenes
