@@ -104,6 +104,9 @@ def test_each_lesson_opens_with_what_it_teaches_needs_and_takes(path):
 
 
 def test_the_readme_states_the_course_s_total_time():
-    total = sum(lesson_minutes(json.loads(p.read_text())) for p in IPYNB)
+    lessons = [p for p in IPYNB if "_appendix_" not in p.name]
+    total = sum(lesson_minutes(json.loads(p.read_text())) for p in lessons)
+    appendix = sum(lesson_minutes(json.loads(p.read_text())) for p in IPYNB if p not in lessons)
     readme = (NOTEBOOKS.parent / "README.md").read_text()
     assert f"about {total / 60:.1f} hours" in readme and total <= 8 * 60
+    assert f"the appendix {appendix} minutes more" in readme

@@ -11,6 +11,7 @@ from mibe_lab.exercises.apf import check_repulsive_force
 from mibe_lab.exercises.attention import check_attention_weights
 from mibe_lab.exercises.baselines import check_lookahead_action
 from mibe_lab.exercises.evaluation import check_episode_safety
+from mibe_lab.exercises.learned import check_slow_share
 from mibe_lab.exercises.network import check_dueling_q
 from mibe_lab.exercises.orca import check_permitted
 from mibe_lab.exercises.planning import check_eq25_blend
@@ -36,6 +37,7 @@ __all__ = [
     "check_repulsive_force",
     "check_safety_reward",
     "check_shield_choice",
+    "check_slow_share",
     "check_swept_clearance",
     "check_wilson_interval",
 ]

@@ -1,4 +1,4 @@
-"""Worked answers to the notebooks' exercises, one function per exercise (notebooks 00-14).
+"""Worked answers to the notebooks' exercises, one function per exercise (notebooks 00-15).
 
 Each notebook gives the student a stub that raises ``NotImplementedError`` and a checker from
 ``mibe_lab.exercises``; the cell after it runs the same checker on the answer here, so the notebook
@@ -149,6 +149,14 @@ def shield_choice(clearance, current, ranking, distances) -> int:
             return int(np.where(passes, ranking, -np.inf).argmax())
     widest = clearance.min(-1)
     return int(np.where(widest >= widest.max() - 1e-9, ranking, -np.inf).argmax())
+
+
+# --- 15 what the policies learned --------------------------------------------------------------
+def slow_share(robot_path) -> float:
+    """The share of an episode's steps whose executed speed is below 0.3 m/s."""
+    velocity = np.asarray(robot_path, float)[1:, 2:4]
+    speed = np.sqrt((velocity**2).sum(-1))
+    return float(np.mean(speed < 0.3))
 
 
 # --- 14 real crowds ------------------------------------------------------------------------------

@@ -47,6 +47,7 @@ CASES = {  # checker: (worked solution, a typical wrong answer)
     "check_lookahead_action": (S.lookahead_action, lambda r, v, t, g: int(np.argmax(r + g * v))),
     "check_episode_safety": (S.episode_safety, lambda m, d: S.episode_safety(m, d - 1e-3)),  # >= for >
     "check_paired_gain": (S.paired_gain, lambda a, b: (float(np.mean(a)), 0, 0)),  # unpaired, no counts
+    "check_slow_share": (S.slow_share, lambda r: float(np.mean(np.hypot(*r[1:, 2:4].T) <= 0.3))),  # <= for <
     "check_nearest_in_range": (
         S.nearest_in_range,
         lambda xy, p, k, r: S.nearest_in_range(xy, p, k, np.inf),  # forgets the sensing range
