@@ -126,12 +126,11 @@ def test_reproduce_takes_the_stored_study_and_checks_its_first_batch(tmp_path, m
     monkeypatch.setattr(real_claims, "write_figure", lambda mode, out: out / "fig.png")
     stored = tmp_path / "stored"
     study.run_study("replay", folder=stored, episodes=study.BATCH, report=lambda _: None)
-    assert real_claims.reproduce_real(tmp_path / "out", stored, episodes=study.BATCH) == 0
+    assert real_claims.reproduce_real(tmp_path / "out", stored, episodes=study.BATCH) == (0, [])
     assert (tmp_path / "out" / "table_real_replay.md").exists()
     assert (tmp_path / "out" / "claims_real_replay.md").exists()
     rows = study.read_rows("replay", stored)
     key = jobs[0].key
     rows[key][0]["outcome"] = "timeout" if rows[key][0]["outcome"] != "timeout" else "success"
     study.write_rows("replay", rows, stored)
-    with pytest.raises(RuntimeError, match="no longer repeat"):
-        real_claims.reproduce_real(tmp_path / "again", stored, episodes=study.BATCH)
+    assert real_claims.reproduce_real(tmp_path / "again", stored, episodes=study.BATCH) == (0, ["orca"])

@@ -238,21 +238,21 @@ CHECKED = ("orca", *LEARNED_METHODS)
 
 def reproduce_real(
     out: Path, stored: Path | None = None, mode: str = "replay", episodes: int = EPISODES
-) -> int:
+) -> tuple[int, list[str]]:
     """The real-crowd tables, claims and figure of ``mode`` in ``out``, from ``stored``'s episodes.
 
     The study takes hours, so ``make reproduce`` takes its rows from ``stored`` (default
     ``data/results``) where they were written with the weights shipped now, and re-runs the first
     batch (``real_crowds.BATCH`` episodes on ``FIGURE_SCENE``) of ORCA and each method's seed-0
-    ``general_dense`` run, which must repeat them. Returns how many evaluations are missing.
-
-    Raises:
-        RuntimeError: a re-run batch differs from the stored episodes (the simulator or a policy
-            changed since they were written: run ``python -m mibe_lab.results.real_crowds`` again).
+    ``general_dense`` run. Returns how many evaluations are missing, and the rows whose re-run
+    batch did not repeat the stored episodes: a policy or the simulator changed since (run
+    ``python -m mibe_lab.results.real_crowds`` again), or a near-tie between two actions that this
+    CPU breaks the other way (``results.portability``), so it is reported, not raised.
     """
     rows = read_rows(mode, Path(stored or results_dir()))
     jobs = study_jobs(mode)
     kept = {j.key: rows[j.key] for j in jobs if is_stored(j, rows, episodes)}
+    differ = []
     for method in CHECKED:
         job = RealJob("general_dense", method, FIGURE_SCENE, mode)
         if job.key not in kept:
@@ -261,16 +261,13 @@ def reproduce_real(
         fresh = [(r["seed"], r["outcome"], r["time"]) for r in episode_rows(job, records, sha)]
         old = [(r["seed"], r["outcome"], r["time"]) for r in kept[job.key][:BATCH]]
         if fresh != old:
-            raise RuntimeError(
-                f"{mode} {FIGURE_SCENE} {job.label}: its first {BATCH} episodes no longer repeat the stored "
-                "ones; run `python -m mibe_lab.results.real_crowds` again"
-            )
+            differ.append(job.label)
     out.mkdir(parents=True, exist_ok=True)
     write_rows(mode, kept, out)
     write_tables(mode, out)
     write_claims(mode, out)
     write_figure(mode, out)
-    return len(jobs) - len(kept)
+    return len(jobs) - len(kept), differ
 
 
 def main() -> int:

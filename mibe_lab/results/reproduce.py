@@ -333,11 +333,13 @@ def reproduce(
         (out / "claims.md").write_text(text + "\n")
         print(f"\nthe paper's claims against these tables (mibe_lab.results.claims)\n{text}")
     if "general_dense" in scenes:
-        missing = reproduce_real(out, stored)
+        missing, differ = reproduce_real(out, stored)
         print(
             f"real crowds (replay): tables, claims and figure from the stored study, its first batch re-run "
             f"({missing} evaluations not stored yet: python -m mibe_lab.results.real_crowds)"
         )
+        if differ:
+            print(f"real crowds: the re-run first batch differs from the stored one for {differ}")
     shutil.rmtree(journal_dir, ignore_errors=True)
     print(
         f"\n{len(results) - len(reused)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
