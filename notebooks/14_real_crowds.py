@@ -38,7 +38,7 @@ from mibe_lab.config import REAL_SCENES, scenario_config
 from mibe_lab.evaluate import compute_metrics, run_episodes
 from mibe_lab.exercises import check_nearest_in_range, solutions
 from mibe_lab.policies.base import Standing
-from mibe_lab.results import real_crowds
+from mibe_lab.results import real_claims, real_crowds
 from mibe_lab.sim import recordings, replay
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.real_crowd_plot import plot_tracks, real_crowd_explorer
@@ -147,7 +147,7 @@ for mode in ("replay", "orca"):
     print(f"{mode}: {stored} of {planned} evaluations stored")
     if not stored:
         continue
-    ranked = real_crowds.ranking(mode)
+    ranked = real_claims.ranking(mode)
     for name, s in ranked["rows"].items():
         lo, hi = s["pooled_success_ci"]
         print(f"  {name:8s} success {s['pooled_success']:.3f} [{lo:.3f}, {hi:.3f}] collision "

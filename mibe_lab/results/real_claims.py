@@ -24,7 +24,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from mibe_lab.config import HUMAN_MODES, LEARNED_METHODS
+from mibe_lab.config import HUMAN_MODES, LEARNED_METHODS, METHODS
 from mibe_lab.evaluate import run_case
 from mibe_lab.naming import SEEDS, run_name
 from mibe_lab.policies import make_policy
@@ -41,6 +41,7 @@ from mibe_lab.results.real_crowds import (
     evaluate_real,
     is_stored,
     read_rows,
+    real_table,
     stored_share,
     study_jobs,
     write_rows,
@@ -82,6 +83,23 @@ def runs_of(episodes: dict, method: str) -> dict[int, str]:
     if method == "orca":
         return dict.fromkeys(SEEDS, "orca") if "orca" in episodes else {}
     return {k: run_name(method, k) for k in SEEDS if run_name(method, k) in episodes}
+
+
+def ranking(mode: str, source: str = "general_dense", folder: Path | None = None) -> dict[str, Any]:
+    """The methods trained in ``source`` (and ORCA), ranked by pooled success over the real scenes.
+
+    Returns ``rows`` (method -> its ``summary`` over all five scenes, best first), ``simulated``
+    (the same methods ranked by success on ``source``'s own test crowds, Table 1 or 2) and
+    ``same_order`` (whether the learned methods keep their simulated order).
+    """
+    table = real_table(read_rows(mode, folder)).get("all", {})
+    labels = {m: m if m == "orca" else f"{m} ({source})" for m in METHODS}
+    rows = {m: table[label] for m, label in labels.items() if label in table}
+    best = dict(sorted(rows.items(), key=lambda kv: -kv[1]["pooled_success"]))
+    simulated_table = read_table(TABLE_NAMES[source])
+    learned = [m for m in best if m != "orca" and m in simulated_table]
+    simulated = sorted(learned, key=lambda m: -simulated_table[m]["success_rate"])
+    return {"rows": best, "simulated": simulated, "same_order": learned == simulated}
 
 
 def ranking_claim(mode: str, source: str, folder: Path | None = None) -> list[dict[str, Any]]:

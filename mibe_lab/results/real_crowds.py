@@ -40,13 +40,13 @@ import numpy as np
 from mibe_lab import settings
 from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
 from mibe_lab.behaviour import summary as behaviour_summary
-from mibe_lab.config import HUMAN_MODES, LEARNED_METHODS, METHODS, REAL_SCENES, ShieldConfig, scenario_config
+from mibe_lab.config import HUMAN_MODES, LEARNED_METHODS, REAL_SCENES, ShieldConfig, scenario_config
 from mibe_lab.evaluate import EpisodeRecords, run_episodes
 from mibe_lab.naming import checkpoint_path, method_of, shipped_base
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.loading import sensed_humans
 from mibe_lab.policies.shield import Shielded
-from mibe_lab.results.files import TABLE_NAMES, ablation_seed_names, read_table, results_dir, seed_names
+from mibe_lab.results.files import ablation_seed_names, results_dir, seed_names
 from mibe_lab.results.stored import checkpoint_sha
 from mibe_lab.stats import wilson_interval
 
@@ -62,6 +62,7 @@ BATCH = 25
 COLUMNS = ("source", "run", "scene", "seed", "outcome", "time", "min_separation", "unsafe_steps",
            "crowded_steps", *BEHAVIOUR, "checkpoint_sha")
 # fmt: on
+DT = scenario_config(REAL_SCENES[0]).time_step  # the real scenes' step, s (every preset's)
 SOCIAL = ("intimate_fraction", "personal_fraction", "min_ttc", "path_ratio", "mean_jerk", "slow_fraction")
 """The behaviour metrics a table shows, pooled over the episodes as ``behaviour.summary`` pools them
 (shares weighted by steps, the path ratio over successes, ``min_ttc`` the median)."""
@@ -256,10 +257,10 @@ def summary(per_run: dict[str, list[dict[str, str]]]) -> dict[str, Any]:
         out[f"pooled_{outcome}_ci"] = wilson_interval(count, len(every))
     times = [float(r["time"]) for r in every if r["outcome"] == "success"]
     out["nav_time"] = statistics.fmean(times) if times else float("nan")
-    steps = sum(round(float(r["time"]) / 0.25) + 1 for r in every)
+    steps = sum(round(float(r["time"]) / DT) + 1 for r in every)
     out["crowded_share"] = sum(int(r["crowded_steps"]) for r in every) / steps
     columns = {k: np.array([float(r[k]) for r in every]) for k in BEHAVIOUR}
-    states = np.array([round(float(r["time"]) / 0.25) for r in every])
+    states = np.array([round(float(r["time"]) / DT) for r in every])
     moved = behaviour_summary(columns, states, np.array([r["outcome"] == "success" for r in every]))
     out.update({key: moved[key] for key in SOCIAL})
     return out
@@ -307,6 +308,8 @@ def table_markdown(
         f"Humans: {NOTE[mode]}. Rates: mean ± sd over the training seeds, then the pooled 95% Wilson "
         "interval over every seed's episodes. Social metrics pooled over the episodes (shares weighted by "
         "steps, path ratio over successes, min TTC the median). "
+        "The episodes of a scene share its recording (a start step can repeat, and windows overlap), so "
+        "they are not independent: the pooled intervals count them as if they were and are too narrow. "
         "`crowded`: share of states with more pedestrians in sensing range than the policy sees "
         "(5 for general_dense checkpoints, 10 for dense ones and ORCA).",
     ]
@@ -356,23 +359,6 @@ def stored_share(mode: str, folder: Path | None = None) -> tuple[int, int]:
     """``(evaluations stored, evaluations the study plans)`` in ``mode``."""
     rows, jobs = read_rows(mode, folder), study_jobs(mode)
     return sum(is_stored(j, rows) for j in jobs), len(jobs)
-
-
-def ranking(mode: str, source: str = "general_dense", folder: Path | None = None) -> dict[str, Any]:
-    """The methods trained in ``source`` (and ORCA), ranked by pooled success over the real scenes.
-
-    Returns ``rows`` (method -> its ``summary`` over all five scenes, best first), ``simulated``
-    (the same methods ranked by success on ``source``'s own test crowds, Table 1 or 2) and
-    ``same_order`` (whether the learned methods keep their simulated order).
-    """
-    table = real_table(read_rows(mode, folder)).get("all", {})
-    labels = {m: m if m == "orca" else f"{m} ({source})" for m in METHODS}
-    rows = {m: table[label] for m, label in labels.items() if label in table}
-    best = dict(sorted(rows.items(), key=lambda kv: -kv[1]["pooled_success"]))
-    simulated_table = read_table(TABLE_NAMES[source])
-    learned = [m for m in best if m != "orca" and m in simulated_table]
-    simulated = sorted(learned, key=lambda m: -simulated_table[m]["success_rate"])
-    return {"rows": best, "simulated": simulated, "same_order": learned == simulated}
 
 
 def _csv(value: Any) -> str:

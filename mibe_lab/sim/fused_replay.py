@@ -27,13 +27,16 @@ from mibe_lab.sim.angles import atan2_scalar
 
 @njit(cache=True)
 def recorded_states(positions, velocities, ids, step, radius, out):  # pragma: no cover - compiled
-    """``out[r, j]`` = pedestrian ``ids[r, j]`` at ``step[r]``: ``x, y, vx, vy, radius``, NaN if absent."""
+    """``out[r, j]`` = pedestrian ``ids[r, j]`` at ``step[r]``: ``x, y, vx, vy, radius``.
+
+    NaN where the pedestrian is absent, or the step lies outside the recording.
+    """
     rows, width = ids.shape
     for r in range(rows):
         t = step[r]
         for j in range(width):
             pid = ids[r, j]
-            if pid < 0 or not math.isfinite(positions[t, pid, 0]):
+            if pid < 0 or t < 0 or t >= positions.shape[0] or not math.isfinite(positions[t, pid, 0]):
                 for f in range(5):
                     out[r, j, f] = np.nan
                 continue
@@ -54,14 +57,15 @@ def crowd_events(
     """Events of one step into ``separation`` ``(B, W)`` and ``out`` ``(6, B)``.
 
     ``out`` rows: collision, success, timeout, discomfort (as 0/1), the minimum separation and the
-    goal distance after the step; rows not ``live`` get no events.
+    goal distance after the step; rows not ``live`` get no events and infinite separations.
     """
     rows, width = ids.shape
     for b in range(rows):
         lowest = np.inf
         for j in range(width):
             pid = ids[b, j]
-            counted = pid >= 0 and math.isfinite(before[b, j, 0]) and math.isfinite(after[b, j, 0])
+            present = math.isfinite(before[b, j, 0]) and math.isfinite(after[b, j, 0])
+            counted = live[b] and pid >= 0 and present
             if counted and starts[pid] <= now[b] and now[b] < starts[pid] + grace:
                 counted = False
             if not counted:
@@ -204,7 +208,7 @@ def replay_advance(
             if vx * vx + vy * vy > 0:
                 next_robot[b, 8] = atan2_scalar(vy, vx)
         timed_out[b] = steps[b] + 1 >= max_steps
-        after_step[b] = now[b] + 1
+        after_step[b] = now[b] + 1 if live[b] else -1  # a finished row reads nothing (past the end)
     recorded_states(positions, velocities, ids, after_step, radius, next_crowd)
     events = (ids, starts, now, grace, live, timed_out, d_safe, separation, out)
     crowd_events(robot, next_robot, crowd, next_crowd, *events)

@@ -30,6 +30,8 @@ What the robot sees and what counts:
   (``events.step_events``) are taken against every pedestrian present before and after the step,
   seen or not, except those within ``replay.GRACE_STEPS`` of appearing (``Timeline.in_grace``),
   who count for neither collision nor discomfort; the episode times out at ``config.time_limit``.
+  So ``StepEvents.separation`` is ``(B, W)``, one column per pedestrian of the episode, not
+  ``(B, N)``; finished rows are frozen, with no events and infinite separations.
 """
 
 from __future__ import annotations
@@ -292,7 +294,8 @@ class RealCrowdSim:
         if c.human_mode == "replay" and robot_theta is None:
             return self._replay_step(velocity, live, now)
         before = self.crowd
-        after = self._orca_move() if c.human_mode == "orca" else self._recorded(now + 1, self.ids)
+        ahead = np.where(live, now + 1, -1)  # a finished row reads nothing (it may end the recording)
+        after = self._orca_move() if c.human_mode == "orca" else self._recorded(ahead, self.ids)
         next_robot = self.robot.copy()
         next_robot[:, :2] += np.where(live[:, None], velocity * c.time_step, 0.0)
         next_robot[:, 2:4] = np.where(live[:, None], velocity, self.robot[:, 2:4])
@@ -322,7 +325,7 @@ class RealCrowdSim:
         flags = out[:4] > 0.5
         events = StepEvents(*flags, separation, out[4].copy(), out[5].copy())
         if c.human_mode == "orca":
-            after = self._orca_enter_leave(after, now + 1)
+            after = self._orca_enter_leave(after, ahead)
         self.robot = next_robot
         self.crowd = np.where(live[:, None, None], after, before)
         self.steps += live
@@ -377,8 +380,9 @@ class RealCrowdSim:
 def check_supply(config: EnvConfig, episodes: int) -> None:
     """Raise ``ValueError`` when ``config``'s real scene cannot supply ``episodes`` episodes.
 
-    A scene supplies as many as it has start steps (``replay.start_steps``): more would have to
-    repeat crowds.
+    A scene supplies as many as it has start steps (``replay.start_steps``), a bound on how far
+    its recording can be spread: each episode is drawn from its own seed, so start steps can
+    repeat below it too (``replay.episodes``).
     """
     line = timeline(config.scenario, config.time_step)
     supply = len(start_steps(line, config.time_limit))

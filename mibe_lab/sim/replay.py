@@ -198,7 +198,10 @@ def sample_episode(
 
 
 def episodes(line: Timeline, count: int, first_seed: int, time_limit: float = TIME_LIMIT) -> list[Episode]:
-    """``count`` episodes, seeds ``first_seed ...``, at most one per start step of the scene.
+    """``count`` episodes, seeds ``first_seed ...``, no more than the scene has start steps.
+
+    Each is drawn from its own seed, so two can share a start step (with different routes), and
+    episodes whose windows overlap share pedestrians: a scene's episodes are not independent.
 
     Raises:
         ValueError: ``count`` < 1, or more episodes than the scene has start steps.

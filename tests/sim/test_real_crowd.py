@@ -306,8 +306,9 @@ def test_the_compiled_events_are_step_events_on_the_counted_pedestrians(seed):
     fused_replay.crowd_events(
         robot, next_robot, before, after, ids, starts, now, GRACE_STEPS, live, timed_out, 0.2, separation, out
     )
-    np.testing.assert_array_equal(separation, want.separation)
-    np.testing.assert_array_equal(out[4], want.min_separation)
+    np.testing.assert_array_equal(separation[live], want.separation[live])
+    np.testing.assert_array_equal(out[4][live], want.min_separation[live])
+    assert np.isinf(separation[~live]).all() and np.isinf(out[4][~live]).all()  # finished: frozen
     np.testing.assert_array_equal(out[5], want.goal_distance)
     for row, name in enumerate(("collision", "success", "timeout", "discomfort")):
         np.testing.assert_array_equal(out[row] > 0.5, getattr(want, name) & live, err_msg=name)
@@ -350,6 +351,7 @@ def test_more_episodes_than_a_scene_supplies_are_refused():
         run_episodes(OrcaPolicy(config), config, supply + 1)
 
 
+@pytest.mark.filterwarnings("ignore:.*infinity")
 def test_the_gymnasium_env_runs_a_real_scene_with_its_mask():
     from gymnasium.utils.env_checker import check_env
 
@@ -364,3 +366,23 @@ def test_the_gymnasium_env_runs_a_real_scene_with_its_mask():
     for _ in range(5):
         obs, reward, *_ = vector.step(np.zeros(3, dtype=int))
     assert obs["mask"].shape == (3, 5) and np.isfinite(reward).all()
+
+
+@pytest.mark.parametrize("mode", ["replay", "orca"])
+def test_a_finished_episode_at_the_recording_s_end_is_frozen_and_reads_nothing_past_it(mode):
+    """Regression: a row that timed out at the recording's last step was read one step past it."""
+    config = dataclasses.replace(CONFIG, human_mode=mode)
+    steps = 30
+    line = hand_timeline({0: (0, still(0.0, 3.0, steps))}, steps=steps)
+    sim = real_crowd.RealCrowdSim(config, 2, line)
+    last = steps - 1 - config.max_steps
+    episode = Episode(0, last, np.zeros(2), np.array([8.0, 0.0]))
+    sim.start([episode, dataclasses.replace(episode, start_step=0)])
+    for _ in range(config.max_steps):
+        stand(sim)
+    assert sim.done.all()
+    before = (sim.robot.copy(), sim.crowd.copy())
+    events = stand(sim)  # a finished batch stepped on (the vector env does this before its reset)
+    assert not events.done.any() and np.isinf(events.min_separation).all()
+    np.testing.assert_array_equal(sim.robot, before[0])
+    np.testing.assert_array_equal(sim.crowd, before[1])
