@@ -1,0 +1,124 @@
+"""Why a shielded policy still collides: every collision left under the shield, and its cause.
+
+``diagnose(policy, config, episodes)`` runs the shielded policy (``policies.shield.Shielded``) on
+fixed-seed episodes (validation crowds by default: a diagnosis chooses what to fix, so it never
+looks at the test crowds) and records, for the step of each collision and the steps before it
+within the shield's horizon:
+
+* which rule chose the action (``last_tier``: ``discomfort``, ``contact`` or ``fallback``) and
+  whether it was the policy's own velocity (``last_choice`` 0);
+* the clearance the shield predicted for the chosen action (``last_clearance``) against the
+  separation the step then had;
+* whether the human hit had just taken a new goal (a turning point within the horizon: the
+  constant-velocity prediction could not know it).
+
+The cause of a collision is the first of:
+
+* ``no safe candidate``: at some step of the horizon the shield had no candidate that passed even
+  the contact test, so it took the widest gap (tier ``fallback``);
+* ``re-sampled goal``: the human hit turned to a new goal within the horizon;
+* ``prediction error``: the shield predicted the chosen action clear, and the humans did otherwise
+  (they turn and slow as ORCA makes them, which constant velocity does not follow).
+
+``breakdown(rows)`` counts the causes. ``python -m mibe_lab.results.shield_diagnosis`` prints them
+for the shipped seed-0 checkpoints on 500 validation crowds of both scenes.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from mibe_lab.config import LEARNED_METHODS, EnvConfig, ShieldConfig, scenario_config
+from mibe_lab.evaluate import episode_seeds
+from mibe_lab.naming import checkpoint_path
+from mibe_lab.policies import make_policy
+from mibe_lab.policies.shield import TIERS, Shielded
+from mibe_lab.rollout import rollout
+from mibe_lab.sim.real_crowd import simulator
+
+CAUSES = ("no safe candidate", "re-sampled goal", "prediction error")
+
+
+def diagnose(
+    policy: Shielded, config: EnvConfig, episodes: int, *, phase: str = "val", seed: int = 0
+) -> list[dict[str, Any]]:
+    """One row per collision of ``policy`` on ``episodes`` fixed-seed episodes of ``phase``.
+
+    Row: ``episode``, ``step``, ``human``, ``cause``, ``tiers`` (the rule of each step of the
+    horizon before it, oldest first), ``own`` (the policy's own velocity kept at the collision
+    step), ``predicted`` (the chosen action's predicted clearance there, m) and ``actual`` (the
+    step's separation, m).
+    """
+    seeds = episode_seeds(phase, episodes, seed)
+    sim = simulator(config, len(seeds))
+    sim.reset(seeds)
+    policy.reset(len(seeds))
+    horizon = policy.config.horizon_steps
+    history: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    rows = []
+    for step in rollout(sim, policy):
+        b = np.arange(len(seeds))
+        chosen = np.maximum(policy.last_choice, 0)
+        predicted = policy.last_clearance[b, chosen]
+        entry = (policy.last_tier.copy(), policy.last_choice.copy(), predicted)
+        history = [*history, entry][-horizon:]  # the horizon's steps up to this one
+        for i in np.flatnonzero(step.events.collision):
+            human = int(np.argmin(step.events.separation[i]))
+            now = int(sim.steps[i]) - 1
+            tiers = [TIERS[t[0][i] - 1] for t in history if t[0][i] > 0]
+            turned = any(h == human and now - horizon <= s <= now + 1 for s, h, _, _ in sim.turning_points[i])
+            if "fallback" in tiers:
+                cause = CAUSES[0]
+            elif turned:
+                cause = CAUSES[1]
+            else:
+                cause = CAUSES[2]
+            rows.append(
+                {
+                    "episode": int(i),
+                    "step": now,
+                    "human": human,
+                    "cause": cause,
+                    "tiers": tiers,
+                    "own": bool(history[-1][1][i] == 0),
+                    "predicted": float(history[-1][2][i]),
+                    "actual": float(step.events.min_separation[i]),
+                }
+            )
+    return rows
+
+
+def breakdown(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """How many collisions each cause explains (every ``CAUSES`` entry, 0 where none)."""
+    counts = Counter(r["cause"] for r in rows)
+    return {cause: counts.get(cause, 0) for cause in CAUSES}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mibe_lab.results.shield_diagnosis [--episodes N] [--scene S ...] [--method M ...]``."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=500)
+    parser.add_argument("--scene", action="append", choices=("general_dense", "dense"))
+    parser.add_argument("--method", action="append", choices=LEARNED_METHODS)
+    args = parser.parse_args(argv)
+    for scene in args.scene or ("general_dense", "dense"):
+        config = scenario_config(scene)
+        for method in args.method or LEARNED_METHODS:
+            policy = Shielded(
+                make_policy(method, config, checkpoint=checkpoint_path(scene, method)), config, ShieldConfig()
+            )
+            rows = diagnose(policy, config, args.episodes)
+            print(
+                f"{scene:13s} {method:8s} {len(rows):3d} collisions in {args.episodes} validation crowds: "
+                + ", ".join(f"{k} {v}" for k, v in breakdown(rows).items()),
+                flush=True,
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
