@@ -10,8 +10,8 @@ those trained with it), and each learned method's seed-0 run wrapped in the safe
 * ``replay``: the recorded people, who cannot react: every collision is the robot's fault;
 * ``orca``: ORCA humans seeded from the recording, who cannot see the robot (the simulator's rule).
 
-Per episode (``episodes_real_<mode>.csv``): the outcome, time, minimum separation, steps within
-``d_safe``, the states with more pedestrians in range than the robot sees (``crowded_steps``) and the
+Per episode (``episodes_real_<mode>.csv.gz``, a gzip-compressed CSV): the outcome, time, minimum
+separation, steps within ``d_safe``, the states with more pedestrians in range than the robot sees (``crowded_steps``) and the
 behaviour metrics (``mibe_lab.behaviour``). Each evaluation is written as it finishes with the
 weights it used (``checkpoint_sha``), so that an interrupted study resumes and a finished one is
 read back instead of run again (``python -m mibe_lab.results.real_crowds [--jobs 2]``).
@@ -27,6 +27,8 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import gzip
+import io
 import statistics
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -151,8 +153,8 @@ def evaluate_real(job: RealJob, episodes: int = EPISODES) -> tuple[RealJob, Epis
 
 
 def episodes_path(mode: str, folder: Path | None = None) -> Path:
-    """``<results>/episodes_real_<mode>.csv``."""
-    return Path(folder or results_dir()) / f"episodes_real_{mode}.csv"
+    """``<results>/episodes_real_<mode>.csv.gz``."""
+    return Path(folder or results_dir()) / f"episodes_real_{mode}.csv.gz"
 
 
 def read_rows(mode: str, folder: Path | None = None) -> dict[tuple[str, str, str], list[dict[str, str]]]:
@@ -160,7 +162,7 @@ def read_rows(mode: str, folder: Path | None = None) -> dict[tuple[str, str, str
     path = episodes_path(mode, folder)
     rows: dict[tuple[str, str, str], list[dict[str, str]]] = {}
     if path.exists():
-        with path.open(newline="") as handle:
+        with gzip.open(path, "rt", newline="") as handle:
             for row in csv.DictReader(handle):
                 rows.setdefault((row["source"], row["run"], row["scene"]), []).append(row)
     return rows
@@ -193,8 +195,8 @@ def write_rows(
     """Every stored episode of ``mode``, atomically."""
     path = episodes_path(mode, folder)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as handle:
+    tmp = path.with_suffix(".tmp")
+    with io.TextIOWrapper(gzip.GzipFile(tmp, "wb", mtime=0), newline="") as handle:  # same rows, same bytes
         writer = csv.DictWriter(handle, fieldnames=COLUMNS)
         writer.writeheader()
         for key in sorted(rows):
