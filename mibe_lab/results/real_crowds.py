@@ -11,8 +11,8 @@ those trained with it), and each learned method's seed-0 run wrapped in the safe
 * ``orca``: ORCA humans seeded from the recording, who cannot see the robot (the simulator's rule).
 
 Per episode (``episodes_real_<mode>.csv.gz``, a gzip-compressed CSV): the outcome, time, minimum
-separation, steps within ``d_safe``, the states with more pedestrians in range than the robot sees (``crowded_steps``) and the
-behaviour metrics (``mibe_lab.behaviour``). Each evaluation is written as it finishes with the
+separation, steps within ``d_safe``, the states with more pedestrians in range than the robot sees
+(``crowded_steps``) and the behaviour metrics (``mibe_lab.behaviour``). Each evaluation is written as it finishes with the
 weights it used (``checkpoint_sha``), so that an interrupted study resumes and a finished one is
 read back instead of run again (``python -m mibe_lab.results.real_crowds [--jobs 2]``).
 
