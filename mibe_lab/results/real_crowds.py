@@ -12,9 +12,9 @@ those trained with it), and each learned method's seed-0 run wrapped in the safe
 
 Per episode (``episodes_real_<mode>.csv.gz``, a gzip-compressed CSV): the outcome, time, minimum
 separation, steps within ``d_safe``, the states with more pedestrians in range than the robot sees
-(``crowded_steps``) and the behaviour metrics (``mibe_lab.behaviour``). Each evaluation is written as it finishes with the
-weights it used (``checkpoint_sha``), so that an interrupted study resumes and a finished one is
-read back instead of run again (``python -m mibe_lab.results.real_crowds [--jobs 2]``).
+(``crowded_steps``) and the behaviour metrics (``mibe_lab.behaviour``). Each evaluation is written
+as it finishes with the weights it used (``checkpoint_sha``), so that an interrupted study resumes
+and a finished one is read back instead of run again (``python -m mibe_lab.results.real_crowds [--jobs 2]``).
 
 Tables (``table_real_<mode>.md`` / ``.csv``, ``real_table``): per row and real scene, and over the
 five scenes together, the mean ± sample sd over the training seeds of the success, collision and
