@@ -10,9 +10,12 @@ a replayed step costs about what the simulator's does:
 * ``observe``: ``replay.sense`` (the nearest ``k`` in range, nearest first, ties by index) followed by
   ``real_crowd.keep_slots``, and the slot states;
 * ``replay_advance``: a whole replayed step (the robot's move as ``CrowdSim`` makes it, then the three
-  above) in one call.
+  above) in one call;
+* ``first_route``: the scan of ``replay.sample_episode`` over one block of drawn start steps and
+  routes (scalar ``cos`` and ``sin`` of the C library, no fused operation).
 
-``tests/sim/test_real_crowd.py`` checks each against those functions.
+``tests/sim/test_real_crowd.py`` checks each against those functions, ``tests/sim/test_replay.py``
+the episode draw against a NumPy transcription of it.
 """
 
 from __future__ import annotations
@@ -227,3 +230,33 @@ def replay_advance(
             which[n_live] = b
             n_live += 1
     observe(next_robot, next_crowd, ids, which, sensing_range, radius, slots, humans, mask, crowded)
+
+
+@njit(cache=True)
+def first_route(positions, steps, u, focus, route, clearance):  # pragma: no cover - compiled
+    """The first ``i`` of a drawn block whose route fits the focus region and starts clear, else -1.
+
+    Draw ``i`` starts at step ``steps[i]`` at ``(x0 + (x1 - x0) u[i], y0 + (y1 - y0) u[n + i])`` with
+    heading ``-pi + 2 pi u[2n + i]`` (``n = len(steps)``; ``rng.uniform``'s arithmetic), its goal
+    ``route`` m ahead inside ``focus = (x0, x1, y0, y1)``, and nobody present within ``clearance``
+    (centre to centre) of its start.
+    """
+    x0, x1, y0, y1 = focus[0], focus[1], focus[2], focus[3]
+    n = steps.shape[0]
+    for i in range(n):
+        px = x0 + (x1 - x0) * u[i]
+        py = y0 + (y1 - y0) * u[n + i]
+        angle = -math.pi + 2 * math.pi * u[2 * n + i]
+        gx = px + route * math.cos(angle)
+        gy = py + route * math.sin(angle)
+        if not (x0 <= gx <= x1 and y0 <= gy <= y1):
+            continue
+        clear = True
+        for p in range(positions.shape[1]):
+            qx, qy = positions[steps[i], p, 0], positions[steps[i], p, 1]
+            if math.isfinite(qx) and math.hypot(qx - px, qy - py) < clearance:
+                clear = False
+                break
+        if clear:
+            return i
+    return -1

@@ -194,10 +194,10 @@ class RealCrowdSim:
             ids = episode_pedestrians(line, episode.start_step, c.max_steps, self._ends)
             self.ids[index] = -1
             self.ids[index, : len(ids)] = ids
-            self.crowd[index] = self._recorded(np.array([episode.start_step]), self.ids[index : index + 1])[0]
             if c.human_mode == "orca":
                 self._seed_agents(index, ids)
         rows = np.asarray(indices, dtype=np.int64)
+        self.crowd[rows] = self._recorded(self.start_step[rows], self.ids[rows])
         self._observe(rows)
 
     def _seed_agents(self, index: int, ids: np.ndarray) -> None:

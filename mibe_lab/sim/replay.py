@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mibe_lab.sim.fused_replay import first_route
 from mibe_lab.sim.recordings import SCENES, resample, scene_tracks
 
 FOCUS_PERCENTILES = (10.0, 90.0)
@@ -178,19 +179,16 @@ def sample_episode(
         )
     rng = np.random.default_rng(seed)
     x0, x1, y0, y1 = line.focus
+    focus = np.array(line.focus)
     for _ in range(0, MAX_TRIES, DRAWS):  # most draws fail the goal test: draw them together
         steps = candidates[rng.integers(len(candidates), size=DRAWS)]
-        sx, sy = rng.uniform(x0, x1, DRAWS), rng.uniform(y0, y1, DRAWS)
-        angle = rng.uniform(-math.pi, math.pi, DRAWS)
-        # the C library's cos and sin, one by one: NumPy's vector loops round by the CPU
-        gx = sx + ROUTE_LENGTH * np.array([math.cos(a) for a in angle])
-        gy = sy + ROUTE_LENGTH * np.array([math.sin(a) for a in angle])
-        for i in np.flatnonzero((gx >= x0) & (gx <= x1) & (gy >= y0) & (gy <= y1)):
-            start, step = np.array([sx[i], sy[i]]), int(steps[i])
-            people = line.positions[step][line.present(step)]
-            if len(people) and np.hypot(*(people - start).T).min() < START_CLEARANCE:
-                continue
-            return Episode(int(seed), step, start, np.array([gx[i], gy[i]]))
+        u = rng.random(3 * DRAWS)  # the stream of rng.uniform(x0, x1, DRAWS), (y0, y1), angle
+        i = first_route(line.positions, steps, u, focus, ROUTE_LENGTH, START_CLEARANCE)
+        if i >= 0:
+            px, py = x0 + (x1 - x0) * u[i], y0 + (y1 - y0) * u[DRAWS + i]
+            angle = -math.pi + 2 * math.pi * u[2 * DRAWS + i]
+            goal = (px + ROUTE_LENGTH * math.cos(angle), py + ROUTE_LENGTH * math.sin(angle))
+            return Episode(int(seed), int(steps[i]), np.array([px, py]), np.array(goal))
     raise ValueError(
         f"scene {line.scene!r}: no route of {ROUTE_LENGTH} m in the focus region {line.focus} "
         f"clear of pedestrians in {MAX_TRIES} draws (seed {seed})"

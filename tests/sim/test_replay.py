@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -74,6 +76,35 @@ def test_an_episode_is_fixed_by_its_seed_and_keeps_every_rule():
         assert np.hypot(*(people - episode.robot_start).T).min() >= replay.START_CLEARANCE
         assert line.in_focus(people).sum() >= replay.MIN_PEOPLE
         assert episode.start_step + replay.TIME_LIMIT / DT <= line.steps
+
+
+def numpy_episode(line, seed):
+    """``replay.sample_episode`` in NumPy calls, as the shipped study's episodes were first drawn."""
+    candidates = replay.start_steps(line)
+    rng = np.random.default_rng(seed)
+    x0, x1, y0, y1 = line.focus
+    n = replay.DRAWS
+    for _ in range(0, replay.MAX_TRIES, n):
+        steps = candidates[rng.integers(len(candidates), size=n)]
+        sx, sy, angle = rng.uniform(x0, x1, n), rng.uniform(y0, y1, n), rng.uniform(-np.pi, np.pi, n)
+        gx = sx + replay.ROUTE_LENGTH * np.array([math.cos(a) for a in angle])
+        gy = sy + replay.ROUTE_LENGTH * np.array([math.sin(a) for a in angle])
+        for i in np.flatnonzero((gx >= x0) & (gx <= x1) & (gy >= y0) & (gy <= y1)):
+            people = line.positions[steps[i]][line.present(steps[i])]
+            if len(people) and np.hypot(*(people - [sx[i], sy[i]]).T).min() < replay.START_CLEARANCE:
+                continue
+            return steps[i], (sx[i], sy[i]), (gx[i], gy[i])
+    raise AssertionError(f"no episode for seed {seed}")
+
+
+@pytest.mark.parametrize("scene", ["eth", "hotel", "univ", "zara1", "zara2"])
+def test_the_compiled_draw_gives_the_numpy_draw_s_episodes_bit_for_bit(scene):
+    line = replay.timeline(scene)
+    for seed in [*range(2_000_000, 2_000_100), *range(0, 100)]:
+        episode = replay.sample_episode(line, seed)
+        step, start, goal = numpy_episode(line, seed)
+        assert episode.start_step == step
+        assert tuple(episode.robot_start) == start and tuple(episode.robot_goal) == goal
 
 
 @pytest.mark.parametrize("scene", ["eth", "hotel", "univ", "zara1", "zara2"])
