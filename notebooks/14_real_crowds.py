@@ -32,13 +32,14 @@
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from IPython.display import Markdown, display
 
 from mibe_lab import settings
 from mibe_lab.config import REAL_SCENES, scenario_config
 from mibe_lab.evaluate import compute_metrics, run_episodes
 from mibe_lab.exercises import check_nearest_in_range, solutions
 from mibe_lab.policies.base import Standing
-from mibe_lab.results import real_claims, real_crowds
+from mibe_lab.results import real_claims, real_crowds, real_reading
 from mibe_lab.sim import recordings, replay
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.real_crowd_plot import plot_tracks, real_crowd_explorer
@@ -162,6 +163,18 @@ for mode in ("replay", "orca"):
 # regardless, some faster than the robot's 1 m/s), so the collision rate measures how well a policy
 # gets out of the way of people who will not; in `orca` the humans are simulated again, only seeded
 # from real starts, goals and speeds, and they cannot see the robot either.
+#
+# The paired claims (`data/results/claims_real_<mode>.md`) ask three questions by the rules of the
+# paper's claims: does the simulator's success order survive, is MIBE-DRL still the safest, does
+# the shield keep its collision rate? `real_reading` reads them in a few lines, the same text as
+# the README's (it takes about ten seconds: the paired intervals are bootstrapped).
+
+# %%
+display(Markdown(real_reading.real_reading()))
+
+# %% [markdown]
+# Compare the collision rates with the simulator's: among real people a policy is judged on what it
+# never met in training, people who do not give way.
 #
 # ## Exercise: what the robot sees
 # Write `nearest_in_range(robot_xy, positions, k, sensing_range)`: the indices of the `k` nearest

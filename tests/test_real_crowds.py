@@ -134,3 +134,31 @@ def test_reproduce_takes_the_stored_study_and_checks_its_first_batch(tmp_path, m
     rows[key][0]["outcome"] = "timeout" if rows[key][0]["outcome"] != "timeout" else "success"
     study.write_rows("replay", rows, stored)
     assert real_claims.reproduce_real(tmp_path / "again", stored, episodes=study.BATCH) == (0, ["orca"])
+
+
+def test_the_reading_is_written_from_the_stored_study(tmp_path, monkeypatch):
+    from mibe_lab.naming import run_name
+    from mibe_lab.results import real_reading
+
+    rows = {}
+    for scene in ("eth", "zara1"):
+        rows[("general_dense", "orca", scene)] = stored(
+            "general_dense", "orca", scene, ["collision", "success"] * 20
+        )
+        for k in range(3):
+            for method, outcomes in (
+                ("sg_dqn", ["success"] * 30 + ["collision"] * 10),
+                ("lstm_rl", ["success"] * 10 + ["collision"] * 20 + ["timeout"] * 10),
+            ):
+                run = run_name(method, k)
+                rows[("general_dense", run, scene)] = stored("general_dense", run, scene, outcomes)
+    study.write_rows("replay", rows, tmp_path)
+    assert "No evaluation is stored yet" in real_reading.mode_reading("replay", tmp_path)  # 40, not 200
+    monkeypatch.setattr(real_reading, "stored_share", lambda mode, folder=None: (335, 335))
+    text = real_reading.mode_reading("replay", tmp_path)
+    assert "collide in 0.250-0.500 of the episodes" in text and "ORCA in 0.500" in text
+    assert "time out in 0.000-0.250" in text and "spend 0.50 of their steps slower" in text
+    assert "general_dense: 1 hold" in text  # SG-D3QN above LSTM-RL, as in the simulator
+    assert "shield" not in text and "safest" not in text  # no such rows stored
+    monkeypatch.setattr(real_reading, "stored_share", lambda mode, folder=None: (3, 335))
+    assert "Incomplete: 3 of 335" in real_reading.mode_reading("replay", tmp_path)

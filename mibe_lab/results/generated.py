@@ -2,7 +2,8 @@
 
 The README holds generated blocks between ``<!-- begin generated: NAME -->`` and ``<!-- end
 generated: NAME -->`` lines: ``headline`` at the top and ``results`` for its Results section
-(``mibe_lab.results.reading``); ``data/results/comparison.md`` is generated whole
+(``mibe_lab.results.reading``), ``real_crowds`` under "Beyond the paper"
+(``mibe_lab.results.real_reading``); ``data/results/comparison.md`` is generated whole
 (``mibe_lab.results.report``). ``python -m mibe_lab.results.generated`` rewrites them from the
 results folder (``--figure`` also evaluates the README's figure, ``fig_speed_along_route.png``);
 ``--check`` lists the files whose committed text differs (``tests/test_reading.py``
@@ -19,6 +20,7 @@ from mibe_lab import settings
 from mibe_lab.results.behaviour import speed_figure
 from mibe_lab.results.files import results_dir
 from mibe_lab.results.reading import headline, results_section
+from mibe_lab.results.real_reading import real_reading
 from mibe_lab.results.report import comparison_markdown
 
 BLOCK = re.compile(r"(<!-- begin generated: (\w+) -->\n)(.*?)(<!-- end generated: \2 -->)", re.S)
@@ -26,7 +28,11 @@ BLOCK = re.compile(r"(<!-- begin generated: (\w+) -->\n)(.*?)(<!-- end generated
 
 def blocks(folder: Path, data_dir: Path | None = None) -> dict[str, str]:
     """The README's generated blocks by name."""
-    return {"headline": headline(folder), "results": results_section(folder, data_dir)}
+    return {
+        "headline": headline(folder),
+        "results": results_section(folder, data_dir),
+        "real_crowds": real_reading(folder),
+    }
 
 
 def fill(text: str, generated: dict[str, str]) -> str:

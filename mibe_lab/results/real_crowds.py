@@ -157,15 +157,26 @@ def episodes_path(mode: str, folder: Path | None = None) -> Path:
     return Path(folder or results_dir()) / f"episodes_real_{mode}.csv.gz"
 
 
+_READ: dict[tuple[Path, int, int], dict[tuple[str, str, str], list[dict[str, str]]]] = {}
+"""The last parse of each rows file, by its path, modification time and size."""
+
+
 def read_rows(mode: str, folder: Path | None = None) -> dict[tuple[str, str, str], list[dict[str, str]]]:
-    """The stored episodes of ``mode``, by ``(source, run, scene)``."""
+    """The stored episodes of ``mode``, by ``(source, run, scene)`` (a fresh dict of fresh lists)."""
     path = episodes_path(mode, folder)
-    rows: dict[tuple[str, str, str], list[dict[str, str]]] = {}
-    if path.exists():
+    if not path.exists():
+        return {}
+    stat = path.stat()
+    key = (path.resolve(), stat.st_mtime_ns, stat.st_size)
+    if key not in _READ:
+        rows: dict[tuple[str, str, str], list[dict[str, str]]] = {}
         with gzip.open(path, "rt", newline="") as handle:
             for row in csv.DictReader(handle):
                 rows.setdefault((row["source"], row["run"], row["scene"]), []).append(row)
-    return rows
+        for old in [k for k in _READ if k[0] == key[0]]:
+            del _READ[old]
+        _READ[key] = rows
+    return {k: list(v) for k, v in _READ[key].items()}
 
 
 def episode_rows(job: RealJob, records: EpisodeRecords, sha: str) -> list[dict[str, str]]:
