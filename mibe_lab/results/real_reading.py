@@ -111,7 +111,7 @@ def mode_reading(mode: str, folder: Path | None = None) -> str:
 
 
 def real_reading(folder: Path | None = None) -> str:
-    """Both modes' paragraphs, as bullets under a line on the episodes (the README's ``real_crowds`` block)."""
+    """Both modes' paragraphs as bullets, after a line on the episodes (the README's ``real_crowds``)."""
     lead = (
         f"What the real-crowd study finds, from its stored episodes ({EPISODES} test episodes per scene "
         f"and run on the {len(REAL_SCENES)} scenes {', '.join(REAL_SCENES)}):"
