@@ -25,6 +25,7 @@ from mibe_lab.config.env import (
 )
 from mibe_lab.config.experiment import (
     LINKED,
+    SHIELD_FALLBACKS,
     ExperimentConfig,
     NetConfig,
     PlanConfig,
@@ -90,6 +91,7 @@ __all__ = [
     "NetConfig",
     "PlanConfig",
     "RewardConfig",
+    "SHIELD_FALLBACKS",
     "ShieldConfig",
     "TrainConfig",
     "apply_overrides",

@@ -321,6 +321,7 @@ class ExperimentConfig:
 
 
 SHIELD_PREDICTIONS = ("constant_velocity", "learned")
+SHIELD_FALLBACKS = ("widest", "latest")
 
 
 @dataclass(frozen=True)
@@ -339,6 +340,10 @@ class ShieldConfig:
     prediction: str = "constant_velocity"
     """How humans are predicted over the horizon: ``constant_velocity`` or ``learned`` (the wrapped
     Q policy's state predictor, or one passed to the shield; one network call per step)."""
+    fallback: str = "widest"
+    """What the shield takes where no candidate passes even the contact test: ``widest``, the
+    largest smallest clearance over the horizon; ``latest``, the latest predicted contact (the
+    most steps of the horizon clear of contact), then the widest."""
 
     def __post_init__(self) -> None:
         require(
@@ -351,6 +356,10 @@ class ShieldConfig:
         require(
             self.prediction in SHIELD_PREDICTIONS,
             f"shield prediction={self.prediction!r}; allowed: {SHIELD_PREDICTIONS}",
+        )
+        require(
+            self.fallback in SHIELD_FALLBACKS,
+            f"shield fallback={self.fallback!r}; allowed: {SHIELD_FALLBACKS}",
         )
 
 

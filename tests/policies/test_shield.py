@@ -18,6 +18,7 @@ from mibe_lab.nets.state_predictor import ConstantVelocityPredictor
 from mibe_lab.policies.learned import QPlanningPolicy, ValueLookaheadPolicy
 from mibe_lab.policies.orca import OrcaPolicy
 from mibe_lab.policies.shield import TIERS, Shielded, choose, predict_humans, sweep_clearance
+from mibe_lab.policies.shield_rule import clear_steps, latest_choice
 from mibe_lab.sim.actions import NUM_ACTIONS, action_table, action_velocities, robot_frame_velocities
 from mibe_lab.sim.crowd import CrowdSim
 
@@ -111,6 +112,7 @@ def step_in_sim(robot, humans, velocity):
         ("horizon_steps", True),
         ("margin", -0.1),
         ("prediction", "oracle"),
+        ("fallback", "nearest"),
     ],
 )
 def test_config_rejects_bad_values(field, value):
@@ -207,6 +209,48 @@ def test_choose_by_hand():
     current = np.full((4, 1), 1.0)
     choice, tier = choose(clearance, current, ranking, distances)
     assert choice.tolist() == [0, 2, 0, 1] and tier.tolist() == [1, 1, 2, 3]
+
+
+def test_clear_steps_by_hand():
+    # a human 2 m ahead walks at the robot at 1 m/s; radii 0.3 + 0.3, so a 1.4 m surface gap
+    robot, humans = scene(((2.0, -4.0, -1.0, 0.0),), robot=(0.0, -4.0))
+    candidates = np.array([[[0.0, 0.0], [-1.0, 0.0], [1.0, 0.0]]])  # hold, flee, meet it
+    times = 0.25 * np.arange(9)[None, :, None, None]  # 8 steps of 0.25 s
+    knots = humans[:, None, :, :2] + humans[:, None, :, 2:4] * times
+    steps = clear_steps(robot, candidates, humans, np.array([[1.4]]), 0.0, 0.25, knots)
+    # closing at 1, 0 and 2 m/s: the gap lasts 1.4 s (5 steps), the whole 2 s, 0.7 s (2 steps)
+    assert steps.tolist() == [[5, 8, 2]]
+    # a margin of 0.5 m: 0.9 s (3 steps), 8, 0.45 s (1 step)
+    assert clear_steps(robot, candidates, humans, np.array([[1.4]]), 0.5, 0.25, knots).tolist() == [[3, 8, 1]]
+
+
+def test_latest_choice_by_hand():
+    clearance = np.array([[[-0.1], [-0.3], [-0.2], [-0.2]]])
+    ranking = np.array([[np.inf, 1.0, 3.0, 2.0]])
+    # the most steps clear wins over the widest sweep (0); among 2 and 3 (equally wide) the better ranked
+    assert latest_choice(clearance, ranking, np.array([[5, 6, 7, 7]])).tolist() == [2]
+    assert latest_choice(clearance, ranking, np.array([[7, 7, 7, 7]])).tolist() == [0]  # widest
+
+
+def test_latest_fallback_takes_the_latest_contact_where_nothing_passes():
+    # four humans closing in from every side at 1 m/s: every candidate touches one within 1 s
+    ring = [
+        (1.0 * math.cos(a), -4.0 + 1.0 * math.sin(a), -math.cos(a), -math.sin(a)) for a in (0, 1.6, 3.1, 4.7)
+    ]
+    robot, humans = scene(tuple(ring), robot=(0.0, -4.0))
+    widest = Shielded(StraightToGoal(), ENV, ShieldConfig())
+    latest = Shielded(StraightToGoal(), ENV, ShieldConfig(fallback="latest"))
+    widest.act(robot, humans)
+    velocity = latest.act(robot, humans)
+    assert widest.last_tier[0] == latest.last_tier[0] == 3
+    own = StraightToGoal().act(robot, humans)
+    candidates = np.concatenate([own[:, None], latest._action_velocities(robot)], 1)
+    times = ENV.time_step * np.arange(5)[None, :, None, None]
+    knots = humans[:, None, :, :2] + humans[:, None, :, 2:4] * times
+    current = np.hypot(*(humans[0, :, :2] - robot[0, :2]).T)[None] - 0.6
+    steps = clear_steps(robot, candidates, humans, current, 0.0, ENV.time_step, knots)
+    assert steps[0, latest.last_choice[0]] == steps.max()
+    np.testing.assert_array_equal(velocity[0], candidates[0, latest.last_choice[0]])
 
 
 def test_choose_inside_the_margin_may_hold_or_open_the_gap():
