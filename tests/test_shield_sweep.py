@@ -1,0 +1,84 @@
+"""The shield sweep's rule, by hand-built rows, and its resumable store."""
+
+from __future__ import annotations
+
+import pytest
+
+from mibe_lab.config import LEARNED_METHODS, ShieldConfig
+from mibe_lab.results import shield_sweep as sweep
+
+
+def row(method, setting, success=495, collision=5, timeout=0, nav_time=10.0, episodes=500):
+    counts = dict(success=str(success), collision=str(collision), timeout=str(timeout))
+    return dict(scene="general_dense", method=method, setting=setting, episodes=str(episodes), **counts,
+                nav_time=f"{nav_time:.6f}", sha="x")  # fmt: skip
+
+
+def complete(changes=None):
+    """Every method and setting at 495 / 5 / 0, 10 s, except ``changes[(method, label)]``."""
+    rows = {(m, s.label): row(m, s.label) for m, s in sweep.planned("general_dense")}
+    for (method, label), values in (changes or {}).items():
+        rows[(method, label)] = row(method, label, **values)
+    return rows
+
+
+def test_the_fewest_collisions_among_admissible_settings_win():
+    # h6-latest removes collisions but one method's success drops by 0.006: not admissible
+    rows = complete({("sarl", "h6-latest"): dict(success=492, collision=1, timeout=7)})
+    rows.update({(m, "h8-widest"): row(m, "h8-widest", success=497, collision=3) for m in LEARNED_METHODS})
+    judged = sweep.judge(rows, sweep.Setting(6, "latest"))
+    assert judged["violations"] == [("sarl", "success"), ("sarl", "timeout")]
+    chosen = sweep.choose_setting(rows)
+    assert chosen["setting"] == sweep.Setting(8, "widest") and chosen["collisions"] == 18
+
+
+def test_ties_go_to_success_then_the_shorter_horizon_then_widest():
+    assert sweep.choose_setting(complete())["setting"] == sweep.Setting(4, "widest")  # all equal
+    better = {("cadrl", "h8-latest"): dict(success=496, collision=5, timeout=0)}  # one more success
+    assert sweep.choose_setting(complete(better))["setting"] == sweep.Setting(8, "latest")
+
+
+def test_a_slower_setting_is_not_admissible():
+    rows = complete({("mibe", "h4-widest"): dict(collision=0, nav_time=10.51)})
+    assert sweep.judge(rows, sweep.Setting(4, "widest"))["violations"] == [("mibe", "time")]
+    assert sweep.choose_setting(rows)["setting"] == sweep.Setting(4, "latest")
+
+
+def test_where_nothing_is_admissible_the_fewest_violations_compete():
+    rows = complete()
+    for s in sweep.SETTINGS:  # every setting times out too often for one method; h6-widest for two
+        rows[("rgl", s.label)] = row("rgl", s.label, success=492, timeout=2, collision=5)
+    rows[("sg_dqn", "h6-widest")] = row("sg_dqn", "h6-widest", success=494, timeout=6, collision=0)
+    chosen = sweep.choose_setting(rows)
+    assert chosen["setting"] == sweep.Setting(4, "widest") and len(chosen["violations"]) == 1
+
+
+def test_an_incomplete_sweep_chooses_nothing(tmp_path):
+    rows = complete()
+    del rows[("mibe", "h8-latest")]
+    with pytest.raises(ValueError, match="1 evaluations missing"):
+        sweep.choose_setting(rows)
+    sweep.write_sweep("general_dense", rows, tmp_path)
+    assert "Incomplete: 41 of 42" in sweep.sweep_markdown(tmp_path)
+    assert sweep.chosen_settings(tmp_path) == {}
+
+
+def test_the_sweep_resumes_and_writes_its_choice(tmp_path, monkeypatch):
+    calls = []
+
+    def fake(scene, method, setting, episodes=sweep.EPISODES):
+        calls.append((scene, method, setting.label))
+        collision = 2 if setting.label == "h6-latest" else 5
+        return row(method, setting.label, collision=collision) | {"scene": scene}
+
+    monkeypatch.setattr(sweep, "evaluate_setting", fake)
+    monkeypatch.setattr(sweep, "checkpoint_sha", lambda path: "x")
+    sweep.run_sweep(("general_dense",), folder=tmp_path)
+    assert len(calls) == len(sweep.planned("general_dense"))
+    sweep.run_sweep(("general_dense",), folder=tmp_path)  # everything stored: nothing runs again
+    assert len(calls) == len(sweep.planned("general_dense"))
+    assert sweep.chosen_settings(tmp_path) == {
+        "general_dense": ShieldConfig(horizon_steps=6, fallback="latest")
+    }
+    text = (tmp_path / "shield_sweep.md").read_text()
+    assert "| h6-latest | 12 | 0.990 | none | **yes** |" in text and "## dense" in text
