@@ -8,7 +8,7 @@ from pathlib import Path
 
 from mibe_lab import settings
 from mibe_lab.cli import commands
-from mibe_lab.config import HUMAN_MODES, PRESETS, REAL_SCENES, SCENARIOS
+from mibe_lab.config import HUMAN_MODES, PRESETS, REAL_SCENES, SCENARIOS, SHIELD_FALLBACKS
 
 
 def add_backend(parser: argparse.ArgumentParser, what: str) -> None:
@@ -70,13 +70,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--shield-horizon",
         type=int,
         default=None,
-        help="shield look-ahead in time steps (default: ShieldConfig)",
+        help="shield look-ahead in time steps (default: the scene's, mibe_lab.config.shield_config)",
     )
     ev.add_argument(
         "--shield-margin",
         type=float,
         default=None,
-        help="shield extra clearance in m (default: ShieldConfig)",
+        help="shield extra clearance in m (default: the scene's)",
+    )
+    ev.add_argument(
+        "--shield-fallback",
+        choices=SHIELD_FALLBACKS,
+        default=None,
+        help="where nothing passes: the widest gap or the latest contact (default: the scene's)",
     )
     ev.set_defaults(func=commands.evaluate_command)
 

@@ -10,7 +10,7 @@ from pathlib import Path
 from mibe_lab import settings
 from mibe_lab.checkpoint import checkpoint_config, load_checkpoint
 from mibe_lab.cli import bench
-from mibe_lab.config import SCENARIOS, ShieldConfig, scenario_config
+from mibe_lab.config import SCENARIOS, scenario_config, shield_config
 from mibe_lab.evaluate import compute_metrics, format_table, run_episodes, save_metrics
 from mibe_lab.policies import METHODS, make_policy
 from mibe_lab.policies.loading import sensed_humans
@@ -62,15 +62,16 @@ def evaluate_command(args: argparse.Namespace) -> int:
         )
     else:
         policy = make_policy(args.method, config)
-    if not args.shield and (args.shield_horizon is not None or args.shield_margin is not None):
-        raise ValueError("--shield-horizon and --shield-margin need --shield")
+    given = (
+        ("horizon_steps", args.shield_horizon),
+        ("margin", args.shield_margin),
+        ("fallback", getattr(args, "shield_fallback", None)),
+    )
+    if not args.shield and any(v is not None for _, v in given):
+        raise ValueError("--shield-horizon, --shield-margin and --shield-fallback need --shield")
     if args.shield:
-        shield = {
-            k: v
-            for k, v in (("horizon_steps", args.shield_horizon), ("margin", args.shield_margin))
-            if v is not None
-        }
-        policy = Shielded(policy, config, ShieldConfig(**shield))
+        shield = {k: v for k, v in given if v is not None}
+        policy = Shielded(policy, config, dataclasses.replace(shield_config(args.scenario), **shield))
     records = run_episodes(policy, config, args.episodes, phase=args.phase, seed=args.seed)
     metrics = compute_metrics(records)
     metrics.update(method=args.method, scenario=args.scenario, phase=args.phase, seed=args.seed)

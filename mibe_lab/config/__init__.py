@@ -25,12 +25,10 @@ from mibe_lab.config.env import (
 )
 from mibe_lab.config.experiment import (
     LINKED,
-    SHIELD_FALLBACKS,
     ExperimentConfig,
     NetConfig,
     PlanConfig,
     RewardConfig,
-    ShieldConfig,
     TrainConfig,
     discount_per_step,
 )
@@ -57,6 +55,7 @@ from mibe_lab.config.registries import (
     SEED_STRIDE,
     VALUE_METHODS,
 )
+from mibe_lab.config.shield import SHIELD_FALLBACKS, SHIELD_SETTINGS, ShieldConfig, shield_config
 
 __all__ = [
     "APF_DISTANCES",
@@ -92,9 +91,11 @@ __all__ = [
     "PlanConfig",
     "RewardConfig",
     "SHIELD_FALLBACKS",
+    "SHIELD_SETTINGS",
     "ShieldConfig",
     "TrainConfig",
     "apply_overrides",
     "discount_per_step",
+    "shield_config",
     "scenario_config",
 ]

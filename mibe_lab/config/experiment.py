@@ -1,4 +1,4 @@
-"""The learning side's configs (reward, network, tree search, training, shield) and the experiment.
+"""The learning side's configs (reward, network, tree search, training) and the experiment.
 
 Every default is the paper's "Implementation details" value where the paper gives one, otherwise the
 CrowdNav family's (``docs/reference_facts.md``) and marked as such.
@@ -318,49 +318,6 @@ class ExperimentConfig:
     def from_json(cls, text: str) -> ExperimentConfig:
         """Rebuild from ``to_json`` output."""
         return cls.from_dict(json.loads(text))
-
-
-SHIELD_PREDICTIONS = ("constant_velocity", "learned")
-SHIELD_FALLBACKS = ("widest", "latest")
-
-
-@dataclass(frozen=True)
-class ShieldConfig:
-    """The safety shield around a policy (``mibe_lab.policies.shield``); ours, not the paper's.
-
-    The defaults were chosen on validation crowds (notebook 13 shows the sweep), never on test crowds.
-    """
-
-    horizon_steps: int = 4
-    """Look-ahead in time steps (x dt = 1 s at dt 0.25): how long the robot is assumed to hold a
-    candidate velocity while the predicted humans walk on."""
-    margin: float = 0.0
-    """Extra clearance in m on both tests: a sweep is rejected if it comes closer than
-    ``d_safe + margin`` (first test) or ``margin`` (second, contact) to a predicted human."""
-    prediction: str = "constant_velocity"
-    """How humans are predicted over the horizon: ``constant_velocity`` or ``learned`` (the wrapped
-    Q policy's state predictor, or one passed to the shield; one network call per step)."""
-    fallback: str = "widest"
-    """What the shield takes where no candidate passes even the contact test: ``widest``, the
-    largest smallest clearance over the horizon; ``latest``, the latest predicted contact (the
-    most steps of the horizon clear of contact), then the widest."""
-
-    def __post_init__(self) -> None:
-        require(
-            isinstance(self.horizon_steps, int)
-            and not isinstance(self.horizon_steps, bool)
-            and self.horizon_steps >= 1,
-            f"shield horizon_steps={self.horizon_steps!r}; must be an int >= 1",
-        )
-        require(self.margin >= 0, f"shield margin={self.margin!r}; must be >= 0")
-        require(
-            self.prediction in SHIELD_PREDICTIONS,
-            f"shield prediction={self.prediction!r}; allowed: {SHIELD_PREDICTIONS}",
-        )
-        require(
-            self.fallback in SHIELD_FALLBACKS,
-            f"shield fallback={self.fallback!r}; allowed: {SHIELD_FALLBACKS}",
-        )
 
 
 LINKED: tuple[tuple[tuple[str, str], ...], ...] = (

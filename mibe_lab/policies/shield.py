@@ -86,6 +86,8 @@ class Shielded:
         self.last_choice = np.zeros(0, dtype=np.int64)
         self.last_tier = np.zeros(0, dtype=np.int64)
         self.last_clearance = np.zeros((0, NUM_ACTIONS + 1))
+        self.last_seconds = 0.0
+        """Seconds the last ``act`` spent in the shield itself (the wrapped policy's call excluded)."""
         self.last_margin = np.zeros(0)
         """``(B,)`` the nearest tie of the last step: the wrapped policy's own choice, or the
         shield's among its candidates (``choice_margin``), whichever is nearer; NaN not live."""
@@ -155,8 +157,9 @@ class Shielded:
             rows = None if mask is None else mask[idx]
             out[idx] = self._shield(robot[idx], humans[idx], velocity[idx], idx, own_margin[idx], rows)
             velocity = out
+        self.last_seconds = time.perf_counter() - start
         self._calls += 1
-        self._seconds += time.perf_counter() - start
+        self._seconds += self.last_seconds
         return velocity
 
     def _shield(

@@ -36,7 +36,7 @@ import matplotlib
 from tqdm.auto import tqdm
 
 from mibe_lab import settings
-from mibe_lab.config import scenario_config
+from mibe_lab.config import scenario_config, shield_config
 from mibe_lab.evaluate import EpisodeRecords, compute_metrics, run_episodes, save_metrics
 from mibe_lab.naming import is_seed_copy, shipped_base
 from mibe_lab.policies import make_policy
@@ -110,7 +110,7 @@ def evaluate_job(
             kwargs["planning"] = job.planning
     policy = make_policy(job.method, config, **kwargs)
     if job.shield:
-        policy = Shielded(policy, config)
+        policy = Shielded(policy, config, shield_config(job.scene))
     records = run_episodes(policy, config, episodes, record=True, batch_size=BATCH)
     metrics = compute_metrics(records)
     metrics["wall_s"] = time.perf_counter() - start

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from mibe_lab.config import LEARNED_METHODS, EnvConfig, ShieldConfig, scenario_config
+from mibe_lab.config import LEARNED_METHODS, EnvConfig, scenario_config, shield_config
 from mibe_lab.evaluate import episode_seeds
 from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import make_policy
@@ -108,9 +108,8 @@ def main(argv: list[str] | None = None) -> int:
     for scene in args.scene or ("general_dense", "dense"):
         config = scenario_config(scene)
         for method in args.method or LEARNED_METHODS:
-            policy = Shielded(
-                make_policy(method, config, checkpoint=checkpoint_path(scene, method)), config, ShieldConfig()
-            )
+            learned = make_policy(method, config, checkpoint=checkpoint_path(scene, method))
+            policy = Shielded(learned, config, shield_config(scene))
             rows = diagnose(policy, config, args.episodes)
             print(
                 f"{scene:13s} {method:8s} {len(rows):3d} collisions in {args.episodes} validation crowds: "

@@ -507,3 +507,12 @@ def test_choice_margin_compares_the_candidates_that_passed():
     assert choice.tolist() == [1, 0] and tier.tolist() == [1, 1]
     margin = choice_margin(clearance, current, ranking, distances, choice, tier)
     assert margin[0] == pytest.approx(0.3) and np.isinf(margin[1])
+
+
+def test_a_scene_takes_its_chosen_shield_setting_else_the_default(monkeypatch):
+    from mibe_lab.config import shield as shield_settings
+    from mibe_lab.config import shield_config
+
+    monkeypatch.setitem(shield_settings.SHIELD_SETTINGS, "dense", {"horizon_steps": 8, "fallback": "latest"})
+    assert shield_config("dense") == ShieldConfig(horizon_steps=8, fallback="latest")
+    assert shield_config("eth") == ShieldConfig()
