@@ -82,3 +82,47 @@ def test_the_sweep_resumes_and_writes_its_choice(tmp_path, monkeypatch):
     }
     text = (tmp_path / "shield_sweep.md").read_text()
     assert "| h6-latest | 12 | 0.990 | none | **yes** |" in text and "## dense" in text
+
+
+def test_the_targets_pool_every_seed_against_the_same_runs_unshielded(tmp_path):
+    import csv
+
+    from mibe_lab.naming import SEEDS, run_name
+    from mibe_lab.results import shield_targets
+
+    plain, shielded = [], []
+    for method in LEARNED_METHODS:
+        for k in SEEDS:
+            run = run_name(method, k)
+            for i in range(100):
+                collided = i < (2 if method == "rgl" else 1)  # 1% unshielded, RGL 2%
+                outcome = "collision" if collided else "success"
+                plain.append(dict(method=run, seed=str(i), outcome=outcome, time="10.00"))
+                late = method == "sarl" and i >= 95  # the shield makes SARL time out in 5%
+                after = (
+                    "timeout"
+                    if late
+                    else ("collision" if method == "rgl" and i == 0 and k == 0 else "success")
+                )
+                time = "10.40" if method != "cadrl" else "10.60"  # CADRL 0.6 s slower
+                shielded.append(dict(run=run, setting="s", sha="x", seed=str(i), outcome=after, time=time))
+    with (tmp_path / "episodes_general_dense.csv").open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, ("method", "seed", "outcome", "time"))
+        writer.writeheader()
+        writer.writerows(plain)
+    with shield_targets.rows_path("general_dense", tmp_path).open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, shield_targets.COLUMNS)
+        writer.writeheader()
+        writer.writerows(shielded)
+    found = shield_targets.targets("general_dense", tmp_path)
+    assert found["rgl"]["shielded"]["collision"] == pytest.approx(1 / 300)  # above 0.2%
+    missed = {m: sorted(k for k, ok in t["met"].items() if not ok) for m, t in found.items()}
+    assert missed == {
+        "cadrl": ["time"],
+        "lstm_rl": [],
+        "sarl": ["success", "timeout"],
+        "rgl": ["collision"],
+        "sg_dqn": [],
+        "mibe": [],
+    }
+    assert "| rgl | 0.0200 -> 0.0033" in shield_targets.targets_markdown(tmp_path)

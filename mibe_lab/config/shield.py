@@ -36,6 +36,11 @@ class ShieldConfig:
     largest smallest clearance over the horizon; ``latest``, the latest predicted contact (the
     most steps of the horizon clear of contact), then the widest."""
 
+    @property
+    def label(self) -> str:
+        """``horizon 4, margin 0.0, constant_velocity, widest``: what a stored evaluation records."""
+        return f"horizon {self.horizon_steps}, margin {self.margin}, {self.prediction}, {self.fallback}"
+
     def __post_init__(self) -> None:
         require(
             isinstance(self.horizon_steps, int)

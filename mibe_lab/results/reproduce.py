@@ -121,6 +121,7 @@ def evaluate_job(
         metrics.update(
             override_fraction=f"{stats['override_fraction']:.3f}",
             shield_ms_per_call=f"{stats['ms_per_call']:.2f}",
+            shield_setting=policy.config.label,
         )
     if keep_paths:
         return job, records, metrics

@@ -22,12 +22,15 @@ from typing import Any
 import numpy as np
 
 from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
-from mibe_lab.config import scenario_config
+from mibe_lab.config import ShieldConfig, scenario_config, shield_config
 from mibe_lab.evaluate import EpisodeRecords, save_metrics
 from mibe_lab.results.files import Job
 from mibe_lab.results.tables import stored_outcomes, write_episodes
 
 __all__ = ["checkpoint_sha", "journal", "stored_evaluations", "with_drawn_paths"]
+
+DEFAULT_SHIELD = ShieldConfig().label
+"""The setting of a stored shielded evaluation that does not record one (all were the default)."""
 
 
 def checkpoint_sha(path: Path) -> str:
@@ -41,7 +44,9 @@ def stored_evaluations(
     """The evaluations of ``jobs`` that ``folder`` already holds, for the same weights.
 
     A job counts when ``metrics_<scene>.json`` has its row with the same number of episodes and the
-    ``checkpoint_sha`` of the checkpoint shipped now, and ``episodes_<scene>.csv`` has its episodes.
+    ``checkpoint_sha`` of the checkpoint shipped now (a shielded job also the scene's shield
+    setting, ``shield_setting``; rows from before it was recorded were made with the default), and
+    ``episodes_<scene>.csv`` has its episodes.
     Its records carry what that CSV stores (seed, outcome, time, minimum separation, the steps within
     ``d_safe`` and the behaviour columns; a CSV without them is evaluated again); the metrics are
     the stored ones. Evaluations are deterministic, so re-running these would rewrite the same
@@ -67,6 +72,7 @@ def stored_evaluations(
                 or not job.checkpoint.exists()
                 or m.get("checkpoint_sha") != checkpoint_sha(job.checkpoint)
                 or any(not eps[0].get(k) for k in ("unsafe_steps", *BEHAVIOUR))
+                or (job.shield and m.get("shield_setting", DEFAULT_SHIELD) != shield_config(scene).label)
             ):
                 continue
             time_s = np.array([float(r["time"]) for r in eps])

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
+from mibe_lab.config import ShieldConfig
 from mibe_lab.evaluate import EpisodeRecords, format_table, save_metrics
 from mibe_lab.naming import ABLATIONS
 from mibe_lab.results.behaviour import write_behaviour_tables
@@ -269,6 +270,13 @@ def _ablation_seed_rows(results: dict[str, dict[str, Any]], scene: str) -> dict[
     return rows
 
 
+def shielded_setting(rows: dict[str, dict[str, Any]]) -> str:
+    """The shield setting the rows of a shield table were made with (``ShieldConfig.label``)."""
+    default = ShieldConfig().label  # rows from before the setting was recorded were the default
+    found = sorted({str(r.get("shield_setting", default)) for r in rows.values()})
+    return found[0] if len(found) == 1 else "mixed: " + "; ".join(found)
+
+
 def save_figure(fig: Any, path: Path) -> None:
     """Save a figure as a PNG atomically (temp file + rename) and close it."""
     import matplotlib.pyplot as plt
@@ -324,8 +332,8 @@ def write_scene_tables(
             shielded,
             out / SHIELD_TABLES[scene],
             extra=SHIELD_FIELDS,
-            note="every method wrapped in the safety shield (mibe_lab.policies.shield, default "
-            "ShieldConfig); compare with the table without it",
+            note="every method wrapped in the safety shield (mibe_lab.policies.shield), the setting "
+            f"{shielded_setting(shielded)}; compare with the table without it",
         )
         print(f"\n{scene}: with the safety shield")
         print(format_table(shielded, extra=SHIELD_FIELDS))

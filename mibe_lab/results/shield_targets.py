@@ -1,0 +1,212 @@
+"""The shield's targets on the test crowds: every learned method, every shipped seed, the scene's setting.
+
+Reported, never chosen from: the setting of each scene (``config.shield_config``) was chosen on
+validation crowds (``results.shield_sweep``) before this ran. For each simulated scene, learned
+method and shipped training seed, the shielded checkpoint meets the ``EPISODES`` test crowds of
+``table1``/``table2``; the same checkpoint unshielded is read from the stored evaluations
+(``episodes_<scene>.csv``). The targets, pooled over the seeds (``TARGETS``):
+
+* collisions at most ``MAX_COLLISION[scene]``;
+* no method made worse: success no lower than unshielded minus ``SUCCESS_SLACK``, timeouts at
+  most ``MAX_TIMEOUT``, mean navigation time at most ``MAX_EXTRA_TIME`` s longer.
+
+Each evaluation is stored as it finishes (``shield_targets_<scene>.csv``, one row per episode with
+the weights' sha and the setting), so an interrupted run resumes;
+``python -m mibe_lab.results.shield_targets [--jobs 2]`` writes ``shield_targets.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from mibe_lab import settings
+from mibe_lab.config import LEARNED_METHODS, scenario_config, shield_config
+from mibe_lab.evaluate import run_episodes
+from mibe_lab.naming import SEEDS, checkpoint_path, method_of, run_name
+from mibe_lab.policies import make_policy
+from mibe_lab.policies.shield import Shielded
+from mibe_lab.results.files import results_dir
+from mibe_lab.results.shield_sweep import MAX_EXTRA_TIME, MAX_TIMEOUT, SCENES, SUCCESS_SLACK
+from mibe_lab.results.stored import checkpoint_sha
+from mibe_lab.stats import wilson_interval
+
+EPISODES = 500
+"""Test crowds per evaluation (those of the main tables)."""
+MAX_COLLISION = {"general_dense": 0.002, "dense": 0.005}
+"""The collision target per scene, pooled over the seeds."""
+COLUMNS = ("run", "setting", "sha", "seed", "outcome", "time")
+
+
+def evaluate_run(scene: str, run: str, episodes: int = EPISODES) -> list[dict[str, str]]:
+    """The shielded episodes of shipped run ``run`` (``mibe``, ``mibe_seed1`` ...) of ``scene``."""
+    torch.set_num_threads(settings.TORCH_THREADS)
+    config, setting = scenario_config(scene), shield_config(scene)
+    path = checkpoint_path(scene, run)
+    policy = Shielded(make_policy(method_of(run), config, checkpoint=path), config, setting)
+    records = run_episodes(policy, config, episodes, phase="test")
+    sha = checkpoint_sha(path)
+    return [
+        dict(run=run, setting=setting.label, sha=sha, seed=str(int(s)), outcome=str(o), time=f"{t:.2f}")
+        for s, o, t in zip(records.seeds, records.outcome, records.time, strict=True)
+    ]
+
+
+def rows_path(scene: str, folder: Path | None = None) -> Path:
+    """``<results>/shield_targets_<scene>.csv``."""
+    return Path(folder or results_dir()) / f"shield_targets_{scene}.csv"
+
+
+def read_runs(scene: str, folder: Path | None = None) -> dict[str, list[dict[str, str]]]:
+    """Stored episodes by run (``episodes_<scene>.csv`` layout: ``shield_targets_<scene>.csv``)."""
+    path = rows_path(scene, folder)
+    out: dict[str, list[dict[str, str]]] = {}
+    if path.exists():
+        with path.open(newline="") as handle:
+            for row in csv.DictReader(handle):
+                out.setdefault(row["run"], []).append(row)
+    return out
+
+
+def unshielded_runs(scene: str, folder: Path | None = None) -> dict[str, list[dict[str, str]]]:
+    """Stored unshielded episodes of every shipped learned run (``episodes_<scene>.csv``), by run."""
+    wanted = {run_name(m, k) for m in LEARNED_METHODS for k in SEEDS}
+    out: dict[str, list[dict[str, str]]] = {}
+    path = Path(folder or results_dir()) / f"episodes_{scene}.csv"
+    if not path.exists():
+        return out
+    with path.open(newline="") as handle:
+        for row in csv.DictReader(handle):
+            if row["method"] in wanted:
+                out.setdefault(row["method"], []).append(row)
+    return out
+
+
+def is_current(scene: str, run: str, rows: list[dict[str, str]]) -> bool:
+    """The stored episodes of ``run`` were made with the weights and setting shipped now."""
+    path = checkpoint_path(scene, run)
+    return (
+        len(rows) == EPISODES
+        and path.exists()
+        and rows[0]["sha"] == checkpoint_sha(path)
+        and rows[0]["setting"] == shield_config(scene).label
+    )
+
+
+def pooled(episodes: list[dict[str, str]]) -> dict[str, Any]:
+    """Rates with Wilson intervals and the mean navigation time of the successes."""
+    n = len(episodes)
+    out: dict[str, Any] = {"episodes": n}
+    for outcome in ("success", "collision", "timeout"):
+        count = sum(e["outcome"] == outcome for e in episodes)
+        out[outcome], out[f"{outcome}_ci"] = count / n, wilson_interval(count, n)
+    times = [float(e["time"]) for e in episodes if e["outcome"] == "success"]
+    out["nav_time"] = statistics.fmean(times) if times else float("nan")
+    return out
+
+
+def targets(scene: str, folder: Path | None = None) -> dict[str, dict[str, Any]]:
+    """Per method with every seed stored: shielded and unshielded pools, and each target met or not."""
+    shielded, plain = read_runs(scene, folder), unshielded_runs(scene, folder)
+    out = {}
+    for method in LEARNED_METHODS:
+        runs = [run_name(method, k) for k in SEEDS]
+        if not all(r in shielded and r in plain for r in runs):
+            continue
+        s = pooled([e for r in runs for e in shielded[r]])
+        u = pooled([e for r in runs for e in plain[r]])
+        met = {
+            "collision": s["collision"] <= MAX_COLLISION[scene] + 1e-12,
+            "success": s["success"] >= u["success"] - SUCCESS_SLACK - 1e-12,
+            "timeout": s["timeout"] <= MAX_TIMEOUT + 1e-12,
+            "time": s["nav_time"] <= u["nav_time"] + MAX_EXTRA_TIME,
+        }
+        out[method] = {"shielded": s, "unshielded": u, "met": met, "seeds": len(runs)}
+    return out
+
+
+def targets_markdown(folder: Path | None = None) -> str:
+    """``shield_targets.md``: per scene and method, shielded against unshielded, and the targets."""
+    lines = [
+        "# The shield on the test crowds: every learned method, every shipped seed",
+        "",
+        f"Each scene's shield setting was chosen on validation crowds (`shield_sweep.md`); {EPISODES} "
+        "test crowds per seed, pooled over the seeds. Targets: collisions at most "
+        + ", ".join(f"{v:.1%} on {k}" for k, v in MAX_COLLISION.items())
+        + f"; success no lower than unshielded minus {SUCCESS_SLACK}; timeouts at most {MAX_TIMEOUT:.1%}; "
+        f"navigation time at most {MAX_EXTRA_TIME} s longer.",
+    ]
+    for scene in SCENES:
+        found = targets(scene, folder)
+        lines += ["", f"## {scene} ({shield_config(scene).label})", ""]
+        if not found:
+            lines.append("No method has every seed evaluated yet.")
+            continue
+        lines += [
+            "| method | collision, unshielded -> shielded | success | timeout | time (s) | targets missed |",
+            "|---|---|---|---|---|---|",
+        ]
+        for method, t in found.items():
+            s, u = t["shielded"], t["unshielded"]
+            lo, hi = s["collision_ci"]
+            missed = ", ".join(k for k, ok in t["met"].items() if not ok) or "none"
+            lines.append(
+                f"| {method} | {u['collision']:.4f} -> {s['collision']:.4f} [{lo:.4f}, {hi:.4f}] | "
+                f"{u['success']:.4f} -> {s['success']:.4f} | {u['timeout']:.4f} -> {s['timeout']:.4f} | "
+                f"{u['nav_time']:.2f} -> {s['nav_time']:.2f} | {missed} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def run_targets(scenes: tuple[str, ...] = SCENES, jobs: int = 1, folder: Path | None = None) -> None:
+    """Evaluate what is not stored for the weights and setting of now, then ``shield_targets.md``."""
+    todo = []
+    for scene in scenes:
+        stored = read_runs(scene, folder)
+        runs = [run_name(m, k) for m in LEARNED_METHODS for k in SEEDS]
+        todo += [(scene, r) for r in runs if not is_current(scene, r, stored.get(r, []))]
+    print(f"shield targets: {len(todo)} evaluations to run", flush=True)
+
+    def keep(scene: str, rows: list[dict[str, str]]) -> None:
+        stored = read_runs(scene, folder)
+        stored[rows[0]["run"]] = rows
+        path = rows_path(scene, folder)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, COLUMNS, lineterminator="\n")
+            writer.writeheader()
+            for run in sorted(stored):
+                writer.writerows(stored[run])
+        print(f"{scene:13s} {rows[0]['run']:14s} collisions {sum(r['outcome'] == 'collision' for r in rows)}",
+              flush=True)  # fmt: skip
+
+    if jobs <= 1:
+        for scene, run in todo:
+            keep(scene, evaluate_run(scene, run))
+    else:
+        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+            futures = {pool.submit(evaluate_run, *job): job[0] for job in todo}
+            for future in as_completed(futures):
+                keep(futures[future], future.result())
+    (Path(folder or results_dir()) / "shield_targets.md").write_text(targets_markdown(folder))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mibe_lab.results.shield_targets [--jobs N] [--scene S ...]``."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", action="append", choices=SCENES)
+    parser.add_argument("--jobs", type=int, default=1)
+    args = parser.parse_args(argv)
+    run_targets(tuple(args.scene or SCENES), args.jobs)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
