@@ -25,3 +25,22 @@ def test_every_collision_under_the_shield_is_found_once_with_a_cause():
     for r in rows:
         assert r["actual"] < 0 and len(r["tiers"]) <= 2 and set(r["tiers"]) <= set(TIERS)
         assert (r["cause"] == "no safe candidate") == ("fallback" in r["tiers"])
+
+
+def test_a_stored_breakdown_is_reused_for_the_same_weights(tmp_path, monkeypatch):
+    from mibe_lab.results import shield_diagnosis
+
+    calls = []
+
+    def counted(policy, config, episodes, **kwargs):
+        calls.append(episodes)
+        return [{"cause": CAUSES[0]}, {"cause": CAUSES[2]}, {"cause": CAUSES[0]}]
+
+    monkeypatch.setattr(shield_diagnosis, "diagnose", counted)
+    setting = ShieldConfig(horizon_steps=6, fallback="latest")
+    row = shield_diagnosis.store_breakdown("general_dense", "sarl", setting, 20, tmp_path)
+    assert [row[c] for c in CAUSES] == ["2", "0", "1"] and row["setting"] == setting.label
+    assert shield_diagnosis.store_breakdown("general_dense", "sarl", setting, 20, tmp_path) == row
+    assert calls == [20]  # the second call read it back
+    shield_diagnosis.store_breakdown("general_dense", "sarl", ShieldConfig(), 20, tmp_path)
+    assert len(shield_diagnosis.read_diagnosis(tmp_path)) == 2 and calls == [20, 20]

@@ -20,23 +20,30 @@ The cause of a collision is the first of:
 * ``prediction error``: the shield predicted the chosen action clear, and the humans did otherwise
   (they turn and slow as ORCA makes them, which constant velocity does not follow).
 
-``breakdown(rows)`` counts the causes. ``python -m mibe_lab.results.shield_diagnosis`` prints them
-for the shipped seed-0 checkpoints on 500 validation crowds of both scenes.
+``breakdown(rows)`` counts the causes. ``python -m mibe_lab.results.shield_diagnosis [--default]``
+stores and prints them (``shield_diagnosis.csv``) for the shipped seed-0 checkpoints on 500
+validation crowds of both scenes, behind each scene's shield setting or the default.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 from collections import Counter
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
-from mibe_lab.config import LEARNED_METHODS, EnvConfig, scenario_config, shield_config
+from mibe_lab import settings
+from mibe_lab.config import LEARNED_METHODS, EnvConfig, ShieldConfig, scenario_config, shield_config
 from mibe_lab.evaluate import episode_seeds
 from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.shield import TIERS, Shielded
+from mibe_lab.results.files import results_dir
+from mibe_lab.results.stored import checkpoint_sha
 from mibe_lab.rollout import rollout
 from mibe_lab.sim.real_crowd import simulator
 
@@ -98,22 +105,70 @@ def breakdown(rows: list[dict[str, Any]]) -> dict[str, int]:
     return {cause: counts.get(cause, 0) for cause in CAUSES}
 
 
+STORED = ("scene", "method", "setting", "episodes", "sha", *CAUSES)
+"""Columns of ``shield_diagnosis.csv``: one row per (scene, method, setting), the count per cause."""
+
+
+def diagnosis_path(folder: Path | None = None) -> Path:
+    """``<results>/shield_diagnosis.csv``."""
+    return Path(folder or results_dir()) / "shield_diagnosis.csv"
+
+
+def read_diagnosis(folder: Path | None = None) -> dict[tuple[str, str, str], dict[str, str]]:
+    """Stored breakdowns by ``(scene, method, setting label)``."""
+    path = diagnosis_path(folder)
+    if not path.exists():
+        return {}
+    with path.open(newline="") as handle:
+        return {(r["scene"], r["method"], r["setting"]): r for r in csv.DictReader(handle)}
+
+
+def store_breakdown(
+    scene: str, method: str, setting: ShieldConfig, episodes: int, folder: Path | None = None
+) -> dict[str, str]:
+    """Diagnose ``method``'s seed-0 checkpoint behind ``setting`` and store its breakdown (resumable)."""
+    path = checkpoint_path(scene, method)
+    stored = read_diagnosis(folder)
+    key = (scene, method, setting.label)
+    sha = checkpoint_sha(path)
+    if key in stored and stored[key]["sha"] == sha and int(stored[key]["episodes"]) == episodes:
+        return stored[key]
+    config = scenario_config(scene)
+    policy = Shielded(make_policy(method, config, checkpoint=path), config, setting)
+    counts = breakdown(diagnose(policy, config, episodes))
+    row = dict(scene=scene, method=method, setting=setting.label, episodes=str(episodes), sha=sha)
+    row.update({cause: str(n) for cause, n in counts.items()})
+    stored = read_diagnosis(folder)
+    stored[key] = row
+    diagnosis_path(folder).parent.mkdir(parents=True, exist_ok=True)
+    with diagnosis_path(folder).open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, STORED, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(stored[k] for k in sorted(stored))
+    return row
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mibe_lab.results.shield_diagnosis [--episodes N] [--scene S ...] [--method M ...]``."""
+    """``python -m mibe_lab.results.shield_diagnosis [--episodes N] [--scene S] [--method M] [--default]``.
+
+    Stores each breakdown in ``shield_diagnosis.csv`` (the scene's setting, or with ``--default``
+    the default ``ShieldConfig()``), skipping those stored for the same weights.
+    """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=500)
     parser.add_argument("--scene", action="append", choices=("general_dense", "dense"))
     parser.add_argument("--method", action="append", choices=LEARNED_METHODS)
+    parser.add_argument("--default", action="store_true", help="the default setting, not the scene's")
     args = parser.parse_args(argv)
+    torch.set_num_threads(settings.TORCH_THREADS)
     for scene in args.scene or ("general_dense", "dense"):
-        config = scenario_config(scene)
+        setting = ShieldConfig() if args.default else shield_config(scene)
         for method in args.method or LEARNED_METHODS:
-            learned = make_policy(method, config, checkpoint=checkpoint_path(scene, method))
-            policy = Shielded(learned, config, shield_config(scene))
-            rows = diagnose(policy, config, args.episodes)
+            row = store_breakdown(scene, method, setting, args.episodes)
+            total = sum(int(row[c]) for c in CAUSES)
             print(
-                f"{scene:13s} {method:8s} {len(rows):3d} collisions in {args.episodes} validation crowds: "
-                + ", ".join(f"{k} {v}" for k, v in breakdown(rows).items()),
+                f"{scene:13s} {method:8s} {total:3d} collisions in {args.episodes} validation crowds "
+                f"({setting.label}): " + ", ".join(f"{c} {row[c]}" for c in CAUSES),
                 flush=True,
             )
     return 0
