@@ -148,6 +148,22 @@ def store_breakdown(
     return row
 
 
+def diagnosis_markdown(folder: Path | None = None) -> str:
+    """The stored breakdowns as one table per (scene, setting): a row per method and the total."""
+    stored = read_diagnosis(folder)
+    lines = []
+    for scene, label in sorted({(k[0], k[2]) for k in stored}, key=lambda k: (k[0] != "general_dense", k)):
+        rows = [stored[k] for k in sorted(stored) if k[0] == scene and k[2] == label]
+        rows.sort(key=lambda r: LEARNED_METHODS.index(r["method"]))
+        lines += [f"**{scene}**, shield {label}, {rows[0]['episodes']} validation crowds per method:", ""]
+        lines += ["| method | collisions | " + " | ".join(CAUSES) + " |", "|---" * (2 + len(CAUSES)) + "|"]
+        for r in [*rows, {"method": "all", **{c: str(sum(int(x[c]) for x in rows)) for c in CAUSES}}]:
+            total = sum(int(r[c]) for c in CAUSES)
+            lines.append(f"| {r['method']} | {total} | " + " | ".join(r[c] for c in CAUSES) + " |")
+        lines.append("")
+    return "\n".join(lines) or "No breakdown is stored yet (`python -m mibe_lab.results.shield_diagnosis`).\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m mibe_lab.results.shield_diagnosis [--episodes N] [--scene S] [--method M] [--default]``.
 
