@@ -45,4 +45,6 @@ def test_a_stored_breakdown_is_reused_for_the_same_weights(tmp_path, monkeypatch
     shield_diagnosis.store_breakdown("general_dense", "sarl", ShieldConfig(), 20, tmp_path)
     assert len(shield_diagnosis.read_diagnosis(tmp_path)) == 2 and calls == [20, 20]
     text = shield_diagnosis.diagnosis_markdown(tmp_path)
-    assert text.count("**general_dense**") == 2 and "| sarl | 3 | 2 | 0 | 1 |" in text and "| all | 3 |" in text
+    assert (
+        text.count("**general_dense**") == 2 and "| sarl | 3 | 2 | 0 | 1 |" in text and "| all | 3 |" in text
+    )
