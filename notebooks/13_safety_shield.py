@@ -27,7 +27,9 @@
 # This notebook: the collision rates to beat; the idea (reachable sets, a swept disc, two tests, why
 # one step of foresight is not enough, and what no shield can promise when humans cannot see the
 # robot); the shield on the crowd of Fig. 7 and on a crowd where a one-step shield fails; a widget over
-# its horizon and margin; how the default was chosen on validation crowds; what it costs per decision.
+# its horizon, margin and fallback; why collisions remain, and each scene's setting chosen on
+# validation crowds against them; what it does on the test crowds for every shipped seed; what it
+# costs per decision.
 
 # %%
 # %matplotlib inline
@@ -37,16 +39,20 @@ import ipywidgets as widgets
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from IPython.display import Markdown, display
 
 from mibe_lab import settings
-from mibe_lab.config import ShieldConfig, scenario_config
-from mibe_lab.evaluate import compute_metrics, format_table, run_case, run_episodes
+from mibe_lab.config import SHIELD_FALLBACKS, ShieldConfig, scenario_config, shield_config
+from mibe_lab.evaluate import run_case
 from mibe_lab.exercises import check_shield_choice, check_swept_clearance, solutions
 from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.shield import Shielded, choose, predict_humans, sweep_clearance
 from mibe_lab.results.files import read_table
 from mibe_lab.results.reproduce import FIGURE_CASE
+from mibe_lab.results.shield_diagnosis import diagnosis_markdown
+from mibe_lab.results.shield_sweep import sweep_markdown
+from mibe_lab.results.shield_targets import targets_markdown
 from mibe_lab.sim.actions import action_table
 from mibe_lab.viz.explorer import draw_scene, slider_explorer
 from mibe_lab.viz.notebook import compact_figures
@@ -56,7 +62,10 @@ compact_figures()  # small inline PNGs: an 80-dpi, 256-colour palette
 
 torch.set_num_threads(1)  # small networks: one thread is fastest
 GENERAL, DENSE = scenario_config("general_dense"), scenario_config("dense")
-print("fast mode:", settings.FAST, "| default shield:", ShieldConfig())
+print("fast mode:", settings.FAST)
+print("default shield:", ShieldConfig().label)
+for scene in ("general_dense", "dense"):
+    print(f"{scene} shield: {shield_config(scene).label}")
 
 # %% [markdown]
 # ## The collisions to remove
@@ -218,12 +227,15 @@ plt.show()
 # %% [markdown]
 # ## The shield on Fig. 7's test case
 # Test case 0 of the general dense scene (the crowd of Fig. 7): ORCA, which trusts the invisible
-# humans to share the avoidance, and MIBE-DRL, each without and with the default shield.
+# humans to share the avoidance, and MIBE-DRL, each without and with the scene's shield
+# (`shield_config("general_dense")`).
 
 # %%
 mibe_general = make_policy("mibe", GENERAL, checkpoint=checkpoint_path("general_dense", "mibe"))
-robots = {"ORCA": make_policy("orca", GENERAL), "ORCA + shield": Shielded(make_policy("orca", GENERAL), GENERAL),
-          "MIBE": mibe_general, "MIBE + shield": Shielded(mibe_general, GENERAL)}
+SHIELD = shield_config("general_dense")
+robots = {"ORCA": make_policy("orca", GENERAL),
+          "ORCA + shield": Shielded(make_policy("orca", GENERAL), GENERAL, SHIELD),
+          "MIBE": mibe_general, "MIBE + shield": Shielded(mibe_general, GENERAL, SHIELD)}
 cases = {}
 for name, policy in robots.items():
     records = run_case(policy, GENERAL, FIGURE_CASE)
@@ -256,19 +268,22 @@ plt.show()
 
 
 # %% [markdown]
-# ## Explore: horizon and margin
+# ## Explore: horizon, margin and fallback
 # `shield_view` drives the dense validation case 111 with MIBE-DRL behind a shield of the given
-# horizon (steps of 0.25 s) and margin (m), and draws it; the sliders re-run it. They need a live kernel:
-# until the cell has run, a line of text such as `VBox(children=(HBox(...` stands where the sliders will be.
+# horizon (steps of 0.25 s), margin (m) and fallback (what it takes where no candidate passes even
+# the contact test: the `widest` gap of the horizon, or the `latest` predicted contact), and draws
+# it; the controls re-run it. They need a live kernel: until the cell has run, a line of text such
+# as `VBox(children=(HBox(...` stands where they will be.
 
 # %%
-def shield_view(horizon_steps=4, margin=0.0):
+def shield_view(horizon_steps=4, margin=0.0, fallback="widest"):
     """The shielded MIBE-DRL on the dense validation case; returns the figure and its numbers."""
-    shielded = Shielded(mibe_dense, DENSE, ShieldConfig(horizon_steps=horizon_steps, margin=margin))
+    setting = ShieldConfig(horizon_steps=horizon_steps, margin=margin, fallback=fallback)
+    shielded = Shielded(mibe_dense, DENSE, setting)
     records = run_case(shielded, DENSE, CASE, phase="val")
     numbers = {"outcome": str(records.outcome[0]), "time": float(records.time[0]),
                "closest_m": round(float(records.min_separation[0]), 3), **shielded.stats()}
-    fig = plot_comparison({f"H={horizon_steps}, margin={margin:g} ({numbers['outcome']})":
+    fig = plot_comparison({f"H={horizon_steps}, margin={margin:g}, {fallback} ({numbers['outcome']})":
                            episode_case(records, 0)}, dt=DENSE.time_step, panel_size=4.5)
     plt.close(fig)
     return fig, numbers
@@ -277,52 +292,67 @@ def shield_view(horizon_steps=4, margin=0.0):
 controls = {"horizon_steps": widgets.IntSlider(value=4, min=1, max=12, description="H (steps)",
                                                continuous_update=False),
             "margin": widgets.FloatSlider(value=0.0, min=0.0, max=0.3, step=0.05, description="margin (m)",
-                                          continuous_update=False)}
+                                          continuous_update=False),
+            "fallback": widgets.Dropdown(options=SHIELD_FALLBACKS, value="widest", description="fallback")}
 slider_explorer(shield_view, controls)
 
 # %% [markdown]
-# ## Choosing the default on validation crowds
-# The rule, fixed before looking at any result: over horizons $H \in \{1, 2, 4, 6, 8\}$ steps and
-# margins $\{0, 0.05, 0.1\}$ m, take the setting with the fewest validation collisions summed over
-# MIBE-DRL and SG-DQN in both scenes, among those whose success rate is not lower and whose
-# navigation time is at most 0.5 s longer than unshielded in each; ties to the shorter horizon and
-# the smaller margin. Test crowds play no part. The default ($H = 4$ steps, margin 0) was chosen by
-# this rule on the first 200 validation crowds of each scene with checkpoints that the campaign has
-# since retired (they trained for a wall-time budget); that sweep is not repeated here, and its
-# numbers describe those checkpoints, not the shipped ones. The shield tables
-# (`data/results/table_shield_<scene>.md`) show the default on the shipped checkpoints' test crowds.
+# ## What is left under the shield, and why
+# `mibe_lab.results.shield_diagnosis` replays every collision left under a shield on validation
+# crowds (the shipped seed-0 checkpoints; no test crowd) and names its cause, the first of:
+# * *no safe candidate*: at some step of the horizon before it, no candidate passed even the contact
+#   test, so the fallback had to take one that touches;
+# * *re-sampled goal*: the human hit turned to a new goal within the horizon, which a
+#   constant-velocity prediction cannot know;
+# * *prediction error*: the chosen action was predicted clear, and the humans did otherwise (ORCA
+#   turns and slows them).
 #
-# The sweep live on the shipped checkpoints (in fast mode only SG-DQN, on a few crowds and a smaller
-# grid); read it against the rule above:
+# The stored breakdowns (`data/results/shield_diagnosis.csv`), with the default shield and with each
+# scene's chosen setting:
 
 # %%
-episodes = settings.fast_or(200, 10)
-methods = ("sg_dqn",) if settings.FAST else ("sg_dqn", "mibe")
-grid = [(1, 0.0), (4, 0.0)] if settings.FAST else [(h, m) for h in (1, 2, 4, 8) for m in (0.0, 0.1)]
-rows = {}
-for method in methods:
-    policy = make_policy(method, DENSE, checkpoint=checkpoint_path("dense", method))
-    rows[f"{method}"] = compute_metrics(run_episodes(policy, DENSE, episodes, phase="val"))
-    for steps, margin in grid:
-        shielded = Shielded(policy, DENSE, ShieldConfig(horizon_steps=steps, margin=margin))
-        metrics = compute_metrics(run_episodes(shielded, DENSE, episodes, phase="val"))
-        metrics["overridden"] = f"{shielded.stats()['override_fraction']:.3f}"
-        rows[f"{method} H={steps} m={margin:g}"] = metrics
-print(f"dense, {episodes} validation crowds")
-print(format_table(rows, trailing=("overridden",)))
+display(Markdown(diagnosis_markdown()))
+
+# %% [markdown]
+# Read the default's rows first: where most collisions come with *no safe candidate*, the crowd
+# closed in faster than a one-second look-ahead could open a gap, and a better prediction would not
+# have helped. Two remedies follow from it: **act earlier** (a longer horizon, so that the discomfort
+# test steers away before the trap closes) and **a fallback that keeps the gap open longest**
+# (`latest`: the candidate whose predicted contact comes latest, instead of the widest gap at one
+# instant).
+#
+# ## Each scene's setting, chosen on validation crowds
+# `mibe_lab.results.shield_sweep` runs both remedies on the six learned methods' seed-0 checkpoints,
+# on validation crowds of each scene, and applies a rule written in code before any result existed
+# (printed with the tables): a setting must keep every method's success, timeouts and time within
+# the targets against unshielded, and the fewest pooled collisions win. The chosen settings are
+# `mibe_lab.config.SHIELD_SETTINGS`, and `shield_config(scene)` gives them.
+
+# %%
+display(Markdown(sweep_markdown()))
+
+# %% [markdown]
+# ## On the test crowds, every shipped seed
+# Only now the test crowds: `mibe_lab.results.shield_targets` runs every shipped seed of every
+# learned method behind its scene's setting on the test crowds of Tables 1 and 2 and sets each
+# against the same checkpoint unshielded, pooled over the seeds.
+
+# %%
+display(Markdown(targets_markdown()))
 
 # %% [markdown]
 # ## Cost per decision
 # The shield's own time per decision at batch 1 (`stats()["ms_per_call"]` counts only the shield,
 # not the wrapped policy), over the steps of a few validation crowds, against the policy's own
-# decision time. (Machine-dependent; nbval does not check it.)
+# decision time, behind each scene's setting. (Machine-dependent; nbval does not check it;
+# `benchmarks/bench_shield.py` times every method.)
 
 # %%
 repeats = settings.fast_or(5, 1)
 for scene, config in (("general_dense", GENERAL), ("dense", DENSE)):
     for method in ("sg_dqn", "mibe"):
         policy = make_policy(method, config, checkpoint=checkpoint_path(scene, method))
-        shielded = Shielded(policy, config)
+        shielded = Shielded(policy, config, shield_config(scene))
         start, steps = time.perf_counter(), 0
         for case in range(repeats):
             steps += int(run_case(shielded, config, case, phase="val", record=False).steps[0])
@@ -336,9 +366,10 @@ for scene, config in (("general_dense", GENERAL), ("dense", DENSE)):
 # ## Summary
 # * The shield sweeps the robot disc along each candidate velocity for $H$ steps against predicted
 #   humans and takes the policy's best-ranked candidate that keeps $d_{safe}$ (else contact, else the
-#   widest gap). It needs no training and wraps every policy here.
-# * The default ($H = 4$ steps = 1 s, no margin) was chosen on validation crowds by a rule fixed in
-#   advance; the live sweep above and the shield tables show what it does for the shipped checkpoints.
+#   fallback: the widest gap, or the latest contact). It needs no training and wraps every policy here.
+# * Most collisions left behind the default shield come where no candidate is safe any more; each
+#   scene's setting was chosen against that on validation crowds by a rule fixed in code before the
+#   sweep, and only then run on the test crowds, for every shipped seed.
 # * One step of foresight is not enough: a human who walks at the robot's speed must be dodged about
 #   three steps ahead.
 # * Nothing is guaranteed: the humans cannot see the robot and the constant-velocity prediction is a

@@ -126,3 +126,6 @@ def test_the_targets_pool_every_seed_against_the_same_runs_unshielded(tmp_path):
         "mibe": [],
     }
     assert "| rgl | 0.0200 -> 0.0033" in shield_targets.targets_markdown(tmp_path)
+    reading = shield_targets.shield_reading(tmp_path)
+    assert "3 of 6 methods meet every target (cadrl misses time; sarl misses success, timeout; rgl" in reading
+    assert "0.0117 unshielded and 0.0006 shielded" in reading and "**dense**: 0 of 6" in reading

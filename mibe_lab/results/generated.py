@@ -2,10 +2,11 @@
 
 The README holds generated blocks between ``<!-- begin generated: NAME -->`` and ``<!-- end
 generated: NAME -->`` lines: ``headline`` at the top and ``results`` for its Results section
-(``mibe_lab.results.reading``), ``real_crowds`` under "Beyond the paper"
-(``mibe_lab.results.real_reading``); ``data/results/comparison.md`` is generated whole
-(``mibe_lab.results.report``). ``python -m mibe_lab.results.generated`` rewrites them from the
-results folder (``--figure`` also evaluates the README's figure, ``fig_speed_along_route.png``);
+(``mibe_lab.results.reading``), ``real_crowds`` and ``shield`` under "Beyond the paper"
+(``mibe_lab.results.real_reading``, ``mibe_lab.results.shield_targets``);
+``data/results/comparison.md`` is generated whole (``mibe_lab.results.report``).
+``python -m mibe_lab.results.generated`` rewrites them from the results folder (``--figure`` also
+evaluates the README's figure, ``fig_speed_along_route.png``);
 ``--check`` lists the files whose committed text differs (``tests/test_reading.py``
 fails on any). ``mibe-lab reproduce`` and ``--tables-only`` write the tables this reads.
 """
@@ -22,6 +23,7 @@ from mibe_lab.results.files import results_dir
 from mibe_lab.results.reading import headline, results_section
 from mibe_lab.results.real_reading import real_reading
 from mibe_lab.results.report import comparison_markdown
+from mibe_lab.results.shield_targets import shield_reading
 
 BLOCK = re.compile(r"(<!-- begin generated: (\w+) -->\n)(.*?)(<!-- end generated: \2 -->)", re.S)
 
@@ -32,6 +34,7 @@ def blocks(folder: Path, data_dir: Path | None = None) -> dict[str, str]:
         "headline": headline(folder),
         "results": results_section(folder, data_dir),
         "real_crowds": real_reading(folder),
+        "shield": shield_reading(folder),
     }
 
 

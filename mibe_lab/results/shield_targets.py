@@ -165,6 +165,34 @@ def targets_markdown(folder: Path | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def shield_reading(folder: Path | None = None) -> str:
+    """The README's ``shield`` block: per scene, its setting and the targets pooled over seeds."""
+    lines = []
+    for scene in SCENES:
+        found = targets(scene, folder)
+        if len(found) < len(LEARNED_METHODS):
+            lines.append(
+                f"* **{scene}**: {len(found)} of {len(LEARNED_METHODS)} methods evaluated on every seed."
+            )
+            continue
+        before = sum(t["unshielded"]["collision"] for t in found.values()) / len(found)
+        after = sum(t["shielded"]["collision"] for t in found.values()) / len(found)
+        every = [m for m, t in found.items() if all(t["met"].values())]
+        missed = "; ".join(
+            f"{m} misses {', '.join(k for k, ok in t['met'].items() if not ok)}"
+            for m, t in found.items()
+            if not all(t["met"].values())
+        )
+        lines.append(
+            f"* **{scene}** (shield {shield_config(scene).label}): collisions, averaged over the "
+            f"{len(found)} learned methods and pooled over their seeds, {before:.4f} unshielded and "
+            f"{after:.4f} shielded; {len(every)} of {len(found)} methods meet every target"
+            + (f" ({missed})" if missed else "")
+            + "."
+        )
+    return "\n".join(lines)
+
+
 def run_targets(scenes: tuple[str, ...] = SCENES, jobs: int = 1, folder: Path | None = None) -> None:
     """Evaluate what is not stored for the weights and setting of now, then ``shield_targets.md``."""
     todo = []
