@@ -129,3 +129,12 @@ def test_the_targets_pool_every_seed_against_the_same_runs_unshielded(tmp_path):
     reading = shield_targets.shield_reading(tmp_path)
     assert "3 of 6 methods meet every target (cadrl misses time; sarl misses success, timeout; rgl" in reading
     assert "0.0117 unshielded and 0.0006 shielded" in reading and "**dense**: 0 of 6" in reading
+
+
+def test_the_shipped_settings_are_what_the_stored_sweep_chooses():
+    from mibe_lab.config import SHIELD_SETTINGS, shield_config
+
+    chosen = sweep.chosen_settings()
+    assert set(SHIELD_SETTINGS) == set(chosen)  # a scene takes a setting once its sweep is complete
+    for scene, config in chosen.items():
+        assert shield_config(scene) == config, scene
