@@ -36,7 +36,7 @@ import matplotlib
 from tqdm.auto import tqdm
 
 from mibe_lab import settings
-from mibe_lab.config import scenario_config, shield_config
+from mibe_lab.config import HUMAN_MODES, scenario_config, shield_config
 from mibe_lab.evaluate import EpisodeRecords, compute_metrics, run_episodes, save_metrics
 from mibe_lab.naming import is_seed_copy, shipped_base
 from mibe_lab.policies import make_policy
@@ -333,14 +333,14 @@ def reproduce(
         text = claims_markdown(out)
         (out / "claims.md").write_text(text + "\n")
         print(f"\nthe paper's claims against these tables (mibe_lab.results.claims)\n{text}")
-    if "general_dense" in scenes:
-        missing, differ = reproduce_real(out, stored)
+    for mode in HUMAN_MODES if "general_dense" in scenes else ():
+        missing, differ = reproduce_real(out, stored, mode)
         print(
-            f"real crowds (replay): tables, claims and figure from the stored study, its first batch re-run "
-            f"({missing} evaluations not stored yet: python -m mibe_lab.results.real_crowds)"
+            f"real crowds ({mode}): tables, claims and figure from the stored study, its first batch "
+            f"re-run ({missing} evaluations not stored yet: python -m mibe_lab.results.real_crowds)"
         )
         if differ:
-            print(f"real crowds: the re-run first batch differs from the stored one for {differ}")
+            print(f"real crowds ({mode}): the re-run first batch differs from the stored one for {differ}")
     shutil.rmtree(journal_dir, ignore_errors=True)
     print(
         f"\n{len(results) - len(reused)} evaluations in {(time.perf_counter() - start) / 60:.1f} min; "
