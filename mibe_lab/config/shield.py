@@ -61,6 +61,7 @@ class ShieldConfig:
 
 SHIELD_SETTINGS: dict[str, dict[str, Any]] = {
     "general_dense": {"horizon_steps": 8, "fallback": "widest"},
+    "dense": {"horizon_steps": 4, "fallback": "latest"},
 }
 """The shield's setting per simulated scene, where ``mibe_lab.results.shield_sweep`` chose one on
 validation crowds (``data/results/shield_sweep.md``); a scene not named takes ``ShieldConfig()``."""
