@@ -138,3 +138,47 @@ def test_the_shipped_settings_are_what_the_stored_sweep_chooses():
     assert set(SHIELD_SETTINGS) == set(chosen)  # a scene takes a setting once its sweep is complete
     for scene, config in chosen.items():
         assert shield_config(scene) == config, scene
+
+
+def _square(x):
+    if x < 0:
+        raise ValueError(f"negative {x}")
+    return x * x
+
+
+@pytest.mark.parametrize("processes", [1, 2])
+def test_each_evaluation_is_kept_as_it_finishes_serial_or_spawned(processes):
+    from mibe_lab.results.stored import evaluate_each
+
+    kept = {}
+    evaluate_each(_square, [(k,) for k in range(5)], lambda job, out: kept.__setitem__(job, out), processes)
+    assert kept == {(k,): k * k for k in range(5)}
+    done = []
+    with pytest.raises(ValueError, match="negative -1"):  # a failed evaluation is raised, not lost
+        evaluate_each(_square, [(2,), (-1,)], lambda job, out: done.append(job), 1)
+    assert done == [(2,)]  # what finished before it was kept
+
+
+def test_the_targets_resume_and_store_each_run(tmp_path, monkeypatch):
+    from mibe_lab.naming import SEEDS
+    from mibe_lab.results import shield_targets
+
+    calls = []
+
+    def fake(scene, run, episodes=shield_targets.EPISODES):
+        calls.append((scene, run))
+        return [
+            dict(run=run, setting="s", sha="x", seed=str(i), outcome="success", time="10.00")
+            for i in range(3)
+        ]
+
+    monkeypatch.setattr(shield_targets, "evaluate_run", fake)
+    monkeypatch.setattr(shield_targets, "is_current", lambda scene, run, rows: bool(rows))
+    monkeypatch.setattr(shield_targets, "targets_markdown", lambda folder: "table")
+    shield_targets.run_targets(("general_dense",), folder=tmp_path)
+    assert len(calls) == len(LEARNED_METHODS) * len(SEEDS)
+    shield_targets.run_targets(("general_dense",), folder=tmp_path)  # all stored: nothing again
+    assert len(calls) == len(LEARNED_METHODS) * len(SEEDS)
+    stored = shield_targets.read_runs("general_dense", tmp_path)
+    assert sorted(stored) == sorted(run for _, run in calls) and all(len(v) == 3 for v in stored.values())
+    assert (tmp_path / "shield_targets.md").read_text() == "table"

@@ -31,9 +31,7 @@ import gzip
 import io
 import statistics
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -49,7 +47,7 @@ from mibe_lab.policies import make_policy
 from mibe_lab.policies.loading import sensed_humans
 from mibe_lab.policies.shield import Shielded
 from mibe_lab.results.files import ablation_seed_names, results_dir, seed_names
-from mibe_lab.results.stored import checkpoint_sha
+from mibe_lab.results.stored import checkpoint_sha, evaluate_each
 from mibe_lab.stats import wilson_interval
 
 SHIELD_MARK = " (shield)"
@@ -235,20 +233,14 @@ def run_study(
     todo = [j for j in study_jobs(mode, scenes) if not is_stored(j, rows, episodes)]
     report(f"real crowds, {mode}: {len(todo)} evaluations to run")
 
-    def keep(job: RealJob, records: EpisodeRecords, sha: str) -> None:
+    def keep(_args: tuple[RealJob, int], result: tuple[RealJob, EpisodeRecords, str]) -> None:
+        job, records, sha = result
         rows[job.key] = episode_rows(job, records, sha)
         write_rows(mode, rows, folder)
         success = float(np.mean(records.outcome == "success"))
         report(f"{job.scene:6} {job.source:13} {job.label:33} success {success:.3f}")
 
-    if jobs_n <= 1:
-        for job in todo:
-            keep(*evaluate_real(job, episodes))
-    else:
-        with ProcessPoolExecutor(max_workers=jobs_n, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(evaluate_real, job, episodes) for job in todo]
-            for future in as_completed(futures):
-                keep(*future.result())
+    evaluate_each(evaluate_real, [(job, episodes) for job in todo], keep, jobs_n)
     return rows
 
 

@@ -29,9 +29,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +42,7 @@ from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.shield import Shielded
 from mibe_lab.results.files import results_dir
-from mibe_lab.results.stored import checkpoint_sha
+from mibe_lab.results.stored import checkpoint_sha, evaluate_each
 
 SCENES = ("general_dense", "dense")
 EPISODES = 500
@@ -214,20 +212,14 @@ def run_sweep(scenes: tuple[str, ...] = SCENES, jobs: int = 1, folder: Path | No
         todo += [(scene, m, s) for m, s in planned(scene) if rows.get((m, s.label), {}).get("sha") != sha[m]]
     print(f"shield sweep: {len(todo)} evaluations to run", flush=True)
 
-    def keep(row: dict[str, str]) -> None:
+    def keep(_job: tuple[Any, ...], row: dict[str, str]) -> None:
         rows = read_sweep(row["scene"], folder)
         rows[(row["method"], row["setting"])] = row
         write_sweep(row["scene"], rows, folder)
         print(f"{row['scene']:13s} {row['method']:8s} {row['setting']:12s} collisions {row['collision']}",
               flush=True)  # fmt: skip
 
-    if jobs <= 1:
-        for job in todo:
-            keep(evaluate_setting(*job))
-    else:
-        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-            for future in as_completed([pool.submit(evaluate_setting, *job) for job in todo]):
-                keep(future.result())
+    evaluate_each(evaluate_setting, todo, keep, jobs)
     (Path(folder or results_dir()) / "shield_sweep.md").write_text(sweep_markdown(folder))
 
 

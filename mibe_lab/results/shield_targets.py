@@ -20,8 +20,6 @@ from __future__ import annotations
 import argparse
 import csv
 import statistics
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +33,7 @@ from mibe_lab.policies import make_policy
 from mibe_lab.policies.shield import Shielded
 from mibe_lab.results.files import results_dir
 from mibe_lab.results.shield_sweep import MAX_EXTRA_TIME, MAX_TIMEOUT, SCENES, SUCCESS_SLACK
-from mibe_lab.results.stored import checkpoint_sha
+from mibe_lab.results.stored import checkpoint_sha, evaluate_each
 from mibe_lab.stats import wilson_interval
 
 EPISODES = 500
@@ -202,7 +200,8 @@ def run_targets(scenes: tuple[str, ...] = SCENES, jobs: int = 1, folder: Path | 
         todo += [(scene, r) for r in runs if not is_current(scene, r, stored.get(r, []))]
     print(f"shield targets: {len(todo)} evaluations to run", flush=True)
 
-    def keep(scene: str, rows: list[dict[str, str]]) -> None:
+    def keep(job: tuple[str, str], rows: list[dict[str, str]]) -> None:
+        scene = job[0]
         stored = read_runs(scene, folder)
         stored[rows[0]["run"]] = rows
         path = rows_path(scene, folder)
@@ -215,14 +214,7 @@ def run_targets(scenes: tuple[str, ...] = SCENES, jobs: int = 1, folder: Path | 
         print(f"{scene:13s} {rows[0]['run']:14s} collisions {sum(r['outcome'] == 'collision' for r in rows)}",
               flush=True)  # fmt: skip
 
-    if jobs <= 1:
-        for scene, run in todo:
-            keep(scene, evaluate_run(scene, run))
-    else:
-        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(evaluate_run, *job): job[0] for job in todo}
-            for future in as_completed(futures):
-                keep(futures[future], future.result())
+    evaluate_each(evaluate_run, todo, keep, jobs)
     (Path(folder or results_dir()) / "shield_targets.md").write_text(targets_markdown(folder))
 
 

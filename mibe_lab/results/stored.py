@@ -14,10 +14,12 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
+from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -27,7 +29,9 @@ from mibe_lab.evaluate import EpisodeRecords, save_metrics
 from mibe_lab.results.files import Job
 from mibe_lab.results.tables import stored_outcomes, write_episodes
 
-__all__ = ["checkpoint_sha", "journal", "stored_evaluations", "with_drawn_paths"]
+__all__ = ["checkpoint_sha", "evaluate_each", "journal", "stored_evaluations", "with_drawn_paths"]
+
+T = TypeVar("T")
 
 DEFAULT_SHIELD = ShieldConfig().label
 """The setting of a stored shielded evaluation that does not record one (all were the default)."""
@@ -91,6 +95,27 @@ def stored_evaluations(
             metrics = {k: tuple(v) if k.endswith("_ci") else v for k, v in m.items()}
             found[job] = (records, metrics)
     return found
+
+
+def evaluate_each(
+    evaluate: Callable[..., T],
+    jobs: Sequence[tuple[Any, ...]],
+    keep: Callable[[tuple[Any, ...], T], None],
+    processes: int = 1,
+) -> None:
+    """``keep(job, evaluate(*job))`` for every job, as each finishes, so nothing done is lost.
+
+    Serial for ``processes <= 1``, else in that many spawned processes (``evaluate`` must be a
+    module-level function); ``keep`` always runs in this process, one result at a time.
+    """
+    if processes <= 1:
+        for job in jobs:
+            keep(job, evaluate(*job))
+        return
+    with ProcessPoolExecutor(processes, mp_context=get_context("spawn")) as pool:
+        futures = {pool.submit(evaluate, *job): job for job in jobs}
+        for future in as_completed(futures):
+            keep(futures[future], future.result())
 
 
 def journal(
