@@ -194,7 +194,7 @@ for scene in scenes:
 # * Q methods regress double-DQN targets with the discount of eq. 4; value methods regress $V$.
 # * Every method gets the same experience (10,000 episodes); what is not pinned down by the paper
 #   (memory, update ratio) was decided on validation crowds by the recipe study, and whether 10,000
-#   episodes sufficed is checked on validation too: both are in the appendix, notebook 16.
+#   episodes sufficed is checked on validation too: both are in the appendix, notebook 17.
 # * Validation curves are noisy and some runs drift: the shipped weights are the best validation
 #   checkpoint, and the test tables (notebook 11) are the numbers to read.
 #

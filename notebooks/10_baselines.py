@@ -15,7 +15,7 @@
 # %% [markdown]
 # # 10 · The baselines: six ways to read a crowd
 #
-# **What you will learn:** the six methods the paper compares with: each one's network, reward and way of acting, on the same test crowd. **Needs:** lesson 09. **Time:** about 25 minutes.
+# **What you will learn:** the six methods the paper compares with: each one's network, reward and way of acting, on the same test crowd. **Needs:** lesson 09. **Time:** about 20 minutes.
 #
 # The paper compares MIBE-DRL with one model-driven method and five learned ones. All of them see the
 # same robot-centric state (notebook 07) and choose among the same 81 actions; they differ in three
@@ -38,8 +38,6 @@
 
 # %%
 # %matplotlib inline
-import time
-
 import matplotlib.pyplot as plt
 import torch
 
@@ -86,12 +84,9 @@ for method in METHODS:
 # reached a goal and turned to a new one.
 
 # %%
-cases, timing = {}, {}
+cases = {}
 for method, policy in policies.items():
     records = run_case(policy, config, 0)
-    start = time.perf_counter()  # timed on a second run: the first one also compiles and warms up
-    run_case(policy, config, 0, record=False)
-    timing[method] = (time.perf_counter() - start) / records.steps[0]
     cases[f"{method} ({records.outcome[0]})"] = episode_case(records, 0)
 fig = plot_comparison(cases, ncols=4, dt=config.time_step)
 plt.show()
@@ -102,19 +97,9 @@ plt.show()
 # LSTM-RL, SARL) plan one step with the humans' current velocities; the Q methods weigh every action
 # in one call and look $d - 1$ steps further with a learned crowd model.
 #
-# ## Cost of a decision
-# Seconds per simulated step of that episode (one robot, one torch thread). One-step lookahead
-# evaluates $V$ on 81 propagated states; tree search evaluates $1 + w + \dots + w^{d-1}$ states in $d$
-# batched calls. (Machine-dependent; nbval does not check it.)
-
-# %%
-for method, seconds in timing.items():
-    print(f"{method:8s} {1e3 * seconds:7.2f} ms per step")
-
-# %% [markdown]
 # ## How they score over 500 test crowds
 # The shipped Table 1 (`data/results/table1_general_dense.csv`, written by `make reproduce`), drawn
-# as bars with 95% intervals. Notebook 11 reads every table in detail.
+# as bars with 95% intervals.
 
 # %%
 from mibe_lab.viz.results_plot import plot_metric_bars
@@ -136,7 +121,7 @@ for key, label, pick in (("success_rate", "success", max), ("nav_time", "navigat
 # %% [markdown]
 # Reading the bars: seed 0 of each method on the same crowds. The two lines under the chart name
 # the best learned method on success and on time, and which others' intervals overlap it: those
-# the chart cannot rank against it. These are single training runs; notebook 11 asks what survives three seeds and the paired test.
+# the chart cannot rank against it. Notebook 11 asks what survives three seeds and the paired test.
 
 # %% [markdown]
 # ## Summary
@@ -153,10 +138,8 @@ for key, label, pick in (("success_rate", "success", max), ("nav_time", "navigat
 #    index of the action with the largest $r(s, a) + \bar\gamma V(s'_a)$ over the 81 propagated
 #    states, with no future for an action that ends the episode (a collision or the goal).
 #    `check_lookahead_action` checks it.
-# 2. Swap the scene: `scenario_config("dense")` with the dense checkpoints (where shipped): which
-#    baseline degrades most with 10 humans?
-# 3. SARL with the humans' velocities zeroed in its input (edit `humans[:, :, 2:4]` before `act`):
-#    how much does its trajectory change?
+# 2. Swap the scene: `scenario_config("dense")` with the dense checkpoints: which baseline degrades
+#    most with 10 humans?
 
 # %%
 from mibe_lab.exercises import check_lookahead_action, solutions
@@ -170,7 +153,7 @@ passed = check_lookahead_action(lookahead_action)
 
 # %% [markdown]
 # ### Solution
-# A worked answer is `mibe_lab.exercises.solutions.lookahead_action`; the hidden cell below checks it with the same checker (expand it once you have tried).
+# A worked answer is `mibe_lab.exercises.solutions.lookahead_action`; the hidden cell below checks it with the same checker.
 
 # %% jupyter={"source_hidden": true}
 # NBVAL_CHECK_OUTPUT

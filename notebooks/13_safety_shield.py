@@ -52,7 +52,7 @@ from mibe_lab.results.files import read_table
 from mibe_lab.results.reproduce import FIGURE_CASE
 from mibe_lab.results.shield_diagnosis import diagnosis_markdown
 from mibe_lab.results.shield_sweep import sweep_markdown
-from mibe_lab.results.shield_targets import targets_markdown
+from mibe_lab.results.shield_targets import targets_markdown, transfer_line
 from mibe_lab.sim.actions import action_table
 from mibe_lab.viz.explorer import draw_scene, slider_explorer
 from mibe_lab.viz.notebook import compact_figures
@@ -316,7 +316,11 @@ display(Markdown(diagnosis_markdown()))
 # %% [markdown]
 # Read the default's rows first: where most collisions come with *no safe candidate*, the crowd
 # closed in faster than a one-second look-ahead could open a gap, and a better prediction would not
-# have helped. Two remedies follow from it: **act earlier** (a longer horizon, so that the discomfort
+# have helped. The tables with `learned` in their setting swap constant velocity for a learned crowd
+# model (`shield_diagnosis.crowd_model`: a Q method's own state predictor, MIBE-DRL's for the value
+# methods). A real robot could have one too: it needs only the humans' observed positions and
+# velocities, which every policy here already gets. It can remove only the *prediction error* and
+# *re-sampled goal* rows. Two remedies follow from it: **act earlier** (a longer horizon, so that the discomfort
 # test steers away before the trap closes) and **a fallback that keeps the gap open longest**
 # (`latest`: the candidate whose predicted contact comes latest, instead of the widest gap at one
 # instant).
@@ -339,6 +343,15 @@ display(Markdown(sweep_markdown()))
 
 # %%
 display(Markdown(targets_markdown()))
+
+# %% [markdown]
+# ## Beyond the training crowd
+# Where humans stop at their goals (`crowdnav_classic`), the general dense robots carry their own
+# scene's shield (seed 0, `data/results/table_shield_crowdnav_classic.md`). A shield that only adds
+# caution can freeze a robot among humans who stand still, so read the timeouts beside the collisions.
+
+# %%
+print(transfer_line("crowdnav_classic"))
 
 # %% [markdown]
 # ## Cost per decision
@@ -382,8 +395,8 @@ for scene, config in (("general_dense", GENERAL), ("dense", DENSE)):
 # 2. **The choice rule.** Write `shield_choice(clearance, current, ranking, distances)` for one scene:
 #    `clearance` $(K, N)$, `current` $(N,)$ gaps now, `ranking` $(K,)$ (larger is better), `distances`
 #    the tests in order; return the index the shield takes.
-# 3. **(Open)** Try `ShieldConfig(prediction="learned")` and a horizon of 8 on the dense validation
-#    crowds. When does a better crowd model help a shield, and what does it cost per decision?
+# 3. **(Open)** Time `ShieldConfig(prediction="learned")` against constant velocity per decision
+#    (the cell above): what does the better crowd model cost, and where would you spend it?
 #
 # Each checker says what is wrong.
 

@@ -48,3 +48,29 @@ def test_a_stored_breakdown_is_reused_for_the_same_weights(tmp_path, monkeypatch
     assert (
         text.count("**general_dense**") == 2 and "| sarl | 3 | 2 | 0 | 1 |" in text and "| all | 3 |" in text
     )
+
+
+def test_a_learned_crowd_model_is_the_q_method_s_own_or_mibe_drl_s():
+    from mibe_lab.naming import checkpoint_path
+    from mibe_lab.results.shield_diagnosis import crowd_model
+
+    learned = ShieldConfig(prediction="learned")
+    assert crowd_model("general_dense", "sarl", ShieldConfig()) is None  # constant velocity
+    assert crowd_model("general_dense", "sg_dqn", learned) is None  # Shielded takes its own
+    borrowed = crowd_model("general_dense", "sarl", learned)
+    mibe = make_policy(
+        "mibe", scenario_config("general_dense"), checkpoint=checkpoint_path("general_dense", "mibe")
+    )
+    for mine, theirs in zip(
+        borrowed.state_dict().values(), mibe.predictor.state_dict().values(), strict=True
+    ):
+        assert np.array_equal(mine.numpy(), theirs.numpy())
+    config = scenario_config("general_dense")
+    sarl = make_policy("sarl", config, checkpoint=checkpoint_path("general_dense", "sarl"))
+    shielded = Shielded(sarl, config, learned, predictor=borrowed)  # a value method with a crowd model
+    plain = Shielded(sarl, config, ShieldConfig())
+    learned_runs = run_episodes(shielded, config, 3, phase="val")
+    plain_runs = run_episodes(plain, config, 3, phase="val")
+    assert shielded.predictor is borrowed and plain.predictor is None
+    assert not np.array_equal(shielded.last_clearance, plain.last_clearance)  # another crowd model
+    assert len(learned_runs.outcome) == len(plain_runs.outcome) == 3

@@ -182,3 +182,30 @@ def test_the_targets_resume_and_store_each_run(tmp_path, monkeypatch):
     stored = shield_targets.read_runs("general_dense", tmp_path)
     assert sorted(stored) == sorted(run for _, run in calls) and all(len(v) == 3 for v in stored.values())
     assert (tmp_path / "shield_targets.md").read_text() == "table"
+
+
+def test_a_transfer_scene_carries_the_setting_of_its_robots_training_scene():
+    from mibe_lab.config import TRANSFER_FROM, ShieldConfig, shield_config
+
+    assert TRANSFER_FROM == {"crowdnav_classic": "general_dense"}
+    assert shield_config("crowdnav_classic") == shield_config("general_dense") != ShieldConfig()
+    assert shield_config("eth") == ShieldConfig()  # a scene with no setting takes the default
+
+
+def test_the_transfer_line_reads_both_tables_of_the_scene(tmp_path):
+    from mibe_lab.results import shield_targets
+
+    def table(stem, rates):
+        lines = ["method,success_rate,collision_rate,timeout_rate"]
+        lines += [f"{m},{s},{c},{t}" for m, (s, c, t) in rates.items()]
+        (tmp_path / f"{stem}.csv").write_text("\n".join(lines) + "\n")
+
+    assert "not evaluated with the shield yet" in shield_targets.transfer_line("crowdnav_classic", tmp_path)
+    plain = {m: (0.96, 0.02, 0.02) for m in LEARNED_METHODS} | {"orca": (0.4, 0.6, 0.0)}
+    shielded = {m: (0.97, 0.00, 0.03) for m in LEARNED_METHODS}
+    shielded["rgl"] = (0.90, 0.00, 0.10)  # the shield freezes RGL into timeouts
+    table("table_crowdnav_classic", plain)
+    table("table_shield_crowdnav_classic", shielded)
+    line = shield_targets.transfer_line("crowdnav_classic", tmp_path)
+    assert "6 learned methods" in line and "averaged 0.0200 unshielded and 0.0000 shielded" in line
+    assert "timeouts 0.0200 and 0.0417" in line and line.endswith("for rgl.")

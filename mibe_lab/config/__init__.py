@@ -20,6 +20,7 @@ from mibe_lab.config.env import (
     GENERAL_DENSE,
     PRESETS,
     REAL_PRESETS,
+    TRANSFER_FROM,
     EnvConfig,
     scenario_config,
 )
@@ -55,7 +56,13 @@ from mibe_lab.config.registries import (
     SEED_STRIDE,
     VALUE_METHODS,
 )
-from mibe_lab.config.shield import SHIELD_FALLBACKS, SHIELD_SETTINGS, ShieldConfig, shield_config
+from mibe_lab.config.shield import (
+    SHIELD_FALLBACKS,
+    SHIELD_PREDICTIONS,
+    SHIELD_SETTINGS,
+    ShieldConfig,
+    shield_config,
+)
 
 __all__ = [
     "APF_DISTANCES",
@@ -91,7 +98,9 @@ __all__ = [
     "PlanConfig",
     "RewardConfig",
     "SHIELD_FALLBACKS",
+    "SHIELD_PREDICTIONS",
     "SHIELD_SETTINGS",
+    "TRANSFER_FROM",
     "ShieldConfig",
     "TrainConfig",
     "apply_overrides",

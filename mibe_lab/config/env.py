@@ -143,6 +143,8 @@ PRESETS: dict[str, EnvConfig] = {
     "dense": DENSE,
     "crowdnav_classic": CROWDNAV_CLASSIC,
 }
+TRANSFER_FROM: dict[str, str] = {"crowdnav_classic": "general_dense"}
+"""Scenes without checkpoints of their own: their robots are those trained on another scene."""
 REAL_PRESETS: dict[str, EnvConfig] = {
     name: EnvConfig(scenario=name, num_circle_humans=5, time_limit=25.0, human_mode="replay")
     for name in REAL_SCENES

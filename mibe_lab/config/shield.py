@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from mibe_lab.config.env import TRANSFER_FROM
 from mibe_lab.config.registries import require
 
 SHIELD_PREDICTIONS = ("constant_velocity", "learned")
@@ -68,5 +69,9 @@ validation crowds (``data/results/shield_sweep.md``); a scene not named takes ``
 
 
 def shield_config(scene: str) -> ShieldConfig:
-    """The shield setting of ``scene``: the sweep's choice (``SHIELD_SETTINGS``), else the default."""
-    return ShieldConfig(**SHIELD_SETTINGS.get(scene, {}))
+    """The shield setting of ``scene``: the sweep's choice (``SHIELD_SETTINGS``), else the default.
+
+    A scene whose robots were trained on another (``TRANSFER_FROM``) takes that scene's setting:
+    the robot carries its shield with it.
+    """
+    return ShieldConfig(**SHIELD_SETTINGS.get(TRANSFER_FROM.get(scene, scene), {}))

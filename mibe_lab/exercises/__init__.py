@@ -20,6 +20,7 @@ from mibe_lab.exercises.real_crowds import check_nearest_in_range
 from mibe_lab.exercises.rewards import check_safety_reward
 from mibe_lab.exercises.shield import check_shield_choice, check_swept_clearance
 from mibe_lab.exercises.temporal import check_gru_cell
+from mibe_lab.exercises.train_your_own import check_kept_episode
 from mibe_lab.exercises.training import check_double_dqn_target
 
 __all__ = [
@@ -30,6 +31,7 @@ __all__ = [
     "check_episode_safety",
     "check_eq25_blend",
     "check_gru_cell",
+    "check_kept_episode",
     "check_lookahead_action",
     "check_nearest_in_range",
     "check_paired_gain",

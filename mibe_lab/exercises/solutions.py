@@ -1,4 +1,4 @@
-"""Worked answers to the notebooks' exercises, one function per exercise (notebooks 00-15).
+"""Worked answers to the notebooks' exercises, one function per exercise (notebooks 00-16).
 
 Each notebook gives the student a stub that raises ``NotImplementedError`` and a checker from
 ``mibe_lab.exercises``; the cell after it runs the same checker on the answer here, so the notebook
@@ -167,3 +167,14 @@ def nearest_in_range(robot_xy, positions, k: int, sensing_range: float) -> np.nd
     visible = np.flatnonzero(np.isfinite(distance) & (distance <= sensing_range))
     nearest = visible[np.argsort(distance[visible], kind="stable")]  # ties: the lower index first
     return nearest[:k]
+
+
+# --- 16 train your own ---------------------------------------------------------------------------
+def kept_episode(episodes, successes, nav_times) -> int:
+    """The validation ``best.pt`` holds: the highest success, then the shorter time, earliest on ties."""
+    kept, best = -1, None
+    for episode, success, nav_time in zip(episodes, successes, nav_times, strict=True):
+        key = (success, -nav_time)
+        if best is None or key > best:
+            kept, best = int(episode), key
+    return kept

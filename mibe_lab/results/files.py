@@ -23,7 +23,7 @@ from typing import Any
 from mibe_lab import settings
 from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
 from mibe_lab.checkpoint import improves
-from mibe_lab.config import LEGACY, METHODS, SCENARIOS
+from mibe_lab.config import LEGACY, METHODS, SCENARIOS, TRANSFER_FROM
 from mibe_lab.naming import ABLATIONS, SEEDS, checkpoint_path, method_of, run_name, shipped_file
 
 SCENES = SCENARIOS
@@ -82,7 +82,11 @@ SEED_FIELDS = (
 ``runs`` the shipped names pooled (seed 0 / 1 / 2), ``episodes`` the test episodes of one run,
 ``<metric>_sd`` blank for a row of one seed, and the ``BUDGET_FIELDS`` one value per run, ``" / "``
 between them."""
-SHIELD_TABLES = {"general_dense": "table_shield_general_dense", "dense": "table_shield_dense"}
+SHIELD_TABLES = {
+    "general_dense": "table_shield_general_dense",
+    "dense": "table_shield_dense",
+    "crowdnav_classic": "table_shield_crowdnav_classic",
+}
 SHIELD_FIELDS = ("override_fraction", "shield_ms_per_call")
 """Extra columns of the shield tables: steps the shield changed the action, its time per batched act
 (a batch of episodes)."""
@@ -91,8 +95,6 @@ FIGURE_NAMES = {
     "dense": "fig8_dense",
     "crowdnav_classic": "fig_crowdnav_classic",
 }
-TRANSFER_FROM = {"crowdnav_classic": "general_dense"}
-"""Scenes without checkpoints of their own evaluate those of another scene."""
 CUMULATIVE = {
     ("mibe_plain_position", False): "baseline",
     ("mibe_position", False): "+Network",

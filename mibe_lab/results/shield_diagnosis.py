@@ -20,9 +20,10 @@ The cause of a collision is the first of:
 * ``prediction error``: the shield predicted the chosen action clear, and the humans did otherwise
   (they turn and slow as ORCA makes them, which constant velocity does not follow).
 
-``breakdown(rows)`` counts the causes. ``python -m mibe_lab.results.shield_diagnosis [--default]``
-stores and prints them (``shield_diagnosis.csv``) for the shipped seed-0 checkpoints on 500
-validation crowds of both scenes, behind each scene's shield setting or the default.
+``breakdown(rows)`` counts the causes. ``python -m mibe_lab.results.shield_diagnosis [--default]
+[--prediction learned]`` stores and prints them (``shield_diagnosis.csv``) for the shipped seed-0
+checkpoints on 500 validation crowds of both scenes, behind each scene's shield setting or the
+default, with constant-velocity humans or a learned crowd model (``crowd_model``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from __future__ import annotations
 import argparse
 import csv
 from collections import Counter
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +39,15 @@ import numpy as np
 import torch
 
 from mibe_lab import settings
-from mibe_lab.config import LEARNED_METHODS, EnvConfig, ShieldConfig, scenario_config, shield_config
+from mibe_lab.config import (
+    LEARNED_METHODS,
+    Q_METHODS,
+    SHIELD_PREDICTIONS,
+    EnvConfig,
+    ShieldConfig,
+    scenario_config,
+    shield_config,
+)
 from mibe_lab.evaluate import episode_seeds
 from mibe_lab.naming import checkpoint_path
 from mibe_lab.policies import make_policy
@@ -123,6 +133,19 @@ def read_diagnosis(folder: Path | None = None) -> dict[tuple[str, str, str], dic
         return {(r["scene"], r["method"], r["setting"]): r for r in csv.DictReader(handle)}
 
 
+def crowd_model(scene: str, method: str, setting: ShieldConfig) -> Any:
+    """The predictor behind ``setting`` for ``method``: None (constant velocity, or a Q method's own).
+
+    With ``prediction="learned"`` a Q method (``Q_METHODS``) predicts with its own state predictor;
+    the others borrow that of the scene's seed-0 MIBE-DRL. The humans never see the robot, so one
+    learned crowd model serves every robot: it needs only what each policy observes already (the
+    humans' positions and velocities).
+    """
+    if setting.prediction != "learned" or method in Q_METHODS:
+        return None
+    return make_policy("mibe", scenario_config(scene), checkpoint=checkpoint_path(scene, "mibe")).predictor
+
+
 def store_breakdown(
     scene: str, method: str, setting: ShieldConfig, episodes: int, folder: Path | None = None
 ) -> dict[str, str]:
@@ -134,7 +157,8 @@ def store_breakdown(
     if key in stored and stored[key]["sha"] == sha and int(stored[key]["episodes"]) == episodes:
         return stored[key]
     config = scenario_config(scene)
-    policy = Shielded(make_policy(method, config, checkpoint=path), config, setting)
+    policy = make_policy(method, config, checkpoint=path)
+    policy = Shielded(policy, config, setting, predictor=crowd_model(scene, method, setting))
     counts = breakdown(diagnose(policy, config, episodes))
     row = dict(scene=scene, method=method, setting=setting.label, episodes=str(episodes), sha=sha)
     row.update({cause: str(n) for cause, n in counts.items()})
@@ -168,17 +192,20 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m mibe_lab.results.shield_diagnosis [--episodes N] [--scene S] [--method M] [--default]``.
 
     Stores each breakdown in ``shield_diagnosis.csv`` (the scene's setting, or with ``--default``
-    the default ``ShieldConfig()``), skipping those stored for the same weights.
+    the default ``ShieldConfig()``; ``--prediction`` overrides its prediction), skipping those
+    stored for the same weights.
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=500)
     parser.add_argument("--scene", action="append", choices=("general_dense", "dense"))
     parser.add_argument("--method", action="append", choices=LEARNED_METHODS)
     parser.add_argument("--default", action="store_true", help="the default setting, not the scene's")
+    parser.add_argument("--prediction", choices=SHIELD_PREDICTIONS, help="override the setting's prediction")
     args = parser.parse_args(argv)
     torch.set_num_threads(settings.TORCH_THREADS)
     for scene in args.scene or ("general_dense", "dense"):
         setting = ShieldConfig() if args.default else shield_config(scene)
+        setting = replace(setting, prediction=args.prediction or setting.prediction)
         for method in args.method or LEARNED_METHODS:
             row = store_breakdown(scene, method, setting, args.episodes)
             total = sum(int(row[c]) for c in CAUSES)

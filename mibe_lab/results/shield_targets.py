@@ -26,12 +26,12 @@ from typing import Any
 import torch
 
 from mibe_lab import settings
-from mibe_lab.config import LEARNED_METHODS, scenario_config, shield_config
+from mibe_lab.config import LEARNED_METHODS, TRANSFER_FROM, scenario_config, shield_config
 from mibe_lab.evaluate import run_episodes
 from mibe_lab.naming import SEEDS, checkpoint_path, method_of, run_name
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.shield import Shielded
-from mibe_lab.results.files import results_dir
+from mibe_lab.results.files import SHIELD_TABLES, TABLE_NAMES, read_table, results_dir
 from mibe_lab.results.shield_sweep import MAX_EXTRA_TIME, MAX_TIMEOUT, SCENES, SUCCESS_SLACK
 from mibe_lab.results.stored import checkpoint_sha, evaluate_each
 from mibe_lab.stats import wilson_interval
@@ -188,7 +188,30 @@ def shield_reading(folder: Path | None = None) -> str:
             + (f" ({missed})" if missed else "")
             + "."
         )
+    lines += [transfer_line(scene, folder) for scene in TRANSFER_FROM]
     return "\n".join(lines)
+
+
+def transfer_line(scene: str, folder: Path | None = None) -> str:
+    """One reading line for a scene whose robots trained elsewhere: seed-0 rows with and without it."""
+    source = TRANSFER_FROM[scene]
+    try:
+        plain, shielded = read_table(TABLE_NAMES[scene], folder), read_table(SHIELD_TABLES[scene], folder)
+    except FileNotFoundError:
+        return f"* **{scene}**: not evaluated with the shield yet (`mibe-lab reproduce --shield`)."
+    methods = [m for m in LEARNED_METHODS if m in plain and m in shielded]
+
+    def mean(table: dict[str, dict[str, Any]], key: str) -> float:
+        return statistics.fmean(table[m][key] for m in methods)
+
+    worse = [m for m in methods if shielded[m]["success_rate"] < plain[m]["success_rate"] - SUCCESS_SLACK]
+    return (
+        f"* **{scene}** (humans stop at their goals; {source}'s seed-0 robots with {source}'s shield, "
+        f"{len(methods)} learned methods, the test crowds of its table): collisions averaged "
+        f"{mean(plain, 'collision_rate'):.4f} unshielded and {mean(shielded, 'collision_rate'):.4f} "
+        f"shielded, timeouts {mean(plain, 'timeout_rate'):.4f} and {mean(shielded, 'timeout_rate'):.4f}; "
+        f"success lower by more than {SUCCESS_SLACK} for {', '.join(worse) or 'none'}."
+    )
 
 
 def run_targets(scenes: tuple[str, ...] = SCENES, jobs: int = 1, folder: Path | None = None) -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
-from mibe_lab.config import ShieldConfig
+from mibe_lab.config import TRANSFER_FROM, ShieldConfig
 from mibe_lab.evaluate import EpisodeRecords, format_table, save_metrics
 from mibe_lab.naming import ABLATIONS
 from mibe_lab.results.behaviour import write_behaviour_tables
@@ -40,7 +40,6 @@ from mibe_lab.results.files import (
     SHIELD_FIELDS,
     SHIELD_TABLES,
     TABLE_NAMES,
-    TRANSFER_FROM,
     Job,
     ablation_names,
     ablation_seed_names,

@@ -335,7 +335,7 @@ def local_pool(
             return run_one(
                 spec,
                 runs,
-                log=lambda m: print(m, flush=True),
+                log=lambda m: print(m + "\n", end="", flush=True),  # one write: runs log from threads
                 data_dir=data_dir,
                 finish=finish,
                 find_shipped=find_shipped,

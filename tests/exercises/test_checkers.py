@@ -48,6 +48,10 @@ CASES = {  # checker: (worked solution, a typical wrong answer)
     "check_episode_safety": (S.episode_safety, lambda m, d: S.episode_safety(m, d - 1e-3)),  # >= for >
     "check_paired_gain": (S.paired_gain, lambda a, b: (float(np.mean(a)), 0, 0)),  # unpaired, no counts
     "check_slow_share": (S.slow_share, lambda r: float(np.mean(np.hypot(*r[1:, 2:4].T) <= 0.3))),  # <= for <
+    "check_kept_episode": (
+        S.kept_episode,
+        lambda e, s, t: S.kept_episode(e, s, [0.0] * len(t)),  # ignores the time at equal success
+    ),
     "check_nearest_in_range": (
         S.nearest_in_range,
         lambda xy, p, k, r: S.nearest_in_range(xy, p, k, np.inf),  # forgets the sensing range

@@ -220,3 +220,29 @@ def test_status_says_where_each_run_stands(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "general_dense_sarl_s0" in out and "17/40" in out
     assert out.strip().endswith("1 shipped, 1 partial, 1 pending, 1 other recipe of 4 runs")
+
+
+def test_each_log_line_of_the_pool_is_one_write(tmp_path, monkeypatch):
+    """Runs log from threads side by side: a message and its newline must not be two writes."""
+    import sys
+
+    from mibe_lab.train import plan as retrain
+
+    writes = []
+
+    class Recorder:
+        def write(self, text):
+            writes.append(text)
+
+        def flush(self):
+            pass
+
+    def fake_run_one(spec, runs, log, **kwargs):
+        log(f"start {spec.name}")
+        return tmp_path / f"{spec.name}.pt"
+
+    monkeypatch.setattr(retrain, "run_one", fake_run_one)
+    monkeypatch.setattr(sys, "stdout", Recorder())
+    specs = tuple(RunSpec("general_dense", name, 30) for name in ("sarl", "cadrl"))
+    retrain.retrain(tmp_path / "runs", jobs=2, plan=specs)
+    assert sorted(w for w in writes if w.strip()) == ["start cadrl\n", "start sarl\n"]

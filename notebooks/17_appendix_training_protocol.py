@@ -13,7 +13,7 @@
 # ---
 
 # %% [markdown]
-# # 16 · Appendix: how the training recipe was decided, and whether it trained long enough
+# # 17 · Appendix: how the training recipe was decided, and whether it trained long enough
 #
 # **What you will learn:** how the parts of MIBE-DRL's recipe the paper leaves open were chosen on
 # validation crowds, and how to tell from validation alone whether a fixed budget of 10,000
