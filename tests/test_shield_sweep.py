@@ -125,7 +125,14 @@ def test_the_targets_pool_every_seed_against_the_same_runs_unshielded(tmp_path):
         "sg_dqn": [],
         "mibe": [],
     }
-    assert "| rgl | 0.0200 -> 0.0033" in shield_targets.targets_markdown(tmp_path)
+    text = shield_targets.targets_markdown(tmp_path)
+    assert "| rgl | 300 | 0.0200 -> 0.0033" in text
+    claims = found["rgl"]["paired"]  # each seed's run with itself: 2, 2, 2 collisions -> 1, 0, 0
+    assert claims["collision"].estimate == pytest.approx(5 / 300) and claims["collision"].pairs == 300
+    assert found["sarl"]["paired"]["success"].estimate == pytest.approx(-0.04)  # 5 timeouts, 1 collision less
+    assert found["cadrl"]["paired"]["time"].estimate == pytest.approx(0.6)  # on the crowds both solved
+    assert shield_targets.paired_verdict(found["cadrl"]["paired"]["time"], better_above=False) == "worse"
+    assert "| sarl | +0.0100 [" in text and "| cadrl | +0.0100 [" in text
     reading = shield_targets.shield_reading(tmp_path)
     assert "3 of 6 methods meet every target (cadrl misses time; sarl misses success, timeout; rgl" in reading
     assert "0.0117 unshielded and 0.0006 shielded" in reading and "**dense**: 0 of 6" in reading
@@ -173,7 +180,7 @@ def test_the_targets_resume_and_store_each_run(tmp_path, monkeypatch):
         ]
 
     monkeypatch.setattr(shield_targets, "evaluate_run", fake)
-    monkeypatch.setattr(shield_targets, "is_current", lambda scene, run, rows: bool(rows))
+    monkeypatch.setattr(shield_targets, "is_current", lambda scene, run, rows, episodes: bool(rows))
     monkeypatch.setattr(shield_targets, "targets_markdown", lambda folder: "table")
     shield_targets.run_targets(("general_dense",), folder=tmp_path)
     assert len(calls) == len(LEARNED_METHODS) * len(SEEDS)
@@ -209,3 +216,19 @@ def test_the_transfer_line_reads_both_tables_of_the_scene(tmp_path):
     line = shield_targets.transfer_line("crowdnav_classic", tmp_path)
     assert "6 learned methods" in line and "averaged 0.0200 unshielded and 0.0000 shielded" in line
     assert "timeouts 0.0200 and 0.0417" in line and line.endswith("for rgl.")
+
+
+def test_reproduce_with_the_shield_runs_the_targets_of_its_scenes(tmp_path, monkeypatch):
+    from mibe_lab.cli import commands, main
+    from mibe_lab.results import shield_targets
+
+    calls = []
+    monkeypatch.setattr(commands, "reproduce", lambda *a, **k: {})
+    monkeypatch.setattr(commands, "store_paths_with_shipped_results", lambda *a: None)
+    monkeypatch.setattr(shield_targets, "run_targets", lambda *a, **k: calls.append((a, k)))
+    out = str(tmp_path / "r")
+    assert main(["reproduce", "--out", out, "--scenes", "dense", "crowdnav_classic", "--episodes", "7"]) == 0
+    assert calls == []  # without --shield: no targets
+    args = ["reproduce", "--out", out, "--shield", "--scenes", "dense", "crowdnav_classic", "--episodes", "7"]
+    assert main(args) == 0
+    assert calls == [((("dense",),), {"jobs": 2, "folder": tmp_path / "r", "episodes": 7})]  # --jobs 2

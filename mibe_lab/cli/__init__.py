@@ -163,7 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument(
         "--shield",
         action="store_true",
-        help="also evaluate every method of both scenes inside the safety shield (table_shield_<scene>)",
+        help="also evaluate every method inside the safety shield (table_shield_<scene>) and every "
+        "shipped seed against its targets (shield_targets.md)",
     )
     rp.add_argument(
         "--all-seeds",

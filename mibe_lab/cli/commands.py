@@ -15,6 +15,7 @@ from mibe_lab.evaluate import compute_metrics, format_table, run_episodes, save_
 from mibe_lab.policies import METHODS, make_policy
 from mibe_lab.policies.loading import sensed_humans
 from mibe_lab.policies.shield import Shielded
+from mibe_lab.results import shield_targets
 from mibe_lab.results.files import results_dir
 from mibe_lab.results.portability import (
     compare_results,
@@ -173,6 +174,9 @@ def reproduce_command(args: argparse.Namespace) -> int:
             stored=Path(args.out) if args.only_new else None,
             only_new=args.only_new,
         )
+        if args.shield:  # every shipped seed behind its scene's shield: shield_targets.md
+            scenes = tuple(s for s in args.scenes if s in shield_targets.SCENES)
+            shield_targets.run_targets(scenes, jobs=args.jobs, folder=Path(args.out), episodes=episodes)
     except ConnectionError as error:  # an unreachable --address
         print(f"mibe-lab: error: {error}", file=sys.stderr)
         return 2

@@ -32,6 +32,7 @@ from mibe_lab.naming import SEEDS, checkpoint_path, method_of, run_name
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.shield import Shielded
 from mibe_lab.results.files import SHIELD_TABLES, TABLE_NAMES, read_table, results_dir
+from mibe_lab.results.pairing import Paired, paired
 from mibe_lab.results.shield_sweep import MAX_EXTRA_TIME, MAX_TIMEOUT, SCENES, SUCCESS_SLACK
 from mibe_lab.results.stored import checkpoint_sha, evaluate_each
 from mibe_lab.stats import wilson_interval
@@ -41,6 +42,8 @@ EPISODES = 500
 MAX_COLLISION = {"general_dense": 0.002, "dense": 0.005}
 """The collision target per scene, pooled over the seeds."""
 COLUMNS = ("run", "setting", "sha", "seed", "outcome", "time")
+SHIELDED = " (shield)"
+"""The mark of a shielded run's label in the paired comparisons."""
 
 
 def evaluate_run(scene: str, run: str, episodes: int = EPISODES) -> list[dict[str, str]]:
@@ -87,11 +90,11 @@ def unshielded_runs(scene: str, folder: Path | None = None) -> dict[str, list[di
     return out
 
 
-def is_current(scene: str, run: str, rows: list[dict[str, str]]) -> bool:
-    """The stored episodes of ``run`` were made with the weights and setting shipped now."""
+def is_current(scene: str, run: str, rows: list[dict[str, str]], episodes: int = EPISODES) -> bool:
+    """The stored ``episodes`` of ``run`` were made with the weights and setting shipped now."""
     path = checkpoint_path(scene, run)
     return (
-        len(rows) == EPISODES
+        len(rows) == episodes
         and path.exists()
         and rows[0]["sha"] == checkpoint_sha(path)
         and rows[0]["setting"] == shield_config(scene).label
@@ -127,7 +130,41 @@ def targets(scene: str, folder: Path | None = None) -> dict[str, dict[str, Any]]
             "time": s["nav_time"] <= u["nav_time"] + MAX_EXTRA_TIME,
         }
         out[method] = {"shielded": s, "unshielded": u, "met": met, "seeds": len(runs)}
+        out[method]["paired"] = paired_claims(method, shielded, plain)
     return out
+
+
+def paired_claims(
+    method: str, shielded: dict[str, list[dict[str, str]]], plain: dict[str, list[dict[str, str]]]
+) -> dict[str, Paired]:
+    """Shielded against unshielded, each seed's run with itself on the same crowds (``pairing.paired``).
+
+    ``collision``: unshielded minus shielded (above 0: the shield removes collisions);
+    ``success``: shielded minus unshielded; ``time``: shielded minus unshielded, on the crowds both
+    solved (s).
+    """
+    episodes: dict[str, list[dict[str, Any]]] = {}
+    for k in SEEDS:
+        run = run_name(method, k)
+        for label, rows in ((run, plain[run]), (run + SHIELDED, shielded[run])):
+            episodes[label] = [
+                dict(seed=e["seed"], outcome=e["outcome"], time=float(e["time"])) for e in rows
+            ]
+    bare = {k: run_name(method, k) for k in SEEDS}
+    wrapped = {k: run + SHIELDED for k, run in bare.items()}
+    return {
+        "collision": paired(episodes, bare, wrapped, "collision"),
+        "success": paired(episodes, wrapped, bare, "success"),
+        "time": paired(episodes, wrapped, bare, "time"),
+    }
+
+
+def paired_verdict(claim: Paired, better_above: bool) -> str:
+    """``better`` / ``worse`` where the interval excludes 0 that way, else ``not resolved``."""
+    lo, hi = claim.interval
+    if lo > 0 or hi < 0:
+        return "better" if (lo > 0) == better_above else "worse"
+    return "not resolved"
 
 
 def targets_markdown(folder: Path | None = None) -> str:
@@ -135,8 +172,8 @@ def targets_markdown(folder: Path | None = None) -> str:
     lines = [
         "# The shield on the test crowds: every learned method, every shipped seed",
         "",
-        f"Each scene's shield setting was chosen on validation crowds (`shield_sweep.md`); {EPISODES} "
-        "test crowds per seed, pooled over the seeds. Targets: collisions at most "
+        "Each scene's shield setting was chosen on validation crowds (`shield_sweep.md`); the test "
+        "crowds of Tables 1-2 for every shipped seed, pooled over the seeds. Targets: collisions at most "
         + ", ".join(f"{v:.1%} on {k}" for k, v in MAX_COLLISION.items())
         + f"; success no lower than unshielded minus {SUCCESS_SLACK}; timeouts at most {MAX_TIMEOUT:.1%}; "
         f"navigation time at most {MAX_EXTRA_TIME} s longer.",
@@ -148,17 +185,36 @@ def targets_markdown(folder: Path | None = None) -> str:
             lines.append("No method has every seed evaluated yet.")
             continue
         lines += [
-            "| method | collision, unshielded -> shielded | success | timeout | time (s) | targets missed |",
-            "|---|---|---|---|---|---|",
+            "| method | crowds | collision, unshielded -> shielded | success | timeout | time (s) "
+            "| targets missed |",
+            "|---|---|---|---|---|---|---|",
         ]
         for method, t in found.items():
             s, u = t["shielded"], t["unshielded"]
             lo, hi = s["collision_ci"]
             missed = ", ".join(k for k, ok in t["met"].items() if not ok) or "none"
             lines.append(
-                f"| {method} | {u['collision']:.4f} -> {s['collision']:.4f} [{lo:.4f}, {hi:.4f}] | "
+                f"| {method} | {s['episodes']} | {u['collision']:.4f} -> {s['collision']:.4f} "
+                f"[{lo:.4f}, {hi:.4f}] | "
                 f"{u['success']:.4f} -> {s['success']:.4f} | {u['timeout']:.4f} -> {s['timeout']:.4f} | "
                 f"{u['nav_time']:.2f} -> {s['nav_time']:.2f} | {missed} |"
+            )
+        lines += [
+            "",
+            "Paired claims, each seed's run with and without the shield on the same crowds "
+            "(`results.pairing.paired`, 95% intervals): collisions removed (unshielded minus "
+            "shielded), the change in success, and the change in time on the crowds both solved.",
+            "",
+            "| method | collisions removed | verdict | success change | verdict | time change (s) "
+            "| verdict |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for method, t in found.items():
+            c, w, d = (t["paired"][k] for k in ("collision", "success", "time"))
+            lines.append(
+                f"| {method} | {c.text(4, signed=True)} | {paired_verdict(c, True)} | "
+                f"{w.text(4, signed=True)} | {paired_verdict(w, True)} | {d.text(2, signed=True)} | "
+                f"{paired_verdict(d, False)} |"
             )
     return "\n".join(lines) + "\n"
 
@@ -186,10 +242,27 @@ def shield_reading(folder: Path | None = None) -> str:
             f"{len(found)} learned methods and pooled over their seeds, {before:.4f} unshielded and "
             f"{after:.4f} shielded; {len(every)} of {len(found)} methods meet every target"
             + (f" ({missed})" if missed else "")
+            + "; paired, each seed's run with itself: "
+            + paired_summary(found)
             + "."
         )
     lines += [transfer_line(scene, folder) for scene in TRANSFER_FROM]
     return "\n".join(lines)
+
+
+def paired_summary(found: dict[str, dict[str, Any]]) -> str:
+    """Which methods' paired claims resolve: fewer collisions, and a change in time either way."""
+    verdicts = {
+        m: (paired_verdict(t["paired"]["collision"], True), paired_verdict(t["paired"]["time"], False))
+        for m, t in found.items()
+    }
+    fewer = [m for m, (c, _) in verdicts.items() if c == "better"]
+    more = [m for m, (c, _) in verdicts.items() if c == "worse"]
+    slower = [m for m, (_, d) in verdicts.items() if d == "worse"]
+    text = f"fewer collisions resolved for {', '.join(fewer) or 'none'}"
+    if more:
+        text += f", more for {', '.join(more)}"
+    return text + f", longer navigation time resolved for {', '.join(slower) or 'none'}"
 
 
 def transfer_line(scene: str, folder: Path | None = None) -> str:
@@ -214,16 +287,18 @@ def transfer_line(scene: str, folder: Path | None = None) -> str:
     )
 
 
-def run_targets(scenes: tuple[str, ...] = SCENES, jobs: int = 1, folder: Path | None = None) -> None:
+def run_targets(
+    scenes: tuple[str, ...] = SCENES, jobs: int = 1, folder: Path | None = None, episodes: int = EPISODES
+) -> None:
     """Evaluate what is not stored for the weights and setting of now, then ``shield_targets.md``."""
     todo = []
     for scene in scenes:
         stored = read_runs(scene, folder)
         runs = [run_name(m, k) for m in LEARNED_METHODS for k in SEEDS]
-        todo += [(scene, r) for r in runs if not is_current(scene, r, stored.get(r, []))]
+        todo += [(scene, r, episodes) for r in runs if not is_current(scene, r, stored.get(r, []), episodes)]
     print(f"shield targets: {len(todo)} evaluations to run", flush=True)
 
-    def keep(job: tuple[str, str], rows: list[dict[str, str]]) -> None:
+    def keep(job: tuple[str, str, int], rows: list[dict[str, str]]) -> None:
         scene = job[0]
         stored = read_runs(scene, folder)
         stored[rows[0]["run"]] = rows
