@@ -383,6 +383,8 @@ for scene, config in (("general_dense", GENERAL), ("dense", DENSE)):
 # * Most collisions left behind the default shield come where no candidate is safe any more; each
 #   scene's setting was chosen against that on validation crowds by a rule fixed in code before the
 #   sweep, and only then run on the test crowds, for every shipped seed.
+# * The tables marked `learned` show what a better crowd model changes; it is not a scene's
+#   setting, which the sweep chose with constant velocity.
 # * One step of foresight is not enough: a human who walks at the robot's speed must be dodged about
 #   three steps ahead.
 # * Nothing is guaranteed: the humans cannot see the robot and the constant-velocity prediction is a

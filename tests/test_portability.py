@@ -78,7 +78,9 @@ def _results_copy(tmp_path):
 def test_compare_results_counts_what_moves(tmp_path):
     folder = _results_copy(tmp_path)
     report = compare_results(folder, scenes=("crowdnav_classic",))["crowdnav_classic"]
-    assert report["rows"] == 3500 and report["outcomes"] == report["times"] == report["separations"] == 0
+    shipped = sum(1 for _ in csv.DictReader((folder / "episodes_crowdnav_classic.csv").open()))
+    assert shipped >= 3500  # 7 rows of 500 crowds, and their shielded twins
+    assert report["rows"] == shipped and report["outcomes"] == report["times"] == report["separations"] == 0
     assert report["cells"] == []
     # one outcome, one time and one separation moved; margins recorded: one near-tie, one not
     path = folder / "episodes_crowdnav_classic.csv"
@@ -98,7 +100,7 @@ def test_compare_results_counts_what_moves(tmp_path):
     table.write_text(table.read_text().replace(f"| {value} |", "| 9.999 |", 1))
     report = compare_results(folder, scenes=("crowdnav_classic",))["crowdnav_classic"]
     assert (report["outcomes"], report["times"], report["separations"]) == (1, 1, 1)
-    assert report["evaluated"] == 3500 and report["with_margin"] == 3 and report["near_ties"] == 1
+    assert report["evaluated"] == shipped and report["with_margin"] == 3 and report["near_ties"] == 1
     assert len(report["cells"]) >= 1 and "-> 9.999" in report["cells"][0]
     text = format_report({"crowdnav_classic": report}, fingerprint(), None)
     assert (
@@ -113,7 +115,8 @@ def test_cli_check_compares_a_folder_and_writes_the_report(tmp_path, capsys):
     folder = _results_copy(tmp_path)
     assert main(["reproduce", "--check", "--tables-only", "--out", str(folder)]) == 0
     out = capsys.readouterr().out
-    assert "crowdnav_classic: 3500 rows" in out and "no table cell moves" in out
+    shipped = sum(1 for _ in csv.DictReader((folder / "episodes_crowdnav_classic.csv").open()))
+    assert f"crowdnav_classic: {shipped} rows" in out and "no table cell moves" in out
     assert (folder / "check.md").read_text().startswith("this machine:")
     assert main(["reproduce", "--check", "--tables-only", "--out", str(tmp_path / "empty")]) == 2
     assert "holds no episodes_<scene>.csv" in capsys.readouterr().err
