@@ -15,6 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mibe_lab import settings
+from mibe_lab.config import LEARNED_METHODS
 
 SEEDS = (0, 1, 2)
 """Training seeds of every method and ablation network of the campaign."""
@@ -99,3 +100,17 @@ def shipped_names(scene: str, data_dir: Path | None = None) -> list[str]:
     """Every checkpoint shipped for ``scene`` (methods, ablation networks, seed copies), sorted."""
     folder = checkpoints_dir(scene, data_dir)
     return sorted(p.stem for p in folder.glob("*.pt")) if folder.exists() else []
+
+
+def is_campaign_name(name: str) -> bool:
+    """Whether ``name`` is a run of the equal-experience campaign (any seed).
+
+    A learned method or an ablation network (``ABLATIONS``); not an extension beyond the paper
+    such as the direction study's ``mibe_zeta0025``.
+    """
+    return shipped_base(name) in (*LEARNED_METHODS, *ABLATIONS)
+
+
+def campaign_names(scene: str, data_dir: Path | None = None) -> list[str]:
+    """``shipped_names`` of the campaign's runs only (``is_campaign_name``)."""
+    return [n for n in shipped_names(scene, data_dir) if is_campaign_name(n)]

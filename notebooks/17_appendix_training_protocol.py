@@ -25,7 +25,7 @@
 
 # %%
 from mibe_lab.config import TrainConfig
-from mibe_lab.naming import shipped_names
+from mibe_lab.naming import campaign_names
 from mibe_lab.results.files import training_log
 from mibe_lab.results.reading import late_trends
 from mibe_lab.train import recipe_study
@@ -102,9 +102,9 @@ print(f"the package default: memory={default.memory!r}, updates_per_step={defaul
 # %%
 # NBVAL_CHECK_OUTPUT
 for scene in scenes:
-    names = [n for n in shipped_names(scene) if len(training_log(scene, n)) >= 10]
+    names = [n for n in campaign_names(scene) if len(training_log(scene, n)) >= 10]
     t = late_trends(scene)
-    print(f"{scene}: {t['runs']} of {len(shipped_names(scene))} runs have 10 validations; for "
+    print(f"{scene}: {t['runs']} of {len(campaign_names(scene))} runs have 10 validations; for "
           f"{t['runs_with_these_windows']} of them the last 5 are episodes {t['last'][0]:,}-{t['last'][1]:,} "
           f"and the 5 before {t['before'][0]:,}-{t['before'][1]:,}")
     for key, unit in (("success_change", ""), ("time_change", " s")):

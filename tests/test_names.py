@@ -68,3 +68,27 @@ def test_print_config_shows_the_full_effective_config(capsys, tmp_path):
     expected = run_config("sarl", "dense", 1, set_items=["train.lr=3e-4"])
     assert printed == json.loads(expected.to_json()) and printed["train"]["lr"] == 3e-4
     assert not (tmp_path / "r").exists()
+
+
+def test_the_campaign_s_names_leave_out_the_extensions(tmp_path):
+    from mibe_lab import naming
+
+    folder = naming.checkpoints_dir("general_dense", tmp_path)
+    folder.mkdir(parents=True)
+    for name in (
+        "mibe",
+        "mibe_seed1",
+        "mibe_plain_position_seed2",
+        "sarl",
+        "mibe_zeta0025",
+        "mibe_zeta0025_seed1",
+    ):
+        (folder / f"{name}.pt").write_bytes(b"")
+    assert naming.campaign_names("general_dense", tmp_path) == [
+        "mibe",
+        "mibe_plain_position_seed2",
+        "mibe_seed1",
+        "sarl",
+    ]
+    assert naming.is_campaign_name("rgl_seed2") and not naming.is_campaign_name("mibe_zeta0025")
+    assert naming.method_of("mibe_zeta0025") == "mibe"  # still MIBE-DRL's network, beside the campaign

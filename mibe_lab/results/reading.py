@@ -16,7 +16,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from mibe_lab.naming import SEEDS, run_name, shipped_names
+from mibe_lab.naming import SEEDS, campaign_names, run_name
 from mibe_lab.results.behaviour import behaviour_markdown, behaviour_rows, direction_effect
 from mibe_lab.results.claims import Claim, claims, needed_text
 from mibe_lab.results.files import late_trend, read_episodes, seed_names, training_log, training_summary
@@ -131,7 +131,7 @@ def late_trends(scene: str, data_dir: Path | None = None, k: int = 5) -> dict[st
     validation windows most runs compared (episode ranges from the logs themselves; a run that
     validated at other episodes compares its own).
     """
-    names = [n for n in shipped_names(scene, data_dir) if len(training_log(scene, n)) >= 2 * k]
+    names = [n for n in campaign_names(scene, data_dir) if len(training_log(scene, n)) >= 2 * k]
     trends = [late_trend(scene, n, k) for n in names]
     out: dict[str, Any] = {"runs": len(trends)}
     for key in ("success_change", "time_change"):
@@ -209,8 +209,8 @@ def _claim_lines(found: list[Claim]) -> str:
 def results_section(folder: Path, data_dir: Path | None = None) -> str:
     """The README's Results section, from ``folder``'s tables and per-episode outcomes."""
     found = claims(folder)
-    gd_runs = len(shipped_names("general_dense", data_dir))
-    dense_runs = len(shipped_names("dense", data_dir))
+    gd_runs = len(campaign_names("general_dense", data_dir))
+    dense_runs = len(campaign_names("dense", data_dir))
     faster = _find(found, "general_dense: MIBE-DRL faster")
     first_dense = _find(found, "dense: MIBE-DRL has the highest success")
     out = [
