@@ -114,3 +114,22 @@ def is_campaign_name(name: str) -> bool:
 def campaign_names(scene: str, data_dir: Path | None = None) -> list[str]:
     """``shipped_names`` of the campaign's runs only (``is_campaign_name``)."""
     return [n for n in shipped_names(scene, data_dir) if is_campaign_name(n)]
+
+
+EXTENSION_MARK = " (extension)"
+"""Appended to an extension's row name in the tables it shares with the paper's methods."""
+
+
+def extension_bases(scene: str, data_dir: Path | None = None) -> list[str]:
+    """The runs beyond the paper shipped for ``scene`` (not ``is_campaign_name``), by base name, sorted.
+
+    Each counts once its seed 0 has shipped, as a method's row does (``mibe_zeta0025``, whose
+    ``mibe_zeta0025_seed1`` then joins it as another seed).
+    """
+    names = set(shipped_names(scene, data_dir))
+    return sorted({shipped_base(n) for n in names if not is_campaign_name(n) and shipped_base(n) in names})
+
+
+def extension_row(base: str) -> str:
+    """The row name of extension ``base`` in a table beside the paper's methods."""
+    return base + EXTENSION_MARK

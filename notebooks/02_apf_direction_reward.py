@@ -186,6 +186,29 @@ for reading in ("surface", "centre"):
 # (notebook 09), and the package default follows that answer. Both readings stay a config switch.
 
 # %% [markdown]
+# ## What the field teaches, and a field that bends
+# With the paper's constants the goal's pull $\delta d_g$ is about the route's length (8 at the
+# start), while a person 1 m away pushes with $\phi(1/d_i - 1/d_{huma})/d_i^2 \approx 0.67$, so
+# $\mathbf F_{resu}$ points almost at the goal. Eq. 17 then charges a 45° sidestep around someone
+# $\zeta/4 = 0.025$ per step, whatever the speed, and creeping along the field nothing. Beyond the
+# paper, a unit-size pull (`RewardConfig(attraction="unit")`, the conic APF) lets the crowd bend it.
+# How far the field turns from the goal over the first 3 s of the same ORCA routes:
+
+# %%
+# NBVAL_CHECK_OUTPUT
+for attraction in ("linear", "unit"):
+    cfg = RewardConfig(attraction=attraction)
+    off = np.degrees(np.arccos(np.clip(np.concatenate(
+        [goal_alignment(cfg, r[:12], h[:12]) for r, h in zip(records.robot_path, records.human_path, strict=True)]),
+        -1, 1)))
+    print(f"{attraction:6s} pull: the field is {off.mean():4.1f} deg off the goal on average, "
+          f"more than 45 deg on {(off > 45).mean():.1%} of {len(off)} steps")
+
+# %% [markdown]
+# Lesson 12 shows what each field teaches a trained robot, and which variant of eq. 17 a study on
+# validation crowds chose.
+
+# %% [markdown]
 # ## Explore
 # Move the robot and change $\delta$, $\phi$, $d_{huma}$, $\zeta$. Try $\phi = 0$ (pure goal
 # seeking), a large $\phi$ with a small $d_{huma}$ (short-range but sharp repulsion), and the robot

@@ -66,7 +66,7 @@ import torch
 
 from mibe_lab import settings
 from mibe_lab.naming import shipped_names
-from mibe_lab.results.files import training_log, training_summary
+from mibe_lab.results.training_logs import training_log, training_summary
 from mibe_lab.train import methods
 from mibe_lab.train.methods import LEARNED_METHODS, default_config
 from mibe_lab.train.trainer import Trainer

@@ -15,7 +15,7 @@
 # %% [markdown]
 # # 12 · Ablation: what each inductive bias buys (Tables 3-4, Fig. 9)
 #
-# **What you will learn:** what each inductive bias (Network, Reward, Action) buys, and why the direction reward slows the robot. **Needs:** lessons 03 and 11. **Time:** about 30 minutes.
+# **What you will learn:** what each inductive bias (Network, Reward, Action) buys, why the direction reward slows the robot, and a variant of it chosen beyond the paper. **Needs:** lessons 03 and 11. **Time:** about 30 minutes.
 #
 # MIBE-DRL adds a model's inductive bias in three places. Each can be switched off on its own:
 #
@@ -41,15 +41,9 @@ from mibe_lab import settings
 from mibe_lab.evaluate import format_table
 from mibe_lab.naming import ABLATIONS
 from mibe_lab.results.claims import claims
-from mibe_lab.results.files import (
-    ABLATION_FIELDS,
-    read_episodes,
-    read_table,
-    results_dir,
-    training_log,
-    training_summary,
-)
+from mibe_lab.results.files import ABLATION_FIELDS, read_episodes, read_table, results_dir
 from mibe_lab.results.reading import cumulative_table
+from mibe_lab.results.training_logs import training_log, training_summary
 from mibe_lab.viz.curves import plot_logs
 from mibe_lab.viz.notebook import compact_figures
 from mibe_lab.viz.results_plot import ablation_explorer, ablation_view, plot_metric_bars
@@ -222,6 +216,22 @@ for label, name, planning in (("ORCA", "orca", None), ("SG-DQN (its own reward)"
     ok = rec.outcome == "success"
     print(f"{label:36s} {mean['direction']:9.3f} {mean['position']:9.3f} {mean['total']:7.3f} "
           f"{ok.mean():7.2f} {rec.time[ok].mean():9.2f}")
+
+# %% [markdown]
+# ## Beyond the paper: a direction reward chosen on validation crowds
+# Variants of eq. 17 (a unit-size pull, lesson 02; progress along the field; a weaker $\zeta$),
+# each trained on two seeds and ranked on held-out validation crowds by a rule fixed before the runs
+# (`mibe_lab.train.direction_study`). The winner then trained with the campaign's protocol under its
+# own name and met Tables 1-2's test crowds: its rows beside MIBE-DRL and SG-D3QN, paired seed by
+# seed, and how it moves (`mibe_lab.results.extension`).
+
+# %%
+# NBVAL_CHECK_OUTPUT
+from mibe_lab.results.extension import extension_markdown
+from mibe_lab.train.direction_study import report
+
+display(Markdown(report()))
+display(Markdown(extension_markdown(results_dir())))
 
 # %% [markdown]
 # ## Reading the ablation

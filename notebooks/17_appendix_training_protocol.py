@@ -26,8 +26,8 @@
 # %%
 from mibe_lab.config import TrainConfig
 from mibe_lab.naming import campaign_names
-from mibe_lab.results.files import training_log
 from mibe_lab.results.reading import late_trends
+from mibe_lab.results.training_logs import training_log
 from mibe_lab.train import recipe_study
 
 scenes = ("general_dense", "dense")

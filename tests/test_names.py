@@ -92,3 +92,15 @@ def test_the_campaign_s_names_leave_out_the_extensions(tmp_path):
     ]
     assert naming.is_campaign_name("rgl_seed2") and not naming.is_campaign_name("mibe_zeta0025")
     assert naming.method_of("mibe_zeta0025") == "mibe"  # still MIBE-DRL's network, beside the campaign
+
+
+def test_an_extension_counts_once_its_seed_0_has_shipped(tmp_path):
+    from mibe_lab import naming
+
+    folder = naming.checkpoints_dir("dense", tmp_path)
+    folder.mkdir(parents=True)
+    for name in ("mibe", "mibe_zeta0025_seed1", "mibe_progress", "mibe_progress_seed2"):
+        (folder / f"{name}.pt").write_bytes(b"")
+    assert naming.extension_bases("dense", tmp_path) == ["mibe_progress"]  # zeta0025 lacks seed 0
+    assert naming.extension_bases("general_dense", tmp_path) == []  # nothing shipped there
+    assert naming.extension_row("mibe_progress") == "mibe_progress (extension)"

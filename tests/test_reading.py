@@ -42,7 +42,7 @@ def test_the_readme_top_fits_in_fifteen_lines_and_cites_the_paper():
     assert "doi:10.1007/s40747-024-01493-1" in head and "Complex & Intelligent Systems" in head
     assert "make notebooks" in head and "make reproduce" in head
     names = [m.group(2) for m in BLOCK.finditer(readme)]
-    assert names == ["headline", "results", "real_crowds", "shield"]
+    assert names == ["headline", "results", "extension", "real_crowds", "shield"]
 
 
 def test_no_file_cites_a_path_outside_the_repository():

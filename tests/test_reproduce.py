@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from mibe_lab.naming import is_seed_copy
-from mibe_lab.results.files import SCENES, Job, read_episodes, read_table
+from mibe_lab.naming import is_campaign_name, is_seed_copy
+from mibe_lab.results.files import SCENES, Job, extension_seed_names, read_episodes, read_table
 from mibe_lab.results.portability import NEAR_TIE, first_batch_jobs
 from mibe_lab.results.reproduce import available_methods, evaluate_job, plan_jobs, reproduce, run_jobs
 from mibe_lab.settings import DATA_DIR
@@ -32,7 +32,9 @@ def test_reproduce_writes_tables_and_figures(tmp_path, capsys):
     assert labels == {job.label for job in plan_jobs("general_dense")}
     # the seed tables: every row of Tables 1 and 3, over however many seeds it has
     seeds = read_table("table1_seeds_general_dense", tmp_path)
-    assert list(seeds) == available_methods("general_dense")
+    extensions = list(extension_seed_names("general_dense"))  # beyond the paper, after its methods
+    assert list(seeds) == available_methods("general_dense") + extensions
+    assert all(row.endswith(" (extension)") for row in extensions)
     for name, row in seeds.items():
         assert (
             int(row["seeds"]) == len(row["runs"].split(" / ")) and row["pooled_episodes"] == 4 * row["seeds"]
@@ -78,7 +80,10 @@ def _a_second_run_takes_the_extra_seeds_from_the_first(first):
         reproduce(second, episodes=4, scenes=("general_dense",), stored=first)
     finally:
         rp.evaluate_job = real
-    assert evaluated and not any(is_seed_copy(j.name) for j in evaluated)
+    # the seed copies and the extensions are read back; the paper's seed-0 rows run again
+    assert evaluated and all(
+        j.name == "orca" or is_campaign_name(j.name) and not is_seed_copy(j.name) for j in evaluated
+    )
     for name in (
         "table1_general_dense.csv",
         "table1_seeds_general_dense.md",

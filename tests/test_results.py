@@ -7,8 +7,9 @@ from mibe_lab.config import scenario_config
 from mibe_lab.evaluate import compute_metrics, run_case, run_episodes
 from mibe_lab.naming import shipped_names
 from mibe_lab.policies import make_policy
-from mibe_lab.results.files import read_episodes, read_table, training_log, training_summary
+from mibe_lab.results.files import read_episodes, read_table
 from mibe_lab.results.tables import write_table
+from mibe_lab.results.training_logs import training_log, training_summary
 
 
 def _rows():
@@ -115,7 +116,7 @@ def test_training_summary_names_the_validation_best_pt_holds(tmp_path, monkeypat
 def test_late_trend_compares_the_last_validations_with_those_before(tmp_path, monkeypatch):
     """Hand-computed: k = 2 over six validations; a validation without successes has no time."""
     from mibe_lab import settings
-    from mibe_lab.results.files import late_trend
+    from mibe_lab.results.training_logs import late_trend
 
     folder = tmp_path / "checkpoints/dense"
     folder.mkdir(parents=True)

@@ -2,7 +2,8 @@
 
 ``behaviour_rows(scene)`` summarises each run's 500 test episodes with ``mibe_lab.behaviour.summary``
 (from the columns of ``episodes_<scene>.csv``), then gives the mean and sample sd over the run's
-training seeds: every method, and the four ablation networks without and with tree search.
+training seeds: every method, the extensions beyond the paper (marked), and the four ablation
+networks without and with tree search.
 ``write_behaviour_tables`` writes them as ``behaviour_<scene>.csv`` and ``.md``; ``make reproduce``
 calls it. ``direction_effect(scene)`` pairs each network trained with the position reward alone
 against the same network with the direction reward (eq. 17), seed k against seed k on the same
@@ -22,7 +23,7 @@ import numpy as np
 from mibe_lab.behaviour import COLUMNS, speed_profile, summary
 from mibe_lab.config import METHODS, scenario_config
 from mibe_lab.evaluate import run_episodes
-from mibe_lab.naming import ABLATIONS, checkpoint_path
+from mibe_lab.naming import ABLATIONS, checkpoint_path, extension_bases, extension_row
 from mibe_lab.policies import make_policy
 from mibe_lab.results.files import Job, read_episodes
 from mibe_lab.results.pairing import Paired, paired, paired_differences, seed_runs
@@ -88,8 +89,13 @@ def _over_seeds(runs: list[dict[str, float]]) -> dict[str, Any]:
 
 
 def row_runs(episodes: dict, scene: str) -> dict[str, dict[int, str]]:
-    """Row name -> its runs' labels by seed: every method, then the ablation networks x acting."""
+    """Row name -> its runs' labels by seed: every method, the extensions, the ablation networks x acting.
+
+    An extension beyond the paper (``naming.extension_bases``) takes its marked row name
+    (``naming.extension_row``), after the paper's methods.
+    """
     rows = {m: seed_runs(episodes, scene, m) for m in METHODS}
+    rows.update({extension_row(b): seed_runs(episodes, scene, b) for b in extension_bases(scene)})
     for name in ABLATIONS:
         for planning in (False, True):
             rows[Job(scene, name, planning).label] = seed_runs(episodes, scene, name, planning)

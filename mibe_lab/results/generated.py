@@ -2,8 +2,9 @@
 
 The README holds generated blocks between ``<!-- begin generated: NAME -->`` and ``<!-- end
 generated: NAME -->`` lines: ``headline`` at the top and ``results`` for its Results section
-(``mibe_lab.results.reading``), ``real_crowds`` and ``shield`` under "Beyond the paper"
-(``mibe_lab.results.real_reading``, ``mibe_lab.results.shield_targets``);
+(``mibe_lab.results.reading``), ``extension``, ``real_crowds`` and ``shield`` under "Beyond the
+paper" (``mibe_lab.results.extension``, ``mibe_lab.results.real_reading``,
+``mibe_lab.results.shield_targets``), and ``data/results/extension.md`` whole;
 ``data/results/comparison.md`` is generated whole (``mibe_lab.results.report``).
 ``python -m mibe_lab.results.generated`` rewrites them from the results folder (``--figure`` also
 evaluates the README's figure, ``fig_speed_along_route.png``);
@@ -19,6 +20,7 @@ from pathlib import Path
 
 from mibe_lab import settings
 from mibe_lab.results.behaviour import speed_figure
+from mibe_lab.results.extension import extension_markdown, extension_reading
 from mibe_lab.results.files import results_dir
 from mibe_lab.results.reading import headline, results_section
 from mibe_lab.results.real_reading import real_reading
@@ -33,6 +35,7 @@ def blocks(folder: Path, data_dir: Path | None = None) -> dict[str, str]:
     return {
         "headline": headline(folder),
         "results": results_section(folder, data_dir),
+        "extension": extension_reading(folder),
         "real_crowds": real_reading(folder),
         "shield": shield_reading(folder),
     }
@@ -67,6 +70,7 @@ def outputs(folder: Path | None = None, root: Path | None = None) -> dict[Path, 
     return {
         readme: fill(readme.read_text(), blocks(folder)),
         folder / "comparison.md": comparison_markdown(folder) + "\n",
+        folder / "extension.md": extension_markdown(folder) + "\n",
     }
 
 

@@ -16,10 +16,11 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from mibe_lab.naming import SEEDS, campaign_names, run_name
+from mibe_lab.naming import EXTENSION_MARK, SEEDS, campaign_names, run_name
 from mibe_lab.results.behaviour import behaviour_markdown, behaviour_rows, direction_effect
 from mibe_lab.results.claims import Claim, claims, needed_text
-from mibe_lab.results.files import late_trend, read_episodes, seed_names, training_log, training_summary
+from mibe_lab.results.files import read_episodes, seed_names
+from mibe_lab.results.training_logs import late_trend, training_log, training_summary
 from mibe_lab.results.verdicts import verdict_group, verdict_summary
 from mibe_lab.stats import mean_interval
 
@@ -61,11 +62,15 @@ def _pm(row: dict[str, Any], key: str, digits: int) -> str:
 
 
 def seeds_table(folder: Path) -> str:
-    """Tables 1-2 over the training seeds, side by side: success, time, safety (mean ± sd)."""
+    """Tables 1-2 over the training seeds, side by side: success, time, safety (mean ± sd).
+
+    The paper's methods only: the extensions beyond it (``naming.EXTENSION_MARK``) have their own
+    reading (``mibe_lab.results.extension``).
+    """
     gd, dense = _load(folder, "seeds_general_dense.json"), _load(folder, "seeds_dense.json")
     head = "| method |" + "".join(f" {s} seeds | success | nav. time (s) | safety |" for s in SCENE_NAMES)
     lines = [head, "|---|" + "---|---|---|---|" * 2]
-    for method in gd:
+    for method in [m for m in gd if not m.endswith(EXTENSION_MARK)]:
         cells = []
         for rows in (gd, dense):
             r = rows[method]

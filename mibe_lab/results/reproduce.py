@@ -10,7 +10,8 @@ Every row meets the same fixed test episodes (``mibe_lab.evaluate.PHASE_SEEDS``)
 * ``table1_seeds_general_dense``, ``table2_seeds_dense``, ``table3_seeds_ablation_general_dense``,
   ``table4_seeds_ablation_dense``: the rows of Tables 1-4 over every shipped training seed
   (``<name>_seed<k>.pt`` beside seed 0): mean ± sd per metric, pooled rates with Wilson intervals,
-  each run's budget (``mibe_lab.results.tables.seed_summary``);
+  each run's budget (``mibe_lab.results.tables.seed_summary``); Tables 1-2's also hold the
+  extensions beyond the paper (``files.extension_seed_names``, marked ``naming.EXTENSION_MARK``);
 * ``table_crowdnav_classic``: ORCA and the ``general_dense`` checkpoints acting where humans stop at
   their goals (the SARL paper's invisible-robot setting; the models are not retrained there).
 
@@ -38,7 +39,7 @@ from tqdm.auto import tqdm
 from mibe_lab import settings
 from mibe_lab.config import HUMAN_MODES, scenario_config, shield_config
 from mibe_lab.evaluate import EpisodeRecords, compute_metrics, run_episodes, save_metrics
-from mibe_lab.naming import is_seed_copy, shipped_base
+from mibe_lab.naming import is_campaign_name, is_seed_copy, shipped_base
 from mibe_lab.policies import make_policy
 from mibe_lab.policies.shield import Shielded
 from mibe_lab.results.behaviour import write_behaviour_tables
@@ -51,6 +52,7 @@ from mibe_lab.results.files import (
     Job,
     ablation_seed_names,
     available_methods,
+    extension_seed_names,
     results_dir,
     run_budget,
     seed_names,
@@ -85,6 +87,7 @@ def plan_jobs(scene: str, shield: bool = False) -> list[Job]:
     if shield and scene in SHIELD_TABLES:
         jobs += [Job(scene, name, shield=True) for name in available_methods(scene)]
     jobs += [Job(scene, n) for names in seed_names(scene).values() for n in names[1:]]
+    jobs += [Job(scene, n) for names in extension_seed_names(scene).values() for n in names]
     for runs in ablation_seed_names(scene).values():
         jobs += [Job(scene, run, planning) for run in runs for planning in (False, True)]
     return list(dict.fromkeys(jobs))
@@ -229,10 +232,11 @@ def reproduce(
 ) -> dict:
     """Evaluate every shipped checkpoint on ``scenes``; print and write the tables and figures.
 
-    The extra training seeds' rows (``naming.is_seed_copy``) are taken from ``stored`` (default
-    ``data/results``) where it holds them for the same weights and episodes (``stored_evaluations``),
-    so that the main job stays quick as seeds accumulate; ``all_seeds=True`` evaluates every one.
-    Every seed-0 row is evaluated (``tests/test_reproduce.py`` checks them against the shipped
+    The extra training seeds' rows (``naming.is_seed_copy``) and the extensions'
+    (``files.extension_seed_names``) are taken from ``stored`` (default ``data/results``) where it
+    holds them for the same weights and episodes (``stored_evaluations``), so that the main job stays
+    quick as seeds accumulate; ``all_seeds=True`` evaluates every one. Every seed-0 row of the
+    paper's methods is evaluated (``tests/test_reproduce.py`` checks them against the shipped
     outcomes), unless ``only_new=True``: then every checkpoint row ``stored`` holds for the same
     weights is taken from it, and only new or changed checkpoints (and ORCA) run in full. A
     campaign's results folder grows this way as its runs ship. The figures still need the drawn
@@ -258,10 +262,13 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     all_jobs = [job for scene in scenes for job in plan_jobs(scene, shield)]
     start = time.perf_counter()
-    candidates = all_jobs if only_new else [j for j in all_jobs if is_seed_copy(j.name)]
+    extra = [
+        j for j in all_jobs if is_seed_copy(j.name) or not (is_campaign_name(j.name) or j.name == "orca")
+    ]
+    candidates = all_jobs if only_new else extra
     reused = {} if all_seeds else stored_evaluations(candidates, episodes, Path(stored or results_dir()))
     if reused:
-        kind = "checkpoint" if only_new else "extra-seed"
+        kind = "checkpoint" if only_new else "extra-seed and extension"
         again = "without --only-new" if only_new else "--all-seeds"
         print(
             f"{len(reused)} {kind} rows taken from {stored or results_dir()} (same weights and "

@@ -21,7 +21,7 @@ from typing import Any
 from mibe_lab.behaviour import COLUMNS as BEHAVIOUR
 from mibe_lab.config import TRANSFER_FROM, ShieldConfig
 from mibe_lab.evaluate import EpisodeRecords, format_table, save_metrics
-from mibe_lab.naming import ABLATIONS
+from mibe_lab.naming import ABLATIONS, EXTENSION_MARK
 from mibe_lab.results.behaviour import write_behaviour_tables
 from mibe_lab.results.claims import claims_markdown
 from mibe_lab.results.files import (
@@ -44,6 +44,7 @@ from mibe_lab.results.files import (
     ablation_names,
     ablation_seed_names,
     available_methods,
+    extension_seed_names,
     run_budget,
     seed_names,
 )
@@ -152,6 +153,10 @@ SEED_NOTE = (
     "the spread between seeds out; budgets: one value per run, seed 0 / 1 / 2 (`runs` in the CSV); "
     "ORCA is not trained (one deterministic row)"
 )
+EXTENSION_NOTE = (
+    "; a row marked (extension) goes beyond the paper (MIBE-DRL with the direction reward chosen on "
+    "validation crowds, `direction_study.md`), trained and tested with the same protocol"
+)
 
 
 def _seed_cell(s: dict[str, Any], key: str, digits: int) -> str:
@@ -208,7 +213,8 @@ def write_seed_table(
                     row[k] = "" if math.isnan(v) and k.endswith("_sd") else f"{v:.4f}"
             writer.writerow(row)
     tmp.replace(stem.with_suffix(".csv"))
-    text = seed_markdown(summaries, extra) + "\n\n" + SEED_NOTE
+    marked = any(m.endswith(EXTENSION_MARK) for m in summaries)
+    text = seed_markdown(summaries, extra) + "\n\n" + SEED_NOTE + (EXTENSION_NOTE if marked else "")
     several = [label for s in summaries.values() if s["seeds"] > 1 for label in s["runs"].split(" / ")]
     if runs and several:
         text += "\n\nevery run of the rows with more than one seed:\n\n" + format_table(
@@ -314,6 +320,8 @@ def write_scene_tables(
     seeds = {
         m: _evaluated([Job(scene, n).label for n in names], metrics) for m, names in seed_names(scene).items()
     }
+    for row, names in extension_seed_names(scene).items():
+        seeds[row] = _evaluated([Job(scene, n).label for n in names], metrics)
     seeds = {m: labels for m, labels in seeds.items() if labels}
     if seeds:
         summaries = {m: seed_summary(metrics, labels) for m, labels in seeds.items()}
