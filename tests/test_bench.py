@@ -44,3 +44,31 @@ def test_the_avx2_switch_takes_effect_in_the_new_process():
     assert "torch kernels AVX2" in out.stdout or "torch kernels DEFAULT" in out.stdout
     assert "numba CPU haswell" in out.stdout
     assert "NumPy AVX-512 (X86_V4) off" in out.stdout
+
+
+@pytest.mark.parametrize("method", ["sarl", "mibe"])
+def test_the_update_benchmark_times_every_phase_of_a_real_update(method, tmp_path, monkeypatch):
+    """``benchmarks/bench_update.py`` on a trainer with real replay windows (figures not asserted)."""
+    from pathlib import Path
+
+    monkeypatch.syspath_prepend(str(Path(__file__).parents[1] / "benchmarks"))
+    import bench_update
+
+    trainer = bench_update.filled_trainer(method, "general_dense", 2, tmp_path)
+    updates = trainer.counters["updates"]
+    times = bench_update.phases(trainer, min_time=0.05)
+    expected = {"update", "sample", "forward", "backward", "adam"}
+    expected |= {"predictor"} if method == "mibe" else {"act"}
+    assert set(times) == expected
+    assert all(v == v and v > 0 for k, v in times.items() if k != "backward")
+    assert trainer.counters["updates"] > updates  # the update really ran
+
+
+def test_the_matmul_ceiling_is_measured_for_every_shape(monkeypatch):
+    from pathlib import Path
+
+    monkeypatch.syspath_prepend(str(Path(__file__).parents[1] / "benchmarks"))
+    import bench_update
+
+    rates = bench_update.matmul_rates(min_time=0.02)
+    assert set(rates) == set(bench_update.MATMUL_SHAPES) and all(r > 0 for r in rates.values())
