@@ -112,9 +112,12 @@ def test_a_shipped_but_unevaluated_extension_is_named_not_hidden(tmp_path, monke
     assert extension.extension_reading(tmp_path).splitlines() == [
         "The study chose `x` (variants ranked on validation crowds only), shipped as `mibe_x`:",
         "",
+        "* **general_dense**: `mibe_x` not shipped on general_dense yet (0 of 3 seeds; "
+        "`python -m mibe_lab.train.direction_study --extension` trains it).",
         "* **dense**: `mibe_x` shipped, not evaluated yet.",
     ]
-    assert "not evaluated yet" in extension.extension_markdown(tmp_path)
+    text = extension.extension_markdown(tmp_path)
+    assert "not evaluated yet" in text and "## general_dense\n\n`mibe_x` not shipped on general_dense" in text
 
 
 def test_a_missed_goal_never_prints_as_its_bound():

@@ -159,6 +159,13 @@ def scene_markdown(scene: str, base: str, folder: Path | None = None) -> list[st
     return lines
 
 
+def _not_shipped(scene: str, variant: str) -> str:
+    return (
+        f"`{extension_name(variant)}` not shipped on {scene} yet (0 of {len(SEEDS)} seeds; "
+        "`python -m mibe_lab.train.direction_study --extension` trains it)."
+    )
+
+
 def extension_markdown(folder: Path | None = None) -> str:
     """``extension.md``: every shipped extension on each scene with seed tables."""
     lines = [
@@ -171,7 +178,10 @@ def extension_markdown(folder: Path | None = None) -> str:
         "set before the runs and are reported, not tuned on.",
         "",
     ]
+    variant = chosen()
     for scene in SCENES:
+        if variant and not extension_bases(scene):
+            lines += [f"## {scene}", "", _not_shipped(scene, variant), ""]
         for base in extension_bases(scene):
             lines += scene_markdown(scene, base, folder)
     return "\n".join(lines).rstrip("\n")
@@ -197,6 +207,8 @@ def extension_reading(folder: Path | None = None) -> str:
             "",
         ]
     for scene in SCENES:
+        if variant and not extension_bases(scene):
+            lines.append(f"* **{scene}**: {_not_shipped(scene, variant)}")
         for base in extension_bases(scene):
             rows = seed_rows(scene, folder)
             if extension_row(base) not in rows:
