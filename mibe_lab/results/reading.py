@@ -219,8 +219,9 @@ def results_section(folder: Path, data_dir: Path | None = None) -> str:
     faster = _find(found, "general_dense: MIBE-DRL faster")
     first_dense = _find(found, "dense: MIBE-DRL has the highest success")
     out = [
-        f"Every shipped checkpoint ({gd_runs} on general_dense, {dense_runs} on dense) is a run of the "
-        "equal-experience plan (`docs/protocol.md`); every method and seed meets the same test "
+        f"The campaign's checkpoints ({gd_runs} on general_dense, {dense_runs} on dense) are each a run of "
+        "the equal-experience plan (`docs/protocol.md`), as are the extension's beyond the paper "
+        "(below); every method and seed meets the same test "
         f"crowds ({protocol_text(folder)}). Tables: `data/results/`; per-claim detail: "
         "`data/results/comparison.md`.",
         "",
